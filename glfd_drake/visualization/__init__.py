@@ -1,0 +1,1 @@
+"""Meshcat drawing of the guidance voxels, tool arrow and ghost robot."""
