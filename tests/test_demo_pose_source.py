@@ -1,0 +1,344 @@
+"""DemoPoseSource: every source runs in a real Simulator inside a built diagram and is checked against an
+independent oracle (scipy Slerp for replay, a separately built plant and a hand-written product of the URDF's
+joint origins for the Sawyer, the values set on Meshcat for teleop, the datagrams sent for UDP)."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import msgpack
+import numpy as np
+import pytest
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from scipy.spatial.transform import Rotation, Slerp
+
+from glfd_drake.demo import Demonstration
+from glfd_drake.errors import GlfdInputError
+from glfd_drake.systems.demo_pose_source import (
+    AddDemoRecorder,
+    DemoPoseSource,
+    UdpPacketCounters,
+    encode_udp_ascii,
+    encode_udp_binary,
+    parse_udp_datagram,
+    read_sawyer_trajectory_csv,
+)
+
+
+def _build(source, record_period=None):
+    """A diagram with the source (and optionally a recorder); returns (simulator, source context, recorder)."""
+    builder = DiagramBuilder()
+    builder.AddSystem(source)
+    recorder = AddDemoRecorder(builder, source, period=record_period) if record_period else None
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    return simulator, source.GetMyContextFromRoot(simulator.get_mutable_context()), recorder
+
+
+def _outputs(source, context):
+    X_WT = source.get_X_WT_output_port().Eval(context)
+    valid = source.get_valid_output_port().Eval(context)[0]
+    t_sample = source.get_t_sample_output_port().Eval(context)[0]
+    return X_WT, valid, t_sample
+
+
+def _rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(R_a.T @ R_b) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+@pytest.fixture(scope="module")
+def demo() -> Demonstration:
+    """2 s at 10 Hz: a curved path while the tool tilts and turns about a changing axis (not a plane slerp)."""
+    t = np.linspace(0.0, 2.0, 21)
+    p = np.column_stack([0.4 + 0.1 * np.sin(2 * t), 0.2 * t, 0.3 + 0.05 * t**2])
+    rotations = Rotation.from_euler("xyz", np.column_stack([np.pi - 0.3 * t, 0.4 * np.sin(t), 0.8 * t]))
+    return Demonstration(t, p, rotations.as_quat(scalar_first=True))
+
+
+# ---- replay ---------------------------------------------------------------------------------------------
+
+def test_replay_reproduces_samples_and_slerps_between(demo):
+    source = DemoPoseSource.replay(demo)
+    simulator, context, _ = _build(source)
+    oracle_rotation = Slerp(demo.t, demo.rotations())
+    query_times = np.concatenate([demo.t, demo.t[:-1] + 0.037, demo.t[:-1] + 0.05])
+    for t in np.sort(query_times):
+        simulator.AdvanceTo(t)
+        X_WT, valid, t_sample = _outputs(source, context)
+        assert valid == 1.0
+        assert t_sample == pytest.approx(t, abs=1e-12)
+        p_expected = np.array([np.interp(t, demo.t, demo.p[:, k]) for k in range(3)])
+        np.testing.assert_allclose(X_WT.translation(), p_expected, atol=1e-12)
+        R_expected = oracle_rotation([t]).as_matrix()[0]
+        assert _rotation_angle(X_WT.rotation().matrix(), R_expected) < 1e-7
+
+
+def test_replay_sample_poses_match_demonstration_exactly(demo):
+    source = DemoPoseSource.replay(demo)
+    simulator, context, _ = _build(source)
+    poses = demo.poses()
+    for i, t in enumerate(demo.t):
+        simulator.AdvanceTo(t)
+        np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(), poses[i], atol=1e-12)
+
+
+def test_replay_is_invalid_outside_demo_and_holds_end_poses(demo, tmp_path):
+    path = tmp_path / "demo.csv"
+    demo.to_csv(path)
+    source = DemoPoseSource.replay(path, start_time=0.5)  # from a file, first sample at simulator time 0.5
+    assert source.end_time() == pytest.approx(2.5)
+    simulator, context, _ = _build(source)
+    X_WT, valid, t_sample = _outputs(source, context)  # t = 0: before the start
+    assert valid == 0.0 and t_sample == demo.t[0]
+    np.testing.assert_allclose(X_WT.GetAsMatrix4(), demo.poses()[0], atol=1e-9)
+    simulator.AdvanceTo(0.5)
+    assert _outputs(source, context)[1] == 1.0
+    simulator.AdvanceTo(1.5)  # demonstration time 1.0 = sample 10
+    np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(), demo.poses()[10], atol=1e-9)
+    simulator.AdvanceTo(2.5)
+    assert _outputs(source, context)[1] == 1.0
+    simulator.AdvanceTo(3.0)
+    X_WT, valid, t_sample = _outputs(source, context)
+    assert valid == 0.0 and t_sample == demo.t[-1]
+    np.testing.assert_allclose(X_WT.GetAsMatrix4(), demo.poses()[-1], atol=1e-9)
+
+
+def test_replay_in_real_time_is_paced_by_target_realtime_rate(demo):
+    source = DemoPoseSource.replay(demo)
+    simulator, context, _ = _build(source, record_period=0.02)
+    simulator.set_target_realtime_rate(1.0)
+    start = time.monotonic()
+    simulator.AdvanceTo(0.3)
+    elapsed = time.monotonic() - start
+    assert 0.28 < elapsed < 1.5
+    simulator.set_target_realtime_rate(0.0)
+    start = time.monotonic()
+    simulator.AdvanceTo(2.0)
+    assert time.monotonic() - start < 0.5  # simulated time: as fast as it computes
+
+
+# ---- teleop ---------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat()
+
+
+def test_teleop_follows_slider_values(meshcat):
+    X_WT_initial = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.3, -0.1, 0.4])
+    source = DemoPoseSource.teleop(meshcat, X_WT_initial=X_WT_initial, name_prefix="A")
+    try:
+        simulator, context, _ = _build(source)
+        X_WT, valid, _ = _outputs(source, context)
+        assert valid == 1.0
+        np.testing.assert_allclose(X_WT.GetAsMatrix4(), X_WT_initial.GetAsMatrix4(), atol=1e-9)
+        values = {"x": 0.55, "y": -0.25, "z": 0.65, "roll": 150.0, "pitch": -20.0, "yaw": 35.0}
+        for name, axis in zip(source.slider_names, ("x", "y", "z", "roll", "pitch", "yaw")):
+            meshcat.SetSliderValue(name, values[axis])
+        simulator.AdvanceTo(0.05)
+        X_WT, valid, t_sample = _outputs(source, context)
+        expected = RigidTransform(RollPitchYaw(np.radians([150.0, -20.0, 35.0])), [0.55, -0.25, 0.65])
+        np.testing.assert_allclose(X_WT.GetAsMatrix4(), expected.GetAsMatrix4(), atol=1e-9)
+        assert valid == 1.0 and 0.0 < t_sample <= 0.05
+        # What the browser sends when the user drags a slider (or presses its key): a websocket message.
+        meshcat._InjectWebsocketMessage(msgpack.packb(
+            {"type": "slider", "name": source.slider_names[2], "value": 0.2}))
+        simulator.AdvanceTo(0.1)
+        assert _outputs(source, context)[0].translation()[2] == pytest.approx(0.2, abs=1e-12)
+        # The reset button (key H) returns to the initial pose and moves the sliders there.
+        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "button", "name": source.reset_button_name}))
+        simulator.AdvanceTo(0.15)
+        np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(),
+                                   X_WT_initial.GetAsMatrix4(), atol=1e-9)
+        assert meshcat.GetSliderValue(source.slider_names[0]) == pytest.approx(0.3)
+    finally:
+        source.DeleteControls()
+
+
+def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
+    source = DemoPoseSource.teleop(meshcat, X_WT_initial=RigidTransform([0.0, 0.0, 0.5]),
+                                   gamepad_linear_speed=0.2, name_prefix="B")
+    try:
+        simulator, context, _ = _build(source)
+        # Left stick fully right (+x) and a little up (-axis 1 -> +y), as the browser reports it.
+        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
+            "index": 0, "button_values": [0.0] * 16, "axes": [1.0, -0.5, 0.0, 0.0]}}))
+        t_start = simulator.get_context().get_time()
+        simulator.AdvanceTo(t_start + 0.5)
+        p = _outputs(source, context)[0].translation()
+        # 0.5 s at 0.2 m/s (x) and 0.1 m/s (y); the sliders round to their 5 mm step after each update.
+        assert p[0] == pytest.approx(0.1, abs=0.02)
+        assert p[1] == pytest.approx(0.05, abs=0.02)
+        assert p[2] == pytest.approx(0.5, abs=1e-9)
+        assert meshcat.GetSliderValue(source.slider_names[0]) == pytest.approx(p[0], abs=1e-9)
+        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
+            "index": 0, "button_values": [0.0] * 16, "axes": [0.05, 0.0, 0.0, 0.0]}}))  # inside dead zone
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
+        p_rest = _outputs(source, context)[0].translation()
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.2)
+        np.testing.assert_allclose(_outputs(source, context)[0].translation(), p_rest, atol=1e-12)
+    finally:
+        source.DeleteControls()
+
+
+# ---- UDP ------------------------------------------------------------------------------------------------
+
+def _random_pose(rng):
+    return rng.uniform(-1, 1, 3), Rotation.random(random_state=rng).as_quat(scalar_first=True)
+
+
+def test_udp_datagram_formats_round_trip_and_reject_garbage():
+    rng = np.random.default_rng(3)
+    p, q = _random_pose(rng)
+    for encode in (encode_udp_ascii, encode_udp_binary):
+        t, p_out, q_out = parse_udp_datagram(encode(12.5, p, q))
+        assert t == 12.5
+        np.testing.assert_array_equal(p_out, p)
+        np.testing.assert_allclose(q_out, q, atol=1e-15)
+    assert parse_udp_datagram(b"1,2,3,4,1,0,0,0\r\n")[0] == 1.0
+    for bad in (b"", b"1,2,3", b"1,2,3,4,1,0,0,0,9", b"t,x,y,z,qw,qx,qy,qz", b"1,2,3,nan,1,0,0,0",
+                b"1,2,3,4,2,0,0,0", b"1,2,3,4,0,0,0,0", b"\xff\xfe", encode_udp_binary(1, p, q)[:-1],
+                b"GLP1" + b"\x00" * 10):
+        assert parse_udp_datagram(bad) is None, bad
+
+
+def test_udp_stream_poses_validity_and_counters():
+    rng = np.random.default_rng(7)
+    X_WS = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.5, 0.0, 0.1])
+    X_BT = RigidTransform([0.0, 0.0, 0.12])
+    source = DemoPoseSource.udp(port=0, timeout=0.15, X_WS=X_WS, X_BT=X_BT)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        simulator, context, _ = _build(source)
+        assert _outputs(source, context)[1] == 0.0  # nothing received yet
+        step = iter(np.arange(1, 1000) * 0.02)
+
+        def send_and_step(datagram):
+            sender.sendto(datagram, source.address)
+            simulator.AdvanceTo(next(step))
+            return _outputs(source, context)
+
+        def expected_X_WT(p, q):
+            return (X_WS @ RigidTransform(RotationMatrix(Rotation.from_quat(
+                q, scalar_first=True).as_matrix()), p) @ X_BT).GetAsMatrix4()
+
+        last_good = None
+        for k, encode in enumerate([encode_udp_ascii, encode_udp_binary, encode_udp_ascii]):
+            p, q = _random_pose(rng)
+            X_WT, valid, t_sample = send_and_step(encode(100.0 + k, p, q))
+            assert valid == 1.0 and t_sample == 100.0 + k
+            np.testing.assert_allclose(X_WT.GetAsMatrix4(), expected_X_WT(p, q), atol=1e-12)
+            last_good = X_WT.GetAsMatrix4()
+        X_WT, valid, t_sample = send_and_step(b"102.5,0.1,0.2,oops,1,0,0,0\n")  # malformed
+        assert valid == 0.0 and t_sample == 102.0
+        np.testing.assert_allclose(X_WT.GetAsMatrix4(), last_good, atol=0)  # held, not garbage
+        p, q = _random_pose(rng)
+        assert send_and_step(encode_udp_ascii(103.0, p, q))[1] == 1.0
+        X_WT, valid, t_sample = send_and_step(encode_udp_binary(101.0, *_random_pose(rng)))  # stale
+        assert valid == 0.0 and t_sample == 103.0
+        np.testing.assert_allclose(X_WT.GetAsMatrix4(), expected_X_WT(p, q), atol=1e-12)
+        p, q = _random_pose(rng)
+        X_WT, valid, _ = send_and_step(encode_udp_binary(104.0, p, q))
+        assert valid == 1.0
+        # Several datagrams within one update: all are counted, the latest one wins.
+        for k in range(5):
+            sender.sendto(encode_udp_ascii(105.0 + k, *_random_pose(rng)), source.address)
+        p, q = _random_pose(rng)
+        X_WT, valid, t_sample = send_and_step(encode_udp_ascii(110.0, p, q))
+        assert valid == 1.0 and t_sample == 110.0
+        np.testing.assert_allclose(X_WT.GetAsMatrix4(), expected_X_WT(p, q), atol=1e-12)
+        # Silence longer than the timeout (wall clock): stale, counted once however long it lasts.
+        time.sleep(0.2)
+        simulator.AdvanceTo(next(step))
+        assert _outputs(source, context)[1] == 0.0
+        time.sleep(0.2)
+        simulator.AdvanceTo(next(step))
+        expected = UdpPacketCounters(received=13, accepted=11, malformed=1, stale=1, timeouts=1)
+        assert source.GetPacketCounters(context) == expected
+        np.testing.assert_array_equal(source.get_packet_counters_output_port().Eval(context),
+                                      expected.as_vector())
+        p, q = _random_pose(rng)
+        assert send_and_step(encode_udp_ascii(111.0, p, q))[1] == 1.0  # the stream comes back
+    finally:
+        sender.close()
+        source.close()
+
+
+def test_udp_source_survives_a_closed_socket_and_a_flood():
+    source = DemoPoseSource.udp(port=0, max_datagrams_per_update=50)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        simulator, context, _ = _build(source)
+        for k in range(120):
+            sender.sendto(encode_udp_ascii(float(k), [0, 0, k], [1, 0, 0, 0]), source.address)
+        simulator.AdvanceTo(0.006)  # two updates (t = 0, 0.005) of at most 50 datagrams each
+        assert source.GetPacketCounters(context).received == 100
+        simulator.AdvanceTo(0.011)
+        assert source.GetPacketCounters(context).accepted == 120
+        assert _outputs(source, context)[0].translation()[2] == 119.0
+        source.close()
+        time.sleep(0.15)
+        simulator.AdvanceTo(0.5)  # no exception from a closed socket; the stream timed out
+        assert _outputs(source, context)[1] == 0.0
+    finally:
+        sender.close()
+        source.close()
+
+
+# ---- recording ------------------------------------------------------------------------------------------
+
+def test_replay_recording_round_trips_through_csv(demo, tmp_path):
+    source = DemoPoseSource.replay(demo, start_time=1.0)
+    simulator, _, recorder = _build(source, record_period=0.1)
+    simulator.AdvanceTo(source.end_time() + 0.5)
+    path = recorder.Save(tmp_path / "recorded.csv")
+    recorded = Demonstration.from_csv(path)
+    assert recorded.num_samples == demo.num_samples  # invalid samples before and after are not recorded
+    np.testing.assert_allclose(recorded.t, demo.t, atol=1e-9)
+    np.testing.assert_allclose(recorded.poses(), demo.poses(), atol=1e-9)
+    assert not list(tmp_path.glob(".*tmp"))  # atomic write left no temporary behind
+
+
+def test_udp_recording_keeps_tracker_timestamps_once_each(tmp_path):
+    rng = np.random.default_rng(11)
+    source = DemoPoseSource.udp(port=0)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        simulator, _, recorder = _build(source, record_period=0.005)
+        sent_t, sent_X = [], []
+        for k in range(8):
+            t, (p, q) = 50.0 + 0.01 * k, _random_pose(rng)
+            sender.sendto(encode_udp_binary(t, p, q), source.address)
+            sent_t.append(t)
+            sent_X.append(RigidTransform(RotationMatrix(Rotation.from_quat(
+                q, scalar_first=True).as_matrix()), p).GetAsMatrix4())
+            simulator.AdvanceTo(0.02 * (k + 1))  # the recorder looks 4 times per datagram
+        sender.sendto(b"junk", source.address)
+        simulator.AdvanceTo(0.2)
+        recorded = Demonstration.from_csv(recorder.Save(tmp_path / "udp.csv"))
+        np.testing.assert_allclose(recorded.t, sent_t, atol=1e-9)
+        np.testing.assert_allclose(recorded.poses(), np.array(sent_X), atol=1e-9)
+    finally:
+        sender.close()
+        source.close()
+
+
+# ---- spec strings ---------------------------------------------------------------------------------------
+
+def test_from_spec_builds_sources_and_rejects_bad_specs(demo, tmp_path, meshcat):
+    path = tmp_path / "demo.csv"
+    demo.to_csv(path)
+    assert isinstance(DemoPoseSource.from_spec(f"replay:{path}"), DemoPoseSource)
+    udp = DemoPoseSource.from_spec("udp:0")
+    assert udp.port > 0
+    udp.close()
+    for spec, message in [("replay", "needs a file"), (f"replay:{tmp_path / 'missing.csv'}", "does not exist"),
+                          ("udp:eighty", "not an integer"), ("udp:70000", "outside"),
+                          ("teleop", "Meshcat"), ("vicon:1", "unknown source")]:
+        with pytest.raises(GlfdInputError, match=message):
+            DemoPoseSource.from_spec(spec)
