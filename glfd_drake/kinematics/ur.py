@@ -332,6 +332,47 @@ def fk(q, params: UrParameters = UR5, X_FT=None) -> np.ndarray:
 # Inverse kinematics
 
 
+def _resolve_wrist_singularity(singular, sign_c5, base_c, base_s, q234, c234, s234, q6, params) -> None:
+    """Picks the representative of the wrist's self-motion so that reachable poses stay reachable.
+
+    With sin q5 = 0 the flange turns about an axis parallel to joints 2-4, so only q234 + q6 (q5 = 0) or
+    q234 - q6 (q5 = pi) is fixed by the orientation, while the position of the wrist centre in the arm plane
+    moves on a circle of radius d5 as q234 changes. We keep q6 = 0 when the elbow reaches that point, and
+    otherwise move q234 (and q6 with it) by the least amount that brings the point to the border of the
+    elbow's annulus; where the whole circle is out of reach the branch stays invalid. Updates in place.
+    """
+    where = np.nonzero(singular)
+    bc = base_c[where]
+    bs = base_s[where]
+    old_q234 = q234[where]
+    kc = bc - params.d5 * s234[where]
+    ks = bs + params.d5 * c234[where]
+    rho = np.sqrt(kc * kc + ks * ks)
+    r_min = abs(abs(params.a2) - abs(params.a3)) + 1e-12
+    r_max = abs(params.a2) + abs(params.a3) - 1e-12
+    target = np.clip(rho, r_min, r_max)
+    move = target != rho
+    if not move.any():
+        return
+    centre2 = bc * bc + bs * bs
+    centre = np.sqrt(centre2)
+    cos_delta = (target * target - centre2 - params.d5**2) / (2.0 * params.d5 * np.maximum(centre, 1e-300))
+    move &= np.abs(cos_delta) <= 1.0
+    delta = np.arccos(np.clip(cos_delta, -1.0, 1.0))
+    beta = np.arctan2(bs, bc)
+    gamma_old = old_q234 + 0.5 * math.pi
+    # Of the two points on the circle at the target distance, take the one nearer the current one.
+    gamma_plus = beta + delta
+    gamma_minus = beta - delta
+    nearer_plus = np.abs(wrap_to_pi(gamma_plus - gamma_old)) <= np.abs(wrap_to_pi(gamma_minus - gamma_old))
+    new_q234 = np.where(nearer_plus, gamma_plus, gamma_minus) - 0.5 * math.pi
+    new_q234 = np.where(move, new_q234, old_q234)
+    q234[where] = new_q234
+    c234[where] = np.cos(new_q234)
+    s234[where] = np.sin(new_q234)
+    q6[where] = sign_c5[where] * (old_q234 - new_q234) + q6[where]
+
+
 def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out: np.ndarray) -> None:
     """All 8 IK branches of a block of flange poses Xt (16, n); writes Q_out (n, 8, 6) and valid_out (n, 8)."""
     d1, a2, a3, d4, d5, d6 = params.d1, params.a2, params.a3, params.d4, params.d5, params.d6
@@ -388,9 +429,16 @@ def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out
     C = c5 * (c6 * v00 - s6 * v01) - s5 * v02 + s6 * r31 + c6 * r32
     Sn = c5 * (c6 * r31 - s6 * r32) - s5 * r33 - s6 * v00 - c6 * v01
     q234 = np.arctan2(Sn, C)
-    inv_norm = 1.0 / np.sqrt(C * C + Sn * Sn)
+    inv_norm = 1.0 / np.maximum(np.sqrt(C * C + Sn * Sn), 1e-300)
     c234 = C * inv_norm
     s234 = Sn * inv_norm
+    base_c = c1 * px + s1 * py  # x of the flange in frame 1 without the wrist's contribution
+    base_s = pz - d1
+    if wrist_singular.any():
+        _resolve_wrist_singularity(
+            wrist_singular, np.sign(c5), np.broadcast_to(base_c, c5.shape),
+            np.broadcast_to(base_s, c5.shape), q234, c234, s234, q6, params,
+        )
 
     # Wrist flip: (q4, q5, q6) -> (q4 + pi, -q5, q6 + pi); at the singularity we keep q6 = 0 instead.
     flip_offset = np.where(wrist_singular, 0.0, math.pi)
@@ -405,9 +453,8 @@ def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out
     S[5] = q6w[:, :, None, :]
 
     # --- q2, q3: planar two-link arm in the arm plane. ---
-    base_c = (c1 * px + s1 * py)[:, None, :]
-    KC = base_c - d5 * s234w + d6 * (s5w * c234w)
-    KS = (pz - d1) + d5 * c234w + d6 * (s5w * s234w)
+    KC = base_c[:, None, :] - d5 * s234w + d6 * (s5w * c234w)
+    KS = base_s + d5 * c234w + d6 * (s5w * s234w)
     c3 = (KC * KC + KS * KS - (a2 * a2 + a3 * a3)) * (1.0 / (2.0 * a2 * a3))
     elbow_ok = np.abs(c3) <= 1.0 + _ELBOW_TOLERANCE
     np.clip(c3, -1.0, 1.0, out=c3)
@@ -437,17 +484,21 @@ def _ik(X, params: UrParameters, X_left=None, X_right=None):
     flat = X.reshape(N, 16)
     Q = np.empty((N, 8, 6))
     valid = np.empty((N, 8), dtype=bool)
-    for start in range(0, N, _CHUNK):
-        stop = min(start + _CHUNK, N)
-        block = np.ascontiguousarray(flat[start:stop].T)
-        if X_left is not None:
-            block = _left_multiply_soa(X_left, block)
-        if X_right is not None:
-            block = _right_multiply_soa(block, X_right)
-        _ik_block(block, params, Q[start:stop], valid[start:stop])
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # only non-finite input gets here
+        for start in range(0, N, _CHUNK):
+            _ik_chunk(flat, start, min(start + _CHUNK, N), params, X_left, X_right, Q, valid)
     if single:
         return Q[0], valid[0]
     return Q, valid
+
+
+def _ik_chunk(flat, start, stop, params, X_left, X_right, Q, valid) -> None:
+    block = np.ascontiguousarray(flat[start:stop].T)
+    if X_left is not None:
+        block = _left_multiply_soa(X_left, block)
+    if X_right is not None:
+        block = _right_multiply_soa(block, X_right)
+    _ik_block(block, params, Q[start:stop], valid[start:stop])
 
 
 def ik(X_BT, params: UrParameters = UR5, X_FT=None) -> tuple[np.ndarray, np.ndarray]:
