@@ -1,0 +1,424 @@
+"""The epsilon-GHA wavefront planner (HAP): roots, subspaces and the choice of R*, on plain arrays.
+
+What is planned (the HAP method, restated): every task-space pose has a set of candidate configurations
+(collision-free IK solutions inside the joint limits). A *map* from a root (pose, candidate) assigns one
+configuration to each reached pose, so that neighbouring mapped poses are joined by *kept edges*: their
+configurations are closer than epsilon in the L-infinity joint metric and the straight joint motion between
+them is collision-free. The path cost of a mapped pose is its shortest path length (summed L-infinity edge
+lengths) to the root over kept edges; poses whose path cost is not below c_max, and poses not reached, cost
+c_max. The objective J of a map is the sum over all candidate poses. For each subspace, `num_roots` random
+roots (not yet mapped) times every candidate of each root (for later subspaces only candidates within zeta
+of the first subspace's mean configuration) are tried, the map with the least J is kept. R* is the largest
+subspace.
+
+How it is computed, and why it is fast. The reference implementation runs a Python Dijkstra per root and
+candidate and collision-checks every edge it looks at, in every run. Here:
+
+1. The *candidate pairs* -- pairs of candidates on neighbouring poses within epsilon (wrapped L-infinity) --
+   are computed once, with array operations.
+2. The *lifted graph* has one node per (pose, candidate). From a node (u, a) there is, for every neighbouring
+   pose v, one directed edge: to the candidate of v nearest to a (if within epsilon), weighted by the
+   distance. This is the wavefront's assignment rule ("a reached neighbour gets the candidate nearest to the
+   parent's configuration"). One `scipy.sparse.csgraph.dijkstra` call (C code) runs the wavefronts of all
+   candidates of a root, cut off at c_max.
+3. Each pose is then assigned its candidate with the least lifted path cost (assigned poses keep this one
+   configuration). 2pi-equivalents are chosen along a spanning tree of the chosen candidates grown from the
+   root (per joint, the equivalent nearest to the parent's configuration, inside the limits), so stored
+   configurations are concrete joint vectors. The kept edges are the neighbouring pairs whose *stored*
+   configurations are within epsilon and are not known to collide; the map is the set of poses whose
+   shortest path over kept edges to the root is below c_max. J is evaluated on this final map.
+4. No edge is collision-checked during the search. Only the edges of the best map are checked, once, in one
+   parallel batch, and the result is cached per candidate pair (a pair's motion is the same geometric motion
+   whichever 2pi-equivalents are stored, because stored edges are shorter than epsilon < pi). If some of its
+   edges collide, those candidate pairs are forbidden (removed from the lifted graph and from kept edges) and
+   all runs of the subspace are evaluated again; this repeats until the best map has no unchecked edge. Each
+   round forbids at least one new pair, so it terminates.
+
+Guarantees of the result (each holds by construction, because the final map is computed from the stored
+configurations and only checked-free pairs survive the acceptance test):
+
+* every configuration is one of its pose's candidates (a collision-free IK solution inside the limits);
+* every stored edge joins neighbouring poses of one subspace, has L-infinity length < epsilon between the
+  stored configurations, and was collision-checked free (at the checker's edge step);
+* every subspace is connected by its stored edges (every pose has a path below c_max to the root);
+* subspaces are disjoint: later subspaces are planned on the poses not yet mapped (the paper's "penalty on
+  previously mapped poses", taken to the limit, so that each pose has one configuration in the map file).
+
+The accepted map is the least-J run among the runs of its subspace as evaluated with the collision knowledge
+at the time (runs whose own edges were never checked are scored assuming their unchecked edges are free,
+as in lazy PRM); the accepted map's J is exact.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse
+from scipy.sparse.csgraph import dijkstra
+
+from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
+
+_TWO_PI = 2.0 * np.pi
+# csgraph treats explicit zeros in sparse matrices as edges; a tiny floor keeps zero-length edges explicit.
+_MIN_WEIGHT = 1e-12
+
+
+def wrapped_difference(q_a, q_b) -> np.ndarray:
+    """Per-joint difference q_b - q_a wrapped to [-pi, pi) (the distance to the nearest 2pi-equivalent)."""
+    return np.mod(np.asarray(q_b) - np.asarray(q_a) + np.pi, _TWO_PI) - np.pi
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters of the epsilon-GHA planner (the scenario's MapParams, without the geometric ones).
+
+    Attributes:
+        epsilon: bound on the L-infinity joint distance of an edge (rad).
+        c_max: path cost of an unreached pose; poses with a path cost >= c_max are not mapped.
+        zeta: Euclidean bound between a later root's configuration and the first subspace's mean (rad).
+        num_roots: random roots tried per subspace.
+        max_subspaces: number of subspace iterations.
+        seed: seed of the root draws.
+    """
+
+    epsilon: float = 1.0
+    c_max: float = 5.0
+    zeta: float = 6.0
+    num_roots: int = 5
+    max_subspaces: int = 5
+    seed: int = 0
+
+
+@dataclass
+class PlannerResult:
+    """The planned subspaces.
+
+    Attributes:
+        configs: (N,6) stored configuration of each mapped pose, NaN where unmapped.
+        node: (N,) chosen candidate node of each mapped pose, -1 where unmapped.
+        subspace: (N,) subspace id of each pose, -1 where unmapped.
+        path_cost: (N,) path cost to the subspace's root, inf where unmapped.
+        edges: (E,2) pose index pairs (i < j) of the stored edges, sorted.
+        subspace_sizes: poses per subspace id.
+        subspace_costs: J of the accepted map of each subspace.
+        roots: (pose, candidate node) of each subspace's accepted root.
+        region_id: id of the largest subspace (R*), -1 if nothing was mapped.
+        stats: counts and timings (runs, rounds, edge checks, colliding edges, seconds).
+    """
+
+    configs: np.ndarray
+    node: np.ndarray
+    subspace: np.ndarray
+    path_cost: np.ndarray
+    edges: np.ndarray
+    subspace_sizes: list
+    subspace_costs: list
+    roots: list
+    region_id: int
+    stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class _RunResult:
+    J: float
+    root_pose: int
+    root_node: int
+    mapped: np.ndarray  # (n,) pose indices
+    configs: np.ndarray  # (n,6)
+    nodes: np.ndarray  # (n,)
+    path_cost: np.ndarray  # (n,)
+    pair_index: np.ndarray  # candidate pairs of the stored edges
+
+
+class CandidatePairs:
+    """Candidate pairs within epsilon on neighbouring poses, with a per-pair collision cache.
+
+    Args:
+        node_pose: (L,) pose of each candidate node, sorted.
+        node_config: (L,6) candidate configurations (any 2pi-equivalent).
+        neighbors: (N,N) symmetric pose adjacency (structure only).
+        epsilon: edge bound (rad).
+        chunk: candidate combinations processed per array block (memory bound).
+    """
+
+    def __init__(self, node_pose, node_config, neighbors, epsilon, chunk=2_000_000):
+        node_pose = np.asarray(node_pose, dtype=np.int64)
+        node_config = np.asarray(node_config, dtype=float)
+        num_poses = neighbors.shape[0]
+        counts = np.bincount(node_pose, minlength=num_poses)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        upper = scipy.sparse.triu(neighbors, k=1, format="coo")
+        pose_i = upper.row.astype(np.int64)
+        pose_j = upper.col.astype(np.int64)
+        keep = (counts[pose_i] > 0) & (counts[pose_j] > 0)
+        pose_i, pose_j = pose_i[keep], pose_j[keep]
+        # Candidates padded per pose, (N, K, 6), NaN where absent: distances of all K x K candidate
+        # combinations of a pose pair in one broadcast (NaN compares False, so padding never pairs).
+        K = int(counts.max()) if len(counts) else 0
+        slot = np.arange(len(node_pose)) - offsets[node_pose]
+        padded = np.full((num_poses, max(K, 1), 6), np.nan)
+        padded[node_pose, slot] = wrap_to_pi(node_config)
+        pair_a, pair_b, pair_w = [], [], []
+        block_size = max(1, chunk // max(K * K, 1))
+        for start in range(0, len(pose_i), block_size):
+            block_i = pose_i[start:start + block_size]
+            block_j = pose_j[start:start + block_size]
+            # Joint by joint, keeping only combinations still within epsilon (most fail on the first
+            # joints). Inputs lie in (-pi, pi], so |d| <= 2pi and the wrapped distance is min(|d|, 2pi-|d|).
+            difference = np.abs(padded[block_i, :, None, 0] - padded[block_j, None, :, 0])
+            w = np.minimum(difference, _TWO_PI - difference)
+            which, slot_a, slot_b = np.nonzero(w < epsilon)
+            w = w[which, slot_a, slot_b]
+            row_a = block_i[which] * K + slot_a
+            row_b = block_j[which] * K + slot_b
+            flat = padded.reshape(-1, 6)
+            for joint in range(1, 6):
+                difference = np.abs(flat[row_a, joint] - flat[row_b, joint])
+                w = np.maximum(w, np.minimum(difference, _TWO_PI - difference))
+                within = w < epsilon
+                w, row_a, row_b = w[within], row_a[within], row_b[within]
+            pair_a.append(offsets[row_a // K] + row_a % K)
+            pair_b.append(offsets[row_b // K] + row_b % K)
+            pair_w.append(w)
+        empty_i = np.zeros(0, dtype=np.int64)
+        self.a = np.concatenate(pair_a) if pair_a else empty_i
+        self.b = np.concatenate(pair_b) if pair_b else empty_i
+        self.w = np.concatenate(pair_w) if pair_w else np.zeros(0)
+        self.node_pose = node_pose
+        self.node_config = node_config
+        self.num_nodes = len(node_pose)
+        self.num_poses = num_poses
+        self.pose_offsets = offsets
+        self.num_pose_pairs = len(upper.row)
+        self.checked = np.zeros(len(self.a), dtype=bool)
+        self.free = np.zeros(len(self.a), dtype=bool)
+        # Lookup of a pair index from its (a, b) node key.
+        self._keys = self.a * self.num_nodes + self.b
+        order = np.argsort(self._keys, kind="stable")
+        self._sorted_keys = self._keys[order]
+        self._sorted_index = order
+
+    def __len__(self):
+        return len(self.a)
+
+    @property
+    def forbidden(self) -> np.ndarray:
+        """(num_pairs,) pairs known to collide."""
+        return self.checked & ~self.free
+
+    def lookup(self, node_a, node_b) -> np.ndarray:
+        """Pair indices of node pairs (in either order); -1 where the pair is not a candidate pair."""
+        node_a = np.asarray(node_a, dtype=np.int64)
+        node_b = np.asarray(node_b, dtype=np.int64)
+        low = np.minimum(node_a, node_b)
+        high = np.maximum(node_a, node_b)
+        keys = low * self.num_nodes + high
+        position = np.searchsorted(self._sorted_keys, keys)
+        position = np.minimum(position, len(self._sorted_keys) - 1)
+        found = len(self._sorted_keys) > 0
+        if not found:
+            return np.full(keys.shape, -1, dtype=np.int64)
+        hit = self._sorted_keys[position] == keys
+        return np.where(hit, self._sorted_index[position], -1)
+
+    def lifted_graph(self, active_node) -> scipy.sparse.csr_matrix:
+        """The directed nearest-candidate graph over active nodes, without forbidden pairs (L,L)."""
+        usable = ~self.forbidden & active_node[self.a] & active_node[self.b]
+        a, b, w = self.a[usable], self.b[usable], self.w[usable]
+        source = np.concatenate([a, b])
+        target = np.concatenate([b, a])
+        weight = np.concatenate([w, w])
+        target_pose = self.node_pose[target]
+        # For each (source node, target pose), only the nearest target candidate.
+        order = np.lexsort((weight, target_pose, source))
+        source, target, weight, target_pose = source[order], target[order], weight[order], target_pose[order]
+        first = np.ones(len(source), dtype=bool)
+        first[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
+        graph = scipy.sparse.csr_matrix(
+            (np.maximum(weight[first], _MIN_WEIGHT), (source[first], target[first])),
+            shape=(self.num_nodes, self.num_nodes))
+        return graph
+
+
+def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root_config, lower, upper,
+                  params: PlannerParams, num_active_poses) -> _RunResult:
+    """Turns one root's lifted wavefront into a concrete map and its objective J (see module doc, step 3)."""
+    num_poses = pairs.num_poses
+    c_max = params.c_max
+    node_pose = pairs.node_pose
+    # Per pose, the candidate with the least lifted path cost.
+    reached = np.flatnonzero(lifted_dist < c_max)
+    order = np.lexsort((lifted_dist[reached], node_pose[reached]))
+    reached = reached[order]
+    first = np.ones(len(reached), dtype=bool)
+    first[1:] = node_pose[reached[1:]] != node_pose[reached[:-1]]
+    chosen_nodes = reached[first]
+    chosen_nodes = chosen_nodes[node_pose[chosen_nodes] != root_pose]
+    chosen_nodes = np.concatenate([[root_node], chosen_nodes])
+    is_chosen = np.zeros(pairs.num_nodes, dtype=bool)
+    is_chosen[chosen_nodes] = True
+    selected = np.flatnonzero(is_chosen[pairs.a] & is_chosen[pairs.b] & ~pairs.forbidden)
+    pose_a = node_pose[pairs.a[selected]]
+    pose_b = node_pose[pairs.b[selected]]
+    chosen_of_pose = np.full(num_poses, -1, dtype=np.int64)
+    chosen_of_pose[node_pose[chosen_nodes]] = chosen_nodes
+
+    # Spanning tree of the chosen candidates, to pick concrete 2pi-equivalents.
+    weight = np.maximum(pairs.w[selected], _MIN_WEIGHT)
+    tree_graph = scipy.sparse.csr_matrix((weight, (pose_a, pose_b)), shape=(num_poses, num_poses))
+    tree_dist, predecessor = dijkstra(tree_graph, directed=False, indices=root_pose, return_predecessors=True)
+    in_tree = np.flatnonzero(np.isfinite(tree_dist))
+    config = np.full((num_poses, 6), np.nan)
+    candidate = pairs.node_config[chosen_of_pose[in_tree]]
+    parent = predecessor[in_tree]
+    is_root = in_tree == root_pose
+    parent[is_root] = root_pose
+    position_in_tree = np.full(num_poses, -1, dtype=np.int64)
+    position_in_tree[in_tree] = np.arange(len(in_tree))
+    ancestor = position_in_tree[parent]
+    parent_candidate = candidate[ancestor]
+    # 2pi offset each tree edge adds; path sums by pointer jumping (log2(depth) array steps).
+    accumulated = wrapped_difference(parent_candidate, candidate) - (candidate - parent_candidate)
+    accumulated[is_root] = 0.0
+    root_index = position_in_tree[root_pose]
+    while np.any(ancestor != root_index):
+        accumulated = accumulated + accumulated[ancestor]
+        ancestor = ancestor[ancestor]
+    root_offset = root_config - pairs.node_config[root_node]
+    stored = candidate + root_offset + accumulated
+    stored = nearest_equivalent(stored, stored, lower, upper)
+    stored[is_root] = root_config
+    config[in_tree] = stored
+
+    # Kept edges: stored configurations within epsilon (and not known to collide, excluded above).
+    length = np.abs(config[pose_a] - config[pose_b]).max(axis=1)
+    kept = length < params.epsilon  # NaN (off-tree) compares False
+    kept_graph = scipy.sparse.csr_matrix(
+        (np.maximum(length[kept], _MIN_WEIGHT), (pose_a[kept], pose_b[kept])), shape=(num_poses, num_poses))
+    path_cost = dijkstra(kept_graph, directed=False, indices=root_pose, limit=c_max)
+    mapped = np.flatnonzero(path_cost < c_max)
+    is_mapped = np.zeros(num_poses, dtype=bool)
+    is_mapped[mapped] = True
+    edge_selection = kept & is_mapped[pose_a] & is_mapped[pose_b]
+    J = float(path_cost[mapped].sum() + c_max * (num_active_poses - len(mapped)))
+    return _RunResult(J=J, root_pose=int(root_pose), root_node=int(root_node), mapped=mapped,
+                      configs=config[mapped], nodes=chosen_of_pose[mapped], path_cost=path_cost[mapped],
+                      pair_index=selected[edge_selection])
+
+
+def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: PlannerParams,
+                   check_edges, progress=None) -> PlannerResult:
+    """Plans up to `max_subspaces` epsilon-GHA subspaces and picks R* (see the module doc).
+
+    Args:
+        node_pose: (L,) pose index of each candidate configuration, sorted ascending.
+        node_config: (L,6) candidate configurations (collision-free, inside the limits modulo 2pi).
+        neighbors: (N,N) symmetric CSR pose adjacency.
+        lower, upper: (6,) joint limits.
+        params: PlannerParams.
+        check_edges: callable (q_a (M,6), q_b (M,6)) -> (M,) bool, True where the straight joint motion is
+            collision-free; called once per batch of not yet checked edges.
+        progress: optional callable(str) for one-line status messages.
+
+    Returns:
+        PlannerResult.
+    """
+    start_time = time.perf_counter()
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    node_pose = np.asarray(node_pose, dtype=np.int64)
+    if len(node_pose) and np.any(np.diff(node_pose) < 0):
+        raise ValueError("node_pose must be sorted")
+    num_poses = neighbors.shape[0]
+    pairs = CandidatePairs(node_pose, node_config, neighbors, params.epsilon)
+    pairs_time = time.perf_counter() - start_time
+    rng = np.random.default_rng(params.seed)
+
+    configs = np.full((num_poses, 6), np.nan)
+    chosen_node = np.full(num_poses, -1, dtype=np.int64)
+    subspace = np.full(num_poses, -1, dtype=np.int64)
+    path_cost = np.full(num_poses, np.inf)
+    edge_pairs = []
+    sizes, costs, roots = [], [], []
+    has_candidate = np.zeros(num_poses, dtype=bool)
+    has_candidate[node_pose] = True
+    stats = dict(num_candidate_pairs=len(pairs), num_pose_pairs=pairs.num_pose_pairs, num_runs=0,
+                 num_rounds=0, num_edge_checks=0, num_colliding_edges=0, wavefront_seconds=0.0,
+                 edge_check_seconds=0.0, candidate_pair_seconds=pairs_time)
+    mean_config = None
+    for subspace_id in range(params.max_subspaces):
+        open_poses = np.flatnonzero(has_candidate & (subspace < 0))
+        if len(open_poses) == 0:
+            break
+        root_poses = rng.choice(open_poses, size=min(params.num_roots, len(open_poses)), replace=False)
+        run_roots = []  # (root pose, root node, root config)
+        for root_pose in root_poses:
+            for node in range(pairs.pose_offsets[root_pose], pairs.pose_offsets[root_pose + 1]):
+                q = node_config[node]
+                if mean_config is not None:
+                    q = nearest_equivalent(q, mean_config, lower, upper)
+                    if not np.linalg.norm(q - mean_config) <= params.zeta:
+                        continue
+                run_roots.append((int(root_pose), int(node), np.asarray(q, dtype=float)))
+        if not run_roots:
+            continue
+        active_node = subspace[node_pose] < 0
+        num_active = len(open_poses)
+        while True:
+            stats["num_rounds"] += 1
+            wave_start = time.perf_counter()
+            graph = pairs.lifted_graph(active_node)
+            lifted = dijkstra(graph, directed=True, indices=[r[1] for r in run_roots], limit=params.c_max)
+            lifted = np.atleast_2d(lifted)
+            results = [_evaluate_run(pairs, lifted[k], r[0], r[1], r[2], lower, upper, params, num_active)
+                       for k, r in enumerate(run_roots)]
+            stats["num_runs"] += len(results)
+            stats["wavefront_seconds"] += time.perf_counter() - wave_start
+            best = min(range(len(results)), key=lambda k: (results[k].J, k))
+            result = results[best]
+            unchecked = result.pair_index[~pairs.checked[result.pair_index]]
+            if len(unchecked) == 0:
+                break
+            check_start = time.perf_counter()
+            q_of_pose = np.full((num_poses, 6), np.nan)
+            q_of_pose[result.mapped] = result.configs
+            q_a = q_of_pose[node_pose[pairs.a[unchecked]]]
+            q_b = q_of_pose[node_pose[pairs.b[unchecked]]]
+            free = np.asarray(check_edges(q_a, q_b), dtype=bool).reshape(-1)
+            pairs.checked[unchecked] = True
+            pairs.free[unchecked] = free
+            stats["num_edge_checks"] += len(unchecked)
+            stats["num_colliding_edges"] += int((~free).sum())
+            stats["edge_check_seconds"] += time.perf_counter() - check_start
+            if progress is not None:
+                progress(f"subspace {subspace_id}: checked {len(unchecked)} edges, {int((~free).sum())} collide")
+            if free.all():
+                break
+        configs[result.mapped] = result.configs
+        chosen_node[result.mapped] = result.nodes
+        subspace[result.mapped] = subspace_id
+        path_cost[result.mapped] = result.path_cost
+        edge_pairs.append(result.pair_index)
+        sizes.append(len(result.mapped))
+        costs.append(result.J)
+        roots.append((result.root_pose, result.root_node))
+        if mean_config is None:
+            mean_config = result.configs.mean(axis=0)
+        if progress is not None:
+            progress(f"subspace {subspace_id}: {len(result.mapped)} poses, J = {result.J:.1f}")
+    # Subspace ids are the iteration numbers of accepted maps; renumber densely.
+    used = sorted(set(subspace[subspace >= 0].tolist()))
+    renumber = np.full(max(used) + 1 if used else 1, -1, dtype=np.int64)
+    renumber[used] = np.arange(len(used))
+    subspace = np.where(subspace >= 0, renumber[np.maximum(subspace, 0)], -1)
+    pair_index = np.concatenate(edge_pairs) if edge_pairs else np.zeros(0, dtype=np.int64)
+    edges = np.stack([node_pose[pairs.a[pair_index]], node_pose[pairs.b[pair_index]]], axis=1)
+    edges = np.sort(edges, axis=1)
+    edges = edges[np.lexsort((edges[:, 1], edges[:, 0]))] if len(edges) else edges.reshape(0, 2)
+    region_id = int(np.argmax(sizes)) if sizes else -1
+    stats["total_seconds"] = time.perf_counter() - start_time
+    return PlannerResult(configs=configs, node=chosen_node, subspace=subspace, path_cost=path_cost,
+                         edges=edges.astype(np.int64), subspace_sizes=sizes, subspace_costs=costs,
+                         roots=roots, region_id=region_id, stats=stats)
