@@ -1,0 +1,630 @@
+"""Scenarios: the robot's world (Drake model directives), its task space and its map parameters, from YAML.
+
+A scenario file has one top-level mapping ``scenario:`` with the fields of `Scenario`::
+
+    scenario:
+      robot_model_instance: ur5          # the model instance whose 6 joints the map is about
+      tcp_frame: tcp                     # the TCP frame; "tool0" means the bare flange
+      home_configuration: [0, -1.57, ...]
+      directives:                        # Drake ModelDirectives; files as package://glfd_drake/...
+      - add_model: {name: ur5, file: package://glfd_drake/ur5/ur5.urdf}
+      - add_weld: {parent: world, child: ur5::base_link}
+      task_space: {lower: [...], upper: [...], step: 0.05, ...}
+      map: {epsilon: 1.0, ball_radius: 0.08, ...}
+
+Model files resolve through the Drake package ``glfd_drake``, which `glfd_package_map` points at the
+``models/`` directory of this package (the checkout's ``models/`` or, in an installed wheel,
+``glfd_drake/models``).
+
+Task-space convention (what `TaskSpaceParams` means; `glfd_drake.taskspace.TaskSpace` builds it):
+
+* Positions: the world positions p_WT of the TCP on the grid ``lower + step * k`` per axis, for every
+  integer k >= 0 with ``lower + step * k <= upper + 1e-9 * step`` (the upper bound is included when it
+  lies on the grid).
+* Orientations: for every nominal axis n (a world direction of the tool's z axis, normalised on load):
+
+  - the nominal orientation R_WT0 has z = n and x = the unit projection of world +x onto the plane
+    normal to n (world +y instead when n is parallel to world x), y = z cross x.  For "down",
+    n = [0, 0, -1], this is x = world +x, y = world -y, z = world -z;
+  - a tilt by angle theta toward azimuth phi rotates that whole frame about the axis n x u by theta,
+    where u = cos(phi) e1 + sin(phi) e2 with e1 = the nominal x axis and e2 = e1 x n, so that the tool
+    z axis becomes cos(theta) n + sin(theta) u.  For "down", azimuths 0, 90, 180, 270 tilt the tool z
+    axis toward world +x, +y, -x, -y respectively.
+  - the orientation list is: the nominal one (if ``include_nominal``), then for each tilt angle (in
+    order) each azimuth (in order); nominal axes follow one another in the order given.
+
+Collision checking (`make_collision_checker`) uses the exact model geometry (no padding: the capsule
+and cylinder models already enclose the real links) and checks edges at ``map.edge_step`` in the
+Euclidean joint-space norm, which bounds every joint's step between checked samples by edge_step.
+"""
+
+import dataclasses
+import hashlib
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import ModelDirective
+
+from glfd_drake.errors import GlfdInputError
+
+_SCENARIO_KEY = "scenario"
+_GLFD_PACKAGE = "glfd_drake"
+_DEFAULT_SCENARIO_NAME = "workbench_wall.yaml"
+# A task space larger than this is almost certainly a typo in its bounds or step.
+_MAX_TASK_SPACE_POSES = 5_000_000
+
+
+@dataclasses.dataclass
+class TaskSpaceParams:
+    """The task space: a grid of TCP positions in the world times a set of tool orientations.
+
+    See the module docstring for the exact orientation convention.
+
+    Attributes:
+        lower: World xyz (m) of the lowest grid corner of TCP positions.
+        upper: World xyz (m) of the highest grid corner (included when on the grid).
+        step: Grid step (m), the same along x, y and z.
+        nominal_axes: World directions of the tool z axis that the tilts are taken around.
+        tilt_angles_deg: Tilt angles (degrees) away from each nominal axis.
+        tilt_azimuths_deg: Directions of the tilts (degrees, 0 = toward the nominal frame's x axis).
+        include_nominal: Whether the untilted nominal orientation itself is part of the set.
+    """
+
+    lower: list[float] = dataclasses.field(default_factory=lambda: [0.25, -0.40, 0.05])
+    upper: list[float] = dataclasses.field(default_factory=lambda: [0.85, 0.40, 0.50])
+    step: float = 0.05
+    nominal_axes: list[list[float]] = dataclasses.field(
+        default_factory=lambda: [[0.0, 0.0, -1.0]])
+    tilt_angles_deg: list[float] = dataclasses.field(default_factory=lambda: [45.0])
+    tilt_azimuths_deg: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 90.0, 180.0, 270.0])
+    include_nominal: bool = True
+
+    def grid_axes(self) -> list[np.ndarray]:
+        """The grid coordinates along x, y and z (three 1-D arrays), per the module's convention."""
+        axes = []
+        for low, high in zip(self.lower, self.upper):
+            count = int(math.floor((high - low) / self.step + 1e-9)) + 1
+            axes.append(low + self.step * np.arange(count))
+        return axes
+
+    def num_positions(self) -> int:
+        """Number of grid positions."""
+        return int(np.prod([len(axis) for axis in self.grid_axes()]))
+
+    def num_orientations(self) -> int:
+        """Number of tool orientations per position."""
+        per_axis = int(self.include_nominal) + len(self.tilt_angles_deg) * len(self.tilt_azimuths_deg)
+        return len(self.nominal_axes) * per_axis
+
+    def num_poses(self) -> int:
+        """Number of task-space poses (positions x orientations)."""
+        return self.num_positions() * self.num_orientations()
+
+
+@dataclasses.dataclass
+class MapParams:
+    """Parameters of the epsilon-GHA map (HAP planner), see the map issue for their meaning.
+
+    Attributes:
+        epsilon: Largest L-infinity joint distance (rad) allowed between neighbouring mapped poses.
+        ball_radius: Poses whose positions are within this distance (m) are neighbours.
+        max_subspaces: How many subspaces (wavefront regions) to grow at most.
+        num_roots: How many root poses to try per subspace.
+        c_max: Cost charged for a pose that a wavefront does not reach.
+        zeta: Largest L-infinity distance (rad) of a root candidate from the first subspace's mean.
+        edge_step: Interpolation step (rad) for collision checks along joint-space edges.
+        seed: Seed of the root draws.
+    """
+
+    epsilon: float = 1.0
+    ball_radius: float = 0.08
+    max_subspaces: int = 5
+    num_roots: int = 5
+    c_max: float = 5.0
+    zeta: float = 6.0
+    edge_step: float = 0.1
+    seed: int = 0
+
+
+@dataclasses.dataclass
+class Scenario:
+    """A robot world plus the task space and map parameters that the map of it is built from.
+
+    Attributes:
+        directives: Drake model directives that build the plant (robot, tool, workbench, obstacles).
+        robot_model_instance: Name of the model instance of the 6-joint UR arm.
+        tcp_frame: Name of the TCP frame, unique in the plant or scoped ("weld_tool::tcp"); "tool0"
+            makes the bare flange the TCP.
+        home_configuration: A collision-free configuration (rad) of the robot's 6 joints.
+        task_space: The task space.
+        map: The map parameters.
+
+    `load_scenario` also sets ``path`` (the file it was read from, or None) and ``content_hash`` (see
+    `scenario_hash`); they are not YAML fields.
+    """
+
+    directives: list[ModelDirective] = dataclasses.field(default_factory=list)
+    robot_model_instance: str = "ur5"
+    tcp_frame: str = "tcp"
+    home_configuration: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, -math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0])
+    task_space: TaskSpaceParams = dataclasses.field(default_factory=TaskSpaceParams)
+    map: MapParams = dataclasses.field(default_factory=MapParams)
+
+    # Not YAML fields (ClassVar is invisible to dataclasses and hence to yaml_load_typed); load_scenario
+    # sets them on the instance.
+    path: typing.ClassVar[typing.Optional[Path]] = None
+    content_hash: typing.ClassVar[typing.Optional[str]] = None
+
+
+# --------------------------------------------------------------------------------------------------
+# Models directory and package map
+# --------------------------------------------------------------------------------------------------
+
+def models_directory() -> Path:
+    """The directory that package://glfd_drake/ resolves to.
+
+    An installed wheel carries the models as ``glfd_drake/models``; a checkout (editable install) has
+    them at the top of the repository next to the ``glfd_drake`` package.
+    """
+    package_dir = Path(__file__).resolve().parent
+    for candidate in (package_dir / "models", package_dir.parent / "models"):
+        if (candidate / "ur5" / "ur5.urdf").is_file():
+            return candidate
+    raise GlfdInputError(
+        f"cannot find the glfd_drake models directory (looked in {package_dir / 'models'} and "
+        f"{package_dir.parent / 'models'})")
+
+
+def glfd_package_map():
+    """A Drake PackageMap with exactly the package ``glfd_drake`` -> `models_directory()`."""
+    from pydrake.multibody.parsing import PackageMap
+    package_map = PackageMap.MakeEmpty()
+    package_map.Add(_GLFD_PACKAGE, str(models_directory()))
+    return package_map
+
+
+def default_scenario_path() -> Path:
+    """Path of the embedded default scenario (the workbench with the wall)."""
+    return models_directory() / "scenes" / _DEFAULT_SCENARIO_NAME
+
+
+# --------------------------------------------------------------------------------------------------
+# Loading and validation
+# --------------------------------------------------------------------------------------------------
+
+def _schema_fields(schema) -> dict | None:
+    """Field name -> type of a dataclass or a pydrake serializable class, else None."""
+    if isinstance(schema, type) and dataclasses.is_dataclass(schema):
+        return {field.name: field.type for field in dataclasses.fields(schema)}
+    fields = getattr(schema, "__fields__", None)
+    if isinstance(schema, type) and fields is not None and not isinstance(fields, dict):
+        return {field.name: field.type for field in fields}
+    return None
+
+
+def _check_unknown_keys(value, schema, where: str, file_name: str) -> None:
+    """Raises GlfdInputError naming the dotted path of the first YAML key the schema does not know.
+
+    pydrake's own message names only the key, not where it sits; this walks dataclasses, pydrake
+    structs, lists and Optionals, and stops at tagged variants (e.g. !Rpy) that Drake checks itself.
+    """
+    origin = typing.get_origin(schema)
+    if origin is typing.Union:
+        arguments = [a for a in typing.get_args(schema) if a is not type(None)]
+        if len(arguments) == 1:
+            _check_unknown_keys(value, arguments[0], where, file_name)
+        return
+    if origin in (list, typing.List):
+        (element_schema,) = typing.get_args(schema)
+        if isinstance(value, list):
+            for index, element in enumerate(value):
+                _check_unknown_keys(element, element_schema, f"{where}[{index}]", file_name)
+        return
+    fields = _schema_fields(schema)
+    if fields is None or not isinstance(value, dict) or "_tag" in value:
+        return
+    for key, sub_value in value.items():
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise GlfdInputError(
+                f"{file_name}: unknown key '{where}.{key}' (known keys of {where}: {known})")
+        _check_unknown_keys(sub_value, fields[key], f"{where}.{key}", file_name)
+
+
+def _fail(file_name: str, message: str):
+    raise GlfdInputError(f"{file_name}: {message}")
+
+
+def _validate_fields(scenario: Scenario, file_name: str) -> None:
+    """Checks the values that need no plant: shapes, signs and a sane task-space size."""
+    task_space = scenario.task_space
+    for name in ("lower", "upper"):
+        values = getattr(task_space, name)
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            _fail(file_name, f"scenario.task_space.{name} must be 3 finite numbers (x, y, z), got {values}")
+    if not (math.isfinite(task_space.step) and task_space.step > 0):
+        _fail(file_name, f"scenario.task_space.step must be positive, got {task_space.step}")
+    for axis, (low, high) in zip("xyz", zip(task_space.lower, task_space.upper)):
+        if low > high:
+            _fail(file_name, f"scenario.task_space: lower {axis} = {low} exceeds upper {axis} = {high}")
+    if not task_space.nominal_axes:
+        _fail(file_name, "scenario.task_space.nominal_axes must name at least one tool axis")
+    normalized_axes = []
+    for index, axis in enumerate(task_space.nominal_axes):
+        norm = float(np.linalg.norm(axis)) if len(axis) == 3 else 0.0
+        if len(axis) != 3 or not math.isfinite(norm) or norm < 1e-9:
+            _fail(file_name, f"scenario.task_space.nominal_axes[{index}] must be a non-zero 3-vector, "
+                             f"got {axis}")
+        normalized_axes.append([float(v) / norm for v in axis])
+    task_space.nominal_axes = normalized_axes
+    for index, angle in enumerate(task_space.tilt_angles_deg):
+        if not (0.0 < angle < 180.0):
+            _fail(file_name, f"scenario.task_space.tilt_angles_deg[{index}] must be in (0, 180), got {angle}")
+    if task_space.tilt_angles_deg and not task_space.tilt_azimuths_deg:
+        _fail(file_name, "scenario.task_space.tilt_azimuths_deg is empty but tilt angles are given")
+    if task_space.num_orientations() == 0:
+        _fail(file_name, "scenario.task_space has no orientation (include_nominal is false and no tilts)")
+    if task_space.num_poses() > _MAX_TASK_SPACE_POSES:
+        _fail(file_name, f"scenario.task_space has {task_space.num_poses():,} poses (more than "
+                         f"{_MAX_TASK_SPACE_POSES:,}); check its bounds and step")
+
+    parameters = scenario.map
+    for name in ("epsilon", "ball_radius", "c_max", "zeta", "edge_step"):
+        value = getattr(parameters, name)
+        if not (math.isfinite(value) and value > 0):
+            _fail(file_name, f"scenario.map.{name} must be positive, got {value}")
+    for name in ("max_subspaces", "num_roots"):
+        if getattr(parameters, name) < 1:
+            _fail(file_name, f"scenario.map.{name} must be at least 1, got {getattr(parameters, name)}")
+    if parameters.seed < 0:
+        _fail(file_name, f"scenario.map.seed must be non-negative, got {parameters.seed}")
+    if parameters.ball_radius < task_space.step:
+        _fail(file_name, f"scenario.map.ball_radius {parameters.ball_radius} is smaller than the grid step "
+                         f"{task_space.step}: no pose would have a neighbour at another position")
+
+    if len(scenario.home_configuration) != 6 or not all(
+            math.isfinite(v) for v in scenario.home_configuration):
+        _fail(file_name, f"scenario.home_configuration must be 6 finite joint angles, "
+                         f"got {scenario.home_configuration}")
+    if not scenario.robot_model_instance:
+        _fail(file_name, "scenario.robot_model_instance must not be empty")
+    if not scenario.tcp_frame:
+        _fail(file_name, "scenario.tcp_frame must not be empty")
+    if not scenario.directives:
+        _fail(file_name, "scenario.directives is empty")
+
+
+def _resolve_model_url(url: str, package_map, file_name: str, where: str) -> Path:
+    try:
+        resolved = Path(package_map.ResolveUrl(url))
+    except Exception as error:  # Drake raises RuntimeError naming the URL
+        raise GlfdInputError(f"{file_name}: {where}: cannot resolve model file '{url}': {error}") from None
+    if not resolved.is_file():
+        raise GlfdInputError(f"{file_name}: {where}: model file '{url}' does not exist ({resolved})")
+    return resolved
+
+
+def _referenced_model_files(directives, package_map, file_name: str, where: str = "scenario.directives",
+                            _depth: int = 0) -> list[tuple[str, Path]]:
+    """(url, path) of every model and nested directives file the directives use, in order."""
+    from pydrake.multibody.parsing import LoadModelDirectives
+    if _depth > 16:
+        raise GlfdInputError(f"{file_name}: {where}: add_directives nest deeper than 16 levels")
+    files = []
+    for index, directive in enumerate(directives):
+        here = f"{where}[{index}]"
+        if directive.add_model is not None:
+            path = _resolve_model_url(directive.add_model.file, package_map, file_name, f"{here}.add_model")
+            files.append((directive.add_model.file, path))
+        if directive.add_directives is not None:
+            url = directive.add_directives.file
+            path = _resolve_model_url(url, package_map, file_name, f"{here}.add_directives")
+            files.append((url, path))
+            try:
+                nested = LoadModelDirectives(str(path)).directives
+            except Exception as error:
+                raise GlfdInputError(f"{file_name}: {here}.add_directives: {url}: {error}") from None
+            files.extend(_referenced_model_files(nested, package_map, str(path), f"{url}:directives",
+                                                 _depth + 1))
+    return files
+
+
+def load_scenario(path=None) -> Scenario:
+    """Reads, validates and returns a scenario; `default_scenario_path()` when path is None.
+
+    Validation covers unknown keys (named with their dotted path), types, task-space bounds, map
+    parameters, that every referenced model file exists, and -- by building the plant once -- that the
+    directives, the robot model instance, the TCP frame and the home configuration fit together.
+
+    Args:
+        path: A scenario YAML file.
+
+    Returns:
+        The Scenario, with ``path`` and ``content_hash`` set.
+
+    Raises:
+        GlfdInputError: naming the file and the offending key, value or model file.
+    """
+    from pydrake.common.yaml import yaml_load, yaml_load_typed
+
+    path = default_scenario_path() if path is None else Path(path)
+    file_name = str(path)
+    if not path.is_file():
+        raise GlfdInputError(f"scenario file '{file_name}' does not exist")
+    text = path.read_text()
+    try:
+        document = yaml_load(data=text)
+    except Exception as error:
+        raise GlfdInputError(f"{file_name}: not valid YAML: {error}") from None
+    if not isinstance(document, dict) or _SCENARIO_KEY not in document:
+        raise GlfdInputError(f"{file_name}: expected a top-level '{_SCENARIO_KEY}:' mapping")
+    unknown_top = [key for key in document if key != _SCENARIO_KEY]
+    if unknown_top:
+        raise GlfdInputError(f"{file_name}: unknown top-level key(s) {unknown_top}; only "
+                             f"'{_SCENARIO_KEY}:' is allowed")
+    if not isinstance(document[_SCENARIO_KEY], dict):
+        raise GlfdInputError(f"{file_name}: '{_SCENARIO_KEY}:' must be a mapping")
+    _check_unknown_keys(document[_SCENARIO_KEY], Scenario, _SCENARIO_KEY, file_name)
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text, child_name=_SCENARIO_KEY)
+    except Exception as error:  # pydrake raises RuntimeError/ValueError/TypeError naming the field
+        raise GlfdInputError(f"{file_name}: {error}") from None
+    _validate_fields(scenario, file_name)
+    _referenced_model_files(scenario.directives, glfd_package_map(), file_name)
+    scenario.path = path.resolve()
+    _validate_with_plant(scenario, file_name)
+    scenario.content_hash = scenario_hash(scenario)
+    return scenario
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """A stable SHA-256 (hex) of what a map of this scenario depends on.
+
+    It hashes the scenario's canonical YAML (so edits that change nothing, e.g. comments, keep the hash,
+    and scenarios changed in code do change it) together with the bytes of every model file the
+    directives reference (so editing a URDF/SDF, e.g. the wall's size, invalidates maps).
+    """
+    from pydrake.common.yaml import yaml_dump_typed
+    digest = hashlib.sha256()
+    digest.update(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY).encode())
+    file_name = str(scenario.path) if scenario.path is not None else "<scenario>"
+    for url, model_path in _referenced_model_files(scenario.directives, glfd_package_map(), file_name):
+        digest.update(b"\0" + url.encode() + b"\0")
+        digest.update(model_path.read_bytes())
+    return digest.hexdigest()
+
+
+# --------------------------------------------------------------------------------------------------
+# Plants, diagrams, collision checker, analytic arm
+# --------------------------------------------------------------------------------------------------
+
+def _file_label(scenario: Scenario) -> str:
+    return str(scenario.path) if scenario.path is not None else "<scenario>"
+
+
+def _process_directives(scenario: Scenario, plant, parser, extra_directives=None) -> None:
+    from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+    parser.package_map().AddMap(glfd_package_map())
+    directives = list(scenario.directives) + list(extra_directives or [])
+    try:
+        ProcessModelDirectives(ModelDirectives(directives=directives), plant, parser)
+    except Exception as error:  # Drake names the model, frame or file
+        raise GlfdInputError(f"{_file_label(scenario)}: scenario.directives: {error}") from None
+
+
+def robot_model_instance_index(scenario: Scenario, plant):
+    """The ModelInstanceIndex of the scenario's robot in `plant` (GlfdInputError if absent)."""
+    name = scenario.robot_model_instance
+    if not plant.HasModelInstanceNamed(name):
+        instances = _model_instance_names(plant)
+        raise GlfdInputError(f"{_file_label(scenario)}: scenario.robot_model_instance '{name}' is not a "
+                             f"model instance of the plant (instances: {instances})")
+    return plant.GetModelInstanceByName(name)
+
+
+def _model_instance_names(plant) -> list[str]:
+    from pydrake.multibody.tree import ModelInstanceIndex
+    return [plant.GetModelInstanceName(ModelInstanceIndex(i)) for i in range(plant.num_model_instances())]
+
+
+def tcp_frame(scenario: Scenario, plant):
+    """The plant frame named by ``scenario.tcp_frame``: scoped "instance::frame", or unique by name."""
+    name = scenario.tcp_frame
+    if "::" in name:
+        instance_name, frame_name = name.rsplit("::", 1)
+        if plant.HasModelInstanceNamed(instance_name):
+            instance = plant.GetModelInstanceByName(instance_name)
+            if plant.HasFrameNamed(frame_name, instance):
+                return plant.GetFrameByName(frame_name, instance)
+        raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{name}' is not a frame of the plant")
+    from pydrake.multibody.tree import ModelInstanceIndex
+    owners = [ModelInstanceIndex(i) for i in range(plant.num_model_instances())
+              if plant.HasFrameNamed(name, ModelInstanceIndex(i))]
+    if len(owners) != 1:
+        problem = "is not a frame of the plant" if not owners else (
+            "is ambiguous (in " + ", ".join(plant.GetModelInstanceName(i) for i in owners)
+            + "); scope it as 'instance::frame'")
+        raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{name}' {problem}")
+    return plant.GetFrameByName(name, owners[0])
+
+
+def make_plant(scenario: Scenario, extra_directives=None):
+    """A finalized MultibodyPlant (no SceneGraph) of the scenario, for kinematics only.
+
+    Returns:
+        (plant, robot ModelInstanceIndex).
+    """
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    _process_directives(scenario, plant, parser, extra_directives)
+    plant.Finalize()
+    return plant, robot_model_instance_index(scenario, plant)
+
+
+def _validate_with_plant(scenario: Scenario, file_name: str) -> None:
+    plant, robot = make_plant(scenario)
+    if plant.num_positions(robot) != 6:
+        _fail(file_name, f"scenario.robot_model_instance '{scenario.robot_model_instance}' has "
+                         f"{plant.num_positions(robot)} joint positions; a UR arm has 6")
+    tcp_frame(scenario, plant)
+    for frame_name in ("base_link", "tool0"):
+        if not plant.HasFrameNamed(frame_name, robot):
+            _fail(file_name, f"the robot model '{scenario.robot_model_instance}' has no frame '{frame_name}'")
+    lower = plant.GetPositionLowerLimits()[_robot_position_indices(plant, robot)]
+    upper = plant.GetPositionUpperLimits()[_robot_position_indices(plant, robot)]
+    home = np.asarray(scenario.home_configuration)
+    outside = np.flatnonzero((home < lower) | (home > upper))
+    if outside.size:
+        _fail(file_name, f"scenario.home_configuration joint(s) {outside.tolist()} outside the joint limits")
+
+
+def _robot_position_indices(plant, robot) -> np.ndarray:
+    """Indices into the plant's position vector of the robot's joints, in joint order."""
+    indices = []
+    for joint_index in plant.GetJointIndices(robot):
+        joint = plant.get_joint(joint_index)
+        indices.extend(range(joint.position_start(), joint.position_start() + joint.num_positions()))
+    return np.asarray(indices, dtype=int)
+
+
+def make_robot_diagram(scenario: Scenario, extra_directives=None, time_step: float = 0.0):
+    """Builds the scenario's RobotDiagram (MultibodyPlant + SceneGraph).
+
+    Args:
+        scenario: The scenario.
+        extra_directives: More ModelDirective objects to process after the scenario's (e.g. an object).
+        time_step: The plant's time step (0 = continuous; kinematics and collision checks need no more).
+
+    Returns:
+        The built RobotDiagram; its attribute ``robot_model_instance`` holds the robot's
+        ModelInstanceIndex.
+    """
+    from pydrake.planning import RobotDiagramBuilder
+    builder = RobotDiagramBuilder(time_step=time_step)
+    _process_directives(scenario, builder.plant(), builder.parser(), extra_directives)
+    robot = robot_model_instance_index(scenario, builder.plant())
+    robot_diagram = builder.Build()
+    robot_diagram.robot_model_instance = robot
+    return robot_diagram
+
+
+def carried_model_instances(plant, robot) -> list:
+    """The robot's model instance followed by every other instance welded to one of its moving bodies.
+
+    A tool welded to tool0 lives in its own model instance; the collision checker must count it as
+    part of the robot (otherwise it is "environment" and its pairs with the workbench and obstacles are
+    filtered out).
+
+    Args:
+        plant: A finalized MultibodyPlant.
+        robot: The robot's ModelInstanceIndex.
+
+    Returns:
+        A list of ModelInstanceIndex, the robot's first.
+    """
+    world_welded = {body.index() for body in plant.GetBodiesWeldedTo(plant.world_body())}
+    instances = [robot]
+    for body_index in plant.GetBodyIndices(robot):
+        if body_index in world_welded:
+            continue
+        for body in plant.GetBodiesWeldedTo(plant.get_body(body_index)):
+            if body.model_instance() not in instances:
+                instances.append(body.model_instance())
+    return instances
+
+
+def make_collision_checker(scenario: Scenario, parallelize: bool = True, extra_directives=None):
+    """A SceneGraphCollisionChecker for the scenario's robot against itself and everything else.
+
+    Model instances welded to the robot's moving bodies (the tool) are part of the checker's robot
+    (`carried_model_instances`), so they are checked against the environment too; Drake filters
+    parent/child and weld-connected pairs.
+
+    Args:
+        scenario: The scenario.
+        parallelize: Give the checker one context per core so batched queries can run in parallel.
+        extra_directives: More ModelDirective objects (e.g. an obstacle) added to the environment.
+
+    Returns:
+        The checker; configurations are the robot's 6 joint angles (the plant has no other dofs).
+    """
+    from pydrake.common import Parallelism
+    from pydrake.planning import LinearDistanceAndInterpolationProvider, SceneGraphCollisionChecker
+    robot_diagram = make_robot_diagram(scenario, extra_directives)
+    plant = robot_diagram.plant()
+    robot = robot_diagram.robot_model_instance
+    if plant.num_positions() != plant.num_positions(robot):
+        raise GlfdInputError(f"{_file_label(scenario)}: the plant has degrees of freedom outside the robot "
+                             f"'{scenario.robot_model_instance}'; weld every other model")
+    provider = LinearDistanceAndInterpolationProvider(plant)
+    return SceneGraphCollisionChecker(
+        model=robot_diagram,
+        robot_model_instances=carried_model_instances(plant, robot),
+        distance_and_interpolation_provider=provider,
+        edge_step_size=scenario.map.edge_step,
+        env_collision_padding=0.0,
+        self_collision_padding=0.0,
+        implicit_context_parallelism=Parallelism(bool(parallelize)),
+    )
+
+
+def make_ur_arm(scenario: Scenario, params=None):
+    """The analytic UR arm of the scenario, with X_WB and X_FT read from its plant.
+
+    X_WB is the pose of the robot's base_link in the world and X_FT the pose of the TCP frame in tool0,
+    both evaluated at the zero configuration.  The TCP must be rigidly attached to tool0, and the
+    plant's kinematics must match `params` (checked at a few configurations to 1e-9), so that the
+    analytic IK and the plant never disagree.
+
+    Args:
+        scenario: The scenario.
+        params: UrParameters of the arm (default UR5); its joint limits are replaced by the plant's.
+
+    Returns:
+        A glfd_drake.kinematics.ur.UrArm.
+    """
+    from glfd_drake.kinematics import ur
+    params = ur.UR5 if params is None else params
+    plant, robot = make_plant(scenario)
+    context = plant.CreateDefaultContext()
+    indices = _robot_position_indices(plant, robot)
+    base_frame = plant.GetFrameByName("base_link", robot)
+    flange_frame = plant.GetFrameByName("tool0", robot)
+    tcp = tcp_frame(scenario, plant)
+
+    plant.SetPositions(context, robot, np.zeros(6))
+    X_WB = base_frame.CalcPoseInWorld(context).GetAsMatrix4()
+    X_FT = plant.CalcRelativeTransform(context, flange_frame, tcp).GetAsMatrix4()
+
+    lower = plant.GetPositionLowerLimits()[indices]
+    upper = plant.GetPositionUpperLimits()[indices]
+    velocity = plant.GetVelocityUpperLimits()[indices]
+    params = dataclasses.replace(params, lower=lower, upper=upper, velocity=velocity)
+    arm = ur.UrArm(params, X_WB=X_WB, X_FT=X_FT)
+
+    # The analytic model must be the plant's kinematics, and the TCP must not move relative to tool0.
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(-math.pi, math.pi, size=(3, 6)):
+        plant.SetPositions(context, robot, q)
+        X_WT_plant = tcp.CalcPoseInWorld(context).GetAsMatrix4()
+        X_FT_here = plant.CalcRelativeTransform(context, flange_frame, tcp).GetAsMatrix4()
+        if not np.allclose(X_FT_here, X_FT, atol=1e-9):
+            raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{scenario.tcp_frame}' is not "
+                                 f"rigidly attached to the robot's tool0")
+        if not np.allclose(arm.fk_world(q), X_WT_plant, atol=1e-9):
+            raise GlfdInputError(f"{_file_label(scenario)}: the plant's kinematics of "
+                                 f"'{scenario.robot_model_instance}' do not match the {params.name} DH model")
+    return arm
+
+
+def robot_joint_limits(plant, robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, velocity) limits (6,) of the robot's joints as the plant has them."""
+    indices = _robot_position_indices(plant, robot)
+    return (plant.GetPositionLowerLimits()[indices], plant.GetPositionUpperLimits()[indices],
+            plant.GetVelocityUpperLimits()[indices])
