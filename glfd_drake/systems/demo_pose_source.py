@@ -74,11 +74,14 @@ __all__ = [
     "TeleopPoseSource",
     "UdpPoseSource",
     "UdpPacketCounters",
+    "UdpPoseSender",
     "UDP_BINARY_MAGIC",
     "encode_udp_ascii",
     "encode_udp_binary",
     "parse_udp_datagram",
     "read_sawyer_trajectory_csv",
+    "build_sawyer_plant",
+    "SAWYER_BASE_BESIDE_WORKBENCH",
     "DemoRecorder",
     "AddDemoRecorder",
 ]
@@ -158,10 +161,9 @@ class DemoPoseSource(LeafSystem):
 
     @classmethod
     def sawyer(cls, trajectory, X_W_SawyerBase=None, start_time: float | None = None,
-               sawyer_urdf=None, weld_tool_sdf=None) -> "SawyerPoseSource":
+               **kwargs) -> "SawyerPoseSource":
         """A Sawyer joint trajectory CSV through the Sawyer's FK. See `SawyerPoseSource`."""
-        return SawyerPoseSource(trajectory, X_W_SawyerBase=X_W_SawyerBase, start_time=start_time,
-                                sawyer_urdf=sawyer_urdf, weld_tool_sdf=weld_tool_sdf)
+        return SawyerPoseSource(trajectory, X_W_SawyerBase=X_W_SawyerBase, start_time=start_time, **kwargs)
 
     @classmethod
     def teleop(cls, meshcat, X_WT_initial=None, **kwargs) -> "TeleopPoseSource":
@@ -384,36 +386,36 @@ def read_sawyer_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _models_dir() -> Path:
-    """The package's models/ directory (checkout layout, or glfd_drake/models when installed as a wheel)."""
-    checkout = Path(__file__).resolve().parents[2] / "models"
-    if checkout.is_dir():
-        return checkout
-    return Path(__file__).resolve().parents[1] / "models"
+    """The directory package://glfd_drake/ resolves to (`glfd_drake.scenario.models_directory`)."""
+    from glfd_drake.scenario import models_directory
+    return models_directory()
 
 
 def _make_package_map():
-    try:
-        from glfd_drake.scenario import glfd_package_map
-        return glfd_package_map()
-    except ImportError:  # scenario.py not yet available: the contract's package `glfd_drake` -> models/
-        from pydrake.multibody.parsing import PackageMap
-        package_map = PackageMap()
-        package_map.Add("glfd_drake", str(_models_dir()))
-        return package_map
+    from glfd_drake.scenario import glfd_package_map
+    return glfd_package_map()
 
 
-def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None):
+SAWYER_BASE_BESIDE_WORKBENCH = RigidTransform(RollPitchYaw(0.0, 0.0, math.pi / 2), [0.45, -0.70, 0.0])
+"""A Sawyer base pose for the default workbench scene: beside the table's -y edge at table-top height,
+facing across it (+y), like the paper's validation setup (the UR5 stands at the world origin)."""
+
+
+def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
     """Builds a finalized Sawyer MultibodyPlant holding the weld tool at ``right_hand``.
 
     Args:
-        X_W_SawyerBase: pose of the Sawyer's base link in the world (RigidTransform or (4,4)); identity if
-            None. Lets the Sawyer stand beside the workbench in the scenario's world frame.
-        sawyer_urdf: the Sawyer URDF (default models/sawyer/sawyer.urdf).
-        weld_tool_sdf: the weld tool model (default models/tools/weld_tool.sdf); its first body is welded to
-            the Sawyer's ``right_hand`` frame at identity, as the UR5 holds it at ``tool0``.
+        X_W_SawyerBase: pose of the Sawyer's root link (``base``) in the world (RigidTransform or (4,4));
+            identity if None. Lets the Sawyer stand beside the workbench in the scenario's world frame.
+        sawyer_urdf: the Sawyer URDF (default models/sawyer/sawyer.urdf, parsed with the package map of
+            `glfd_drake.scenario`).
+        weld_tool_sdf: the weld tool model (default models/tools/weld_tool.sdf).
+        X_HandTool: pose of the tool's mounting frame ``body`` in the Sawyer's ``right_hand`` frame
+            (identity if None: the mounting face on the flange, tool z along the hand's z).
 
     Returns:
-        (plant, sawyer_instance, tool_instance, tcp_frame).
+        (plant, sawyer_instance, tool_instance, tcp_frame); the Sawyer's model instance is named
+        ``sawyer`` and the TCP is the tool's frame ``tcp``.
     """
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
@@ -427,22 +429,19 @@ def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None
     plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
     parser.package_map().AddMap(_make_package_map())
-    parser.SetAutoRenaming(True)
     (sawyer_instance,) = parser.AddModels(str(sawyer_urdf))
-    plant.RenameModelInstance(sawyer_instance, "sawyer") if plant.GetModelInstanceName(
-        sawyer_instance) != "sawyer" else None
+    if plant.GetModelInstanceName(sawyer_instance) != "sawyer":
+        plant.RenameModelInstance(sawyer_instance, "sawyer")
     (tool_instance,) = parser.AddModels(str(weld_tool_sdf))
-    sawyer_bodies = plant.GetBodyIndices(sawyer_instance)
-    base_body = plant.get_body(sawyer_bodies[0])
-    X_W_SawyerBase = _as_rigid_transform(X_W_SawyerBase)
-    plant.WeldFrames(plant.world_frame(), base_body.body_frame(), X_W_SawyerBase)
-    tool_body = plant.get_body(plant.GetBodyIndices(tool_instance)[0])
-    plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer_instance), tool_body.body_frame(),
-                     RigidTransform())
+    base_body = (plant.GetBodyByName("base", sawyer_instance) if plant.HasBodyNamed("base", sawyer_instance)
+                 else plant.get_body(plant.GetBodyIndices(sawyer_instance)[0]))
+    plant.WeldFrames(plant.world_frame(), base_body.body_frame(), _as_rigid_transform(X_W_SawyerBase))
+    plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer_instance),
+                     plant.GetFrameByName("body", tool_instance), _as_rigid_transform(X_HandTool))
     plant.Finalize()
-    if plant.num_positions(sawyer_instance) != SAWYER_NUM_JOINTS:
-        raise GlfdInputError(f"{sawyer_urdf}: the Sawyer has {plant.num_positions(sawyer_instance)} "
-                             f"positions; expected {SAWYER_NUM_JOINTS}")
+    if plant.num_positions() != SAWYER_NUM_JOINTS:
+        raise GlfdInputError(f"{sawyer_urdf}: the Sawyer and tool have {plant.num_positions()} "
+                             f"positions; expected {SAWYER_NUM_JOINTS} revolute joints")
     return plant, sawyer_instance, tool_instance, plant.GetFrameByName("tcp", tool_instance)
 
 
@@ -464,7 +463,8 @@ class SawyerPoseSource(DemoPoseSource):
     """
 
     def __init__(self, trajectory, X_W_SawyerBase=None, start_time: float | None = None,
-                 sawyer_urdf=None, weld_tool_sdf=None, joint_limit_tolerance: float = 1e-6):
+                 sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None,
+                 joint_limit_tolerance: float = 1e-6):
         """
         Args:
             trajectory: the CSV path (``t,q0,...,q6``) or a tuple (t (N,), q (N,7)).
@@ -472,6 +472,7 @@ class SawyerPoseSource(DemoPoseSource):
             start_time: simulator time at which the first sample plays (default: the trajectory's t0).
             sawyer_urdf: Sawyer URDF override (default models/sawyer/sawyer.urdf).
             weld_tool_sdf: weld tool model override (default models/tools/weld_tool.sdf).
+            X_HandTool: pose of the tool's mounting frame in ``right_hand`` (identity if None).
             joint_limit_tolerance: how far (rad) a sample may exceed the URDF's joint limits.
 
         Raises:
@@ -489,7 +490,7 @@ class SawyerPoseSource(DemoPoseSource):
             if len(t) != len(q) or len(t) == 0 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(q)):
                 raise GlfdInputError("Sawyer trajectory: t must be strictly increasing, one per finite q row")
         self._plant, self._sawyer_instance, self._tool_instance, self._tcp_frame = build_sawyer_plant(
-            X_W_SawyerBase, sawyer_urdf, weld_tool_sdf)
+            X_W_SawyerBase, sawyer_urdf, weld_tool_sdf, X_HandTool)
         self._X_W_SawyerBase = _as_rigid_transform(X_W_SawyerBase)
         lower = self._plant.GetPositionLowerLimits()
         upper = self._plant.GetPositionUpperLimits()
@@ -759,6 +760,44 @@ def parse_udp_datagram(data: bytes) -> tuple[float, np.ndarray, np.ndarray] | No
     if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
         return None
     return float(values[0]), values[1:4], q / norm
+
+
+class UdpPoseSender:
+    """Sends tool poses as datagrams in the format `UdpPoseSource` reads: a tracker bridge's side, for
+    testing a setup without a tracker or replaying a recorded demonstration as a live stream."""
+
+    def __init__(self, address: tuple[str, int], binary: bool = False):
+        """
+        Args:
+            address: (host, port) of the `UdpPoseSource` (its ``address``).
+            binary: send the binary format instead of ASCII.
+        """
+        self._address = (address[0], int(address[1]))
+        self._encode = encode_udp_binary if binary else encode_udp_ascii
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    def Send(self, t: float, p, q_wxyz):
+        """Sends one sample (time s, position (3,) m, quaternion (4,) w,x,y,z)."""
+        self._socket.sendto(self._encode(t, p, q_wxyz), self._address)
+
+    def SendDemonstration(self, demo, realtime: bool = True, time_offset: float = 0.0):
+        """Sends every sample of a `Demonstration`, paced by its timestamps when ``realtime``.
+
+        Args:
+            demo: the demonstration (t, p, q).
+            realtime: sleep so that sample k leaves at wall time t_k - t_0 after the first.
+            time_offset: added to every timestamp sent.
+        """
+        start = time.monotonic()
+        for t, p, q in zip(demo.t, demo.p, demo.q):
+            if realtime:
+                delay = start + (t - demo.t[0]) - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
+            self.Send(t + time_offset, p, q)
+
+    def close(self):
+        self._socket.close()
 
 
 @dataclasses.dataclass(frozen=True)
