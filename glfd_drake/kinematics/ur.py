@@ -48,7 +48,7 @@ _TWO_PI = 2.0 * math.pi
 _UR_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
 
 # Poses are processed in blocks of this many; about 60 float64 work vectors of this length fit in L2.
-_CHUNK = 4096
+_CHUNK = 5000
 # Tolerance on r^2 - d4^2 (m^2) below which the wrist centre still counts as on the shoulder cylinder; the
 # position error that clipping it to zero causes is about tol / (2 d4), i.e. < 1e-11 m.
 _SHOULDER_TOLERANCE = 1e-12
@@ -373,6 +373,13 @@ def _resolve_wrist_singularity(singular, sign_c5, base_c, base_s, q234, c234, s2
     q6[where] = sign_c5[where] * (old_q234 - new_q234) + q6[where]
 
 
+def _fix_minus_pi(x: np.ndarray) -> None:
+    """Maps -pi (which atan2 and negation can produce) to pi, in place, for angles already in [-pi, pi]."""
+    at_minus_pi = x <= -math.pi
+    if at_minus_pi.any():  # rare: test first, masked writes are slow
+        x[at_minus_pi] += _TWO_PI
+
+
 def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out: np.ndarray) -> None:
     """All 8 IK branches of a block of flange poses Xt (16, n); writes Q_out (n, 8, 6) and valid_out (n, 8)."""
     d1, a2, a3, d4, d5, d6 = params.d1, params.a2, params.a3, params.d4, params.d5, params.d6
@@ -381,8 +388,9 @@ def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out
     r21, r22, r23, py = Xt[4], Xt[5], Xt[6], Xt[7]
     r31, r32, r33, pz = Xt[8], Xt[9], Xt[10], Xt[11]
 
-    # Solution angles in structure-of-arrays form: joint x shoulder x wrist x elbow x pose.
-    S = np.empty((6, 2, 2, 2, n))
+    # Solutions in structure-of-arrays form, shoulder x wrist x elbow x joint x pose, so that the final copy
+    # into the (n, 8, 6) output runs over 48 contiguous values per pose.
+    S = np.empty((2, 2, 2, 6, n))
 
     # --- q1: the wrist centre p5 = p - d6 z6 lies at distance d4 from the arm plane (normal z1). ---
     A = px - d6 * r13  # x of p5
@@ -395,87 +403,152 @@ def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out
     inv_radius2 = 1.0 / np.maximum(radius2, 1e-300)
     t_c = B * d4
     t_s = A * d4
-    u_c = A * root
-    u_s = B * root
+    A *= root
+    B *= root
     c1 = np.empty((2, n))
     s1 = np.empty((2, n))
-    np.subtract(t_c, u_c, out=c1[0])
-    np.add(t_c, u_c, out=c1[1])
-    np.add(t_s, u_s, out=s1[0])
-    np.subtract(t_s, u_s, out=s1[1])
+    np.subtract(t_c, A, out=c1[0])
+    np.add(t_c, A, out=c1[1])
+    np.add(t_s, B, out=s1[0])
+    np.subtract(t_s, B, out=s1[1])
     c1 *= inv_radius2
     s1 *= inv_radius2
-    S[0] = np.arctan2(s1, c1)[:, None, None, :]
+    q1 = np.arctan2(s1, c1)
+    _fix_minus_pi(q1)
+    S[:, :, :, 0] = q1[:, None, None, :]
 
     # --- q5, q6: z1 expressed in the flange frame is (s5 c6, -s5 s6, c5). ---
-    zx = s1 * r11 - c1 * r21
-    zy = s1 * r12 - c1 * r22
-    c5 = s1 * r13 - c1 * r23
-    s5 = np.sqrt(zx * zx + zy * zy)
+    zx = s1 * r11
+    zx -= c1 * r21
+    zy = s1 * r12
+    zy -= c1 * r22
+    c5 = s1 * r13
+    c5 -= c1 * r23
+    s5 = zx * zx
+    s5 += zy * zy
+    np.sqrt(s5, out=s5)
     wrist_singular = s5 < _WRIST_TOLERANCE
-    s5[wrist_singular] = 0.0
-    inv_s5 = 1.0 / np.where(wrist_singular, 1.0, s5)
-    c6 = zx * inv_s5
-    s6 = -zy * inv_s5
-    c6[wrist_singular] = 1.0
-    s6[wrist_singular] = 0.0
-    q5 = np.arctan2(s5, c5)
+    any_singular = wrist_singular.any()
+    if any_singular:
+        s5[wrist_singular] = 0.0
+        zx[wrist_singular] = 1.0
+        zy[wrist_singular] = 0.0
+        inv_s5 = 1.0 / np.where(wrist_singular, 1.0, s5)
+    else:
+        inv_s5 = 1.0 / s5
+    c6 = zx
+    c6 *= inv_s5
+    s6 = zy
+    s6 *= -inv_s5
+    q5 = np.arctan2(s5, c5)  # in [0, pi] since s5 >= 0
     q6 = np.arctan2(s6, c6)
 
     # --- q2 + q3 + q4 from R16 = Rz(q234) Ry(-q5) Rz(q6), fitted with both rows (well conditioned always). ---
-    v00 = c1 * r11 + s1 * r21
-    v01 = c1 * r12 + s1 * r22
-    v02 = c1 * r13 + s1 * r23
-    C = c5 * (c6 * v00 - s6 * v01) - s5 * v02 + s6 * r31 + c6 * r32
-    Sn = c5 * (c6 * r31 - s6 * r32) - s5 * r33 - s6 * v00 - c6 * v01
+    v00 = c1 * r11
+    v00 += s1 * r21
+    v01 = c1 * r12
+    v01 += s1 * r22
+    v02 = c1 * r13
+    v02 += s1 * r23
+    C = c6 * v00
+    C -= s6 * v01
+    C *= c5
+    C -= s5 * v02
+    C += s6 * r31
+    C += c6 * r32
+    Sn = c6 * r31
+    Sn -= s6 * r32
+    Sn *= c5
+    Sn -= s5 * r33
+    Sn -= s6 * v00
+    Sn -= c6 * v01
     q234 = np.arctan2(Sn, C)
-    inv_norm = 1.0 / np.maximum(np.sqrt(C * C + Sn * Sn), 1e-300)
-    c234 = C * inv_norm
-    s234 = Sn * inv_norm
-    base_c = c1 * px + s1 * py  # x of the flange in frame 1 without the wrist's contribution
+    inv_norm = C * C
+    inv_norm += Sn * Sn
+    np.sqrt(inv_norm, out=inv_norm)
+    np.maximum(inv_norm, 1e-300, out=inv_norm)
+    np.divide(1.0, inv_norm, out=inv_norm)
+    c234 = C
+    c234 *= inv_norm
+    s234 = Sn
+    s234 *= inv_norm
+    base_c = c1 * px  # x of the flange in frame 1 without the wrist's contribution
+    base_c += s1 * py
     base_s = pz - d1
-    if wrist_singular.any():
+    if any_singular:
         _resolve_wrist_singularity(
-            wrist_singular, np.sign(c5), np.broadcast_to(base_c, c5.shape),
-            np.broadcast_to(base_s, c5.shape), q234, c234, s234, q6, params,
+            wrist_singular, np.sign(c5), base_c, np.broadcast_to(base_s, c5.shape), q234, c234, s234, q6, params
         )
 
     # Wrist flip: (q4, q5, q6) -> (q4 + pi, -q5, q6 + pi); at the singularity we keep q6 = 0 instead.
-    flip_offset = np.where(wrist_singular, 0.0, math.pi)
-    flip_sign = np.where(wrist_singular, 1.0, -1.0)
-    q5w = np.stack((q5, -q5), axis=1)  # (2 shoulder, 2 wrist, n)
-    q6w = np.stack((q6, q6 + flip_offset), axis=1)
-    q234w = np.stack((q234, q234 + flip_offset), axis=1)
-    c234w = np.stack((c234, flip_sign * c234), axis=1)
-    s234w = np.stack((s234, flip_sign * s234), axis=1)
-    s5w = np.stack((s5, -s5), axis=1)
-    S[4] = q5w[:, :, None, :]
-    S[5] = q6w[:, :, None, :]
+    q5w = np.empty((2, 2, n))
+    q5w[:, 0] = q5
+    np.negative(q5, out=q5w[:, 1])
+    _fix_minus_pi(q5w[:, 1])
+    q6w = np.empty((2, 2, n))
+    q6w[:, 0] = q6
+    q234w = np.empty((2, 2, n))
+    q234w[:, 0] = q234
+    d5_s234w = np.empty((2, 2, n))
+    np.multiply(s234, d5, out=d5_s234w[:, 0])
+    d5_c234w = np.empty((2, 2, n))
+    np.multiply(c234, d5, out=d5_c234w[:, 0])
+    if any_singular:
+        flip_offset = np.where(wrist_singular, 0.0, math.pi)
+        flip_sign = np.where(wrist_singular, 1.0, -1.0)
+        np.add(q6, flip_offset, out=q6w[:, 1])
+        np.add(q234, flip_offset, out=q234w[:, 1])
+        np.multiply(d5_s234w[:, 0], flip_sign, out=d5_s234w[:, 1])
+        np.multiply(d5_c234w[:, 0], flip_sign, out=d5_c234w[:, 1])
+    else:
+        np.add(q6, math.pi, out=q6w[:, 1])
+        np.add(q234, math.pi, out=q234w[:, 1])
+        np.negative(d5_s234w[:, 0], out=d5_s234w[:, 1])
+        np.negative(d5_c234w[:, 0], out=d5_c234w[:, 1])
+    _wrap_in_place(q6w)
+    S[:, :, :, 4] = q5w[:, :, None, :]
+    S[:, :, :, 5] = q6w[:, :, None, :]
 
-    # --- q2, q3: planar two-link arm in the arm plane. ---
-    KC = base_c[:, None, :] - d5 * s234w + d6 * (s5w * c234w)
-    KS = base_s + d5 * c234w + d6 * (s5w * s234w)
-    c3 = (KC * KC + KS * KS - (a2 * a2 + a3 * a3)) * (1.0 / (2.0 * a2 * a3))
+    # --- q2, q3: planar two-link arm in the arm plane. The d6 term is the same on both wrist branches. ---
+    s5 *= d6
+    base_c += s5 * c234
+    base_s = s5 * s234 + base_s
+    KC = base_c[:, None, :] - d5_s234w
+    KS = base_s[:, None, :] + d5_c234w
+    c3 = KC * KC
+    c3 += KS * KS
+    c3 -= a2 * a2 + a3 * a3
+    c3 *= 1.0 / (2.0 * a2 * a3)
     elbow_ok = np.abs(c3) <= 1.0 + _ELBOW_TOLERANCE
     np.clip(c3, -1.0, 1.0, out=c3)
-    s3 = np.sqrt(1.0 - c3 * c3)
-    q3 = np.arctan2(s3, c3)
+    s3 = c3 * c3
+    np.subtract(1.0, s3, out=s3)
+    np.sqrt(s3, out=s3)
+    q3 = S[:, :, 0, 2]
+    np.arctan2(s3, c3, out=q3)  # in [0, pi]
+    np.negative(q3, out=S[:, :, 1, 2])
+    _fix_minus_pi(S[:, :, 1, 2])
     phi = np.arctan2(KS, KC)
-    psi = np.arctan2(a3 * s3, a2 + a3 * c3)
-    S[2, :, :, 0] = q3
-    S[2, :, :, 1] = -q3
-    S[1, :, :, 0] = phi - psi
-    S[1, :, :, 1] = phi + psi
-    S[3] = q234w[:, :, None, :] - S[1] - S[2]
+    s3 *= a3
+    c3 *= a3
+    c3 += a2
+    psi = np.arctan2(s3, c3)
+    q2 = S[:, :, :, 1]
+    np.subtract(phi, psi, out=q2[:, :, 0])
+    np.add(phi, psi, out=q2[:, :, 1])
+    q4 = S[:, :, :, 3]
+    np.subtract(q234w[:, :, None, :], q2, out=q4)
+    q4 -= S[:, :, :, 2]
+    _wrap_in_place(q2)
+    _wrap_in_place(q4)
 
-    _wrap_in_place(S)
-
-    valid = shoulder_ok[None, None, None, :] & elbow_ok[:, :, None, :]
+    valid = np.logical_and(shoulder_ok[None, None, None, :], elbow_ok[:, :, None, :])
     valid = np.broadcast_to(valid, (2, 2, 2, n)).reshape(8, n)
-    Q_out[...] = S.reshape(6, 8, n).transpose(2, 1, 0)
-    valid_out[...] = valid.T
+    S = S.reshape(8, 6, n)
     if not valid.all():
-        Q_out[~valid_out] = np.nan
+        S += np.where(valid, 0.0, np.nan)[:, None, :]  # NaN rows for missing branches (an add is cheapest)
+    Q_out[...] = S.transpose(2, 0, 1)
+    valid_out[...] = valid.T
 
 
 def _ik(X, params: UrParameters, X_left=None, X_right=None):
