@@ -206,23 +206,36 @@ def _schema_fields(schema) -> dict | None:
     return None
 
 
-def _check_unknown_keys(value, schema, where: str, file_name: str) -> None:
-    """Raises GlfdInputError naming the dotted path of the first YAML key the schema does not know.
+_SCALAR_KINDS = {float: ((int, float), "a number"), int: ((int,), "an integer"), bool: ((bool,), "true or false"),
+                 str: ((str,), "a string")}
 
-    pydrake's own message names only the key, not where it sits; this walks dataclasses, pydrake
-    structs, lists and Optionals, and stops at tagged variants (e.g. !Rpy) that Drake checks itself.
+
+def _check_yaml_against_schema(value, schema, where: str, file_name: str) -> None:
+    """Raises GlfdInputError naming the dotted path of the first unknown key or mistyped scalar.
+
+    pydrake's own messages name neither where an unknown key sits nor which field failed to convert;
+    this walks dataclasses, pydrake structs, lists and Optionals, and stops at tagged variants (e.g.
+    !Rpy) that Drake checks itself.
     """
+    if value is None:
+        return
     origin = typing.get_origin(schema)
     if origin is typing.Union:
         arguments = [a for a in typing.get_args(schema) if a is not type(None)]
         if len(arguments) == 1:
-            _check_unknown_keys(value, arguments[0], where, file_name)
+            _check_yaml_against_schema(value, arguments[0], where, file_name)
         return
-    if origin in (list, typing.List):
+    if origin is list:
+        if not isinstance(value, list):
+            raise GlfdInputError(f"{file_name}: '{where}' must be a list, got {value!r}")
         (element_schema,) = typing.get_args(schema)
-        if isinstance(value, list):
-            for index, element in enumerate(value):
-                _check_unknown_keys(element, element_schema, f"{where}[{index}]", file_name)
+        for index, element in enumerate(value):
+            _check_yaml_against_schema(element, element_schema, f"{where}[{index}]", file_name)
+        return
+    if schema in _SCALAR_KINDS:
+        kinds, description = _SCALAR_KINDS[schema]
+        if not isinstance(value, kinds) or (schema is not bool and isinstance(value, bool)):
+            raise GlfdInputError(f"{file_name}: '{where}' must be {description}, got {value!r}")
         return
     fields = _schema_fields(schema)
     if fields is None or not isinstance(value, dict) or "_tag" in value:
@@ -232,7 +245,7 @@ def _check_unknown_keys(value, schema, where: str, file_name: str) -> None:
             known = ", ".join(sorted(fields))
             raise GlfdInputError(
                 f"{file_name}: unknown key '{where}.{key}' (known keys of {where}: {known})")
-        _check_unknown_keys(sub_value, fields[key], f"{where}.{key}", file_name)
+        _check_yaml_against_schema(sub_value, fields[key], f"{where}.{key}", file_name)
 
 
 def _fail(file_name: str, message: str):
@@ -368,7 +381,7 @@ def load_scenario(path=None) -> Scenario:
                              f"'{_SCENARIO_KEY}:' is allowed")
     if not isinstance(document[_SCENARIO_KEY], dict):
         raise GlfdInputError(f"{file_name}: '{_SCENARIO_KEY}:' must be a mapping")
-    _check_unknown_keys(document[_SCENARIO_KEY], Scenario, _SCENARIO_KEY, file_name)
+    _check_yaml_against_schema(document[_SCENARIO_KEY], Scenario, _SCENARIO_KEY, file_name)
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text, child_name=_SCENARIO_KEY)
     except Exception as error:  # pydrake raises RuntimeError/ValueError/TypeError naming the field
