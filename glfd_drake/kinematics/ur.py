@@ -193,7 +193,8 @@ def _wrap_in_place(x: np.ndarray) -> None:
 
 
 # ----------------------------------------------------------------------------------------------------------
-# Helpers on structure-of-arrays pose blocks: Xt has shape (16, n), row 4*i + j holds entry (i, j) of X.
+# Helpers on structure-of-arrays pose blocks: Xt has shape (12, n), row 4*i + j holds entry (i, j) of X for
+# the top three rows of the homogeneous matrix (the bottom row is always [0, 0, 0, 1]).
 
 
 def _as_pose_array(X, name: str) -> tuple[np.ndarray, bool]:
@@ -226,19 +227,18 @@ def _inverse_transform(X: np.ndarray) -> np.ndarray:
 
 
 def _left_multiply_soa(L: np.ndarray, Xt: np.ndarray) -> np.ndarray:
-    """Returns L @ X for every pose of the block (one BLAS call)."""
+    """Returns L @ X for every pose of the block (one BLAS call for the rotation part)."""
     n = Xt.shape[1]
-    return (L @ Xt.reshape(4, 4 * n)).reshape(16, n)
+    out = (L[:3, :3] @ Xt.reshape(3, 4 * n)).reshape(12, n)
+    out[3::4] += L[:3, 3, None]
+    return out
 
 
 def _right_multiply_soa(Xt: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """Returns X @ M for every pose of the block, assuming the last row of X is [0, 0, 0, 1]."""
+    """Returns X @ M for every pose of the block (three small BLAS calls)."""
     out = np.empty_like(Xt)
     for i in range(3):
-        rows = Xt[4 * i : 4 * i + 4]  # (4, n): entries (i, 0..3)
-        out[4 * i : 4 * i + 4] = M.T @ rows
-    out[12:15] = 0.0
-    out[15] = 1.0
+        out[4 * i : 4 * i + 4] = M.T @ Xt[4 * i : 4 * i + 4]  # entries (i, 0..3)
     return out
 
 
@@ -247,7 +247,7 @@ def _right_multiply_soa(Xt: np.ndarray, M: np.ndarray) -> np.ndarray:
 
 
 def _fk_block(qt: np.ndarray, params: UrParameters) -> np.ndarray:
-    """FK of a block of configurations qt (6, n) -> flange poses as a (16, n) block."""
+    """FK of a block of configurations qt (6, n) -> flange poses as a (12, n) block."""
     d1, a2, a3, d4, d5, d6 = params.d1, params.a2, params.a3, params.d4, params.d5, params.d6
     n = qt.shape[1]
     angles = np.empty((9, n))
@@ -274,7 +274,7 @@ def _fk_block(qt: np.ndarray, params: UrParameters) -> np.ndarray:
     px1 = a2 * c2 + a3 * c23 + d5 * s234 - d6 * s5 * c234
     py1 = a2 * s2 + a3 * s23 - d5 * c234 - d6 * s5 * s234
     pz1 = d4 + d6 * c5
-    out = np.empty((16, n))
+    out = np.empty((12, n))
     # R06 = R01 R16 with R01 = [[c1, 0, s1], [s1, 0, -c1], [0, 1, 0]].
     out[0] = c1 * r0x + s1 * m2x
     out[1] = c1 * r0y + s1 * m2y
@@ -288,8 +288,6 @@ def _fk_block(qt: np.ndarray, params: UrParameters) -> np.ndarray:
     out[9] = r1y
     out[10] = r1z
     out[11] = py1 + d1
-    out[12:15] = 0.0
-    out[15] = 1.0
     return out
 
 
@@ -303,6 +301,7 @@ def _fk(q, params: UrParameters, X_left=None, X_right=None):
     N = q.shape[0]
     X = np.empty((N, 4, 4))
     flat = X.reshape(N, 16)
+    flat[:, 12:] = (0.0, 0.0, 0.0, 1.0)
     for start in range(0, N, _CHUNK):
         stop = min(start + _CHUNK, N)
         block = _fk_block(np.ascontiguousarray(q[start:stop].T), params)
@@ -310,7 +309,7 @@ def _fk(q, params: UrParameters, X_left=None, X_right=None):
             block = _right_multiply_soa(block, X_right)
         if X_left is not None:
             block = _left_multiply_soa(X_left, block)
-        flat[start:stop] = block.T
+        flat[start:stop, :12] = block.T
     return X[0] if single else X
 
 
@@ -381,7 +380,7 @@ def _fix_minus_pi(x: np.ndarray) -> None:
 
 
 def _ik_block(Xt: np.ndarray, params: UrParameters, Q_out: np.ndarray, valid_out: np.ndarray) -> None:
-    """All 8 IK branches of a block of flange poses Xt (16, n); writes Q_out (n, 8, 6) and valid_out (n, 8)."""
+    """All 8 IK branches of a block of flange poses Xt (12, n); writes Q_out (n, 8, 6) and valid_out (n, 8)."""
     d1, a2, a3, d4, d5, d6 = params.d1, params.a2, params.a3, params.d4, params.d5, params.d6
     n = Xt.shape[1]
     r11, r12, r13, px = Xt[0], Xt[1], Xt[2], Xt[3]
@@ -566,7 +565,7 @@ def _ik(X, params: UrParameters, X_left=None, X_right=None):
 
 
 def _ik_chunk(flat, start, stop, params, X_left, X_right, Q, valid) -> None:
-    block = np.ascontiguousarray(flat[start:stop].T)
+    block = np.ascontiguousarray(flat[start:stop, :12].T)
     if X_left is not None:
         block = _left_multiply_soa(X_left, block)
     if X_right is not None:
