@@ -4,8 +4,8 @@ A pose is a (4,4) homogeneous transform X_WT of the tool's TCP frame T in the wo
 is its "forward" axis (the direction the weld tool points). The orientation set is built from one or more
 nominal forward axes plus tilts of each nominal axis:
 
-* the nominal frame of a forward axis n has z = n and x = world +x projected onto the plane normal to n
-  (world -z instead when n is within 25 degrees of world +-x), y = z cross x;
+* the nominal frame of a forward axis n has z = n and x = the unit projection of world +x onto the plane
+  normal to n (world +y instead when n is parallel to world x), y = z cross x;
 * a tilt (angle a, azimuth phi) rotates the nominal frame about the axis n cross d by a, so the forward axis
   becomes cos(a) n + sin(a) d, where d = cos(phi) e1 + sin(phi) e2, e1 = nominal x, e2 = e1 cross n. For the
   nominal axis "down" (0,0,-1) this means azimuth 0 tilts toward world +x, 90 toward +y, 180 toward -x and
@@ -28,7 +28,8 @@ from scipy.spatial import cKDTree
 
 from glfd_drake.errors import GlfdInputError
 
-_PARALLEL_COSINE = np.cos(np.deg2rad(25.0))
+# Below this norm the projection of world +x onto the plane normal to n counts as zero (n parallel to x).
+_PARALLEL_TOLERANCE = 1e-9
 
 
 def _unit(vector, field_name):
@@ -43,9 +44,10 @@ def nominal_rotation(forward_axis_W) -> np.ndarray:
     """Returns R_WT (3,3) of the nominal tool frame whose z axis is `forward_axis_W` (see module doc)."""
     z_axis = _unit(forward_axis_W, "nominal_axes")
     reference = np.array([1.0, 0.0, 0.0])
-    if abs(z_axis @ reference) > _PARALLEL_COSINE:
-        reference = np.array([0.0, 0.0, -1.0])
     x_axis = reference - (reference @ z_axis) * z_axis
+    if np.linalg.norm(x_axis) < _PARALLEL_TOLERANCE:
+        reference = np.array([0.0, 1.0, 0.0])
+        x_axis = reference - (reference @ z_axis) * z_axis
     x_axis /= np.linalg.norm(x_axis)
     y_axis = np.cross(z_axis, x_axis)
     return np.column_stack([x_axis, y_axis, z_axis])
@@ -96,9 +98,10 @@ def orientation_set(nominal_axes, tilt_angles_deg, tilt_azimuths_deg, include_no
 
 
 def grid_positions(lower, upper, step) -> np.ndarray:
-    """Returns the (P,3) grid of positions from `lower` to `upper` (inclusive) in steps of `step`.
+    """Returns the (P,3) grid of positions `lower + step * k` per axis, k >= 0, up to `upper` (inclusive).
 
-    The grid is x-major: positions[i] for i = ((ix * ny) + iy) * nz + iz.
+    As in the scenario's convention, a grid point counts as inside when it is at most 1e-9 * step above
+    `upper`. The grid is x-major: positions[i] for i = ((ix * ny) + iy) * nz + iz.
     """
     lower = np.asarray(lower, dtype=float).reshape(3)
     upper = np.asarray(upper, dtype=float).reshape(3)
@@ -107,7 +110,7 @@ def grid_positions(lower, upper, step) -> np.ndarray:
         raise GlfdInputError(f"task_space.step: must be positive, got {step}")
     if np.any(upper < lower):
         raise GlfdInputError(f"task_space: upper {upper.tolist()} is below lower {lower.tolist()}")
-    counts = np.floor((upper - lower) / step + 1e-6).astype(int) + 1
+    counts = np.floor((upper - lower) / step + 1e-9).astype(int) + 1
     axes = [lower[k] + step * np.arange(counts[k]) for k in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     return grid.reshape(-1, 3)

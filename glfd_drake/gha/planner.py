@@ -309,7 +309,7 @@ def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root
 
 
 def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: PlannerParams,
-                   check_edges, progress=None) -> PlannerResult:
+                   check_edges, progress=None, on_runs=None) -> PlannerResult:
     """Plans up to `max_subspaces` epsilon-GHA subspaces and picks R* (see the module doc).
 
     Args:
@@ -321,6 +321,7 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
         check_edges: callable (q_a (M,6), q_b (M,6)) -> (M,) bool, True where the straight joint motion is
             collision-free; called once per batch of not yet checked edges.
         progress: optional callable(str) for one-line status messages.
+        on_runs: optional callable(int), told how many wavefront runs were just evaluated.
 
     Returns:
         PlannerResult.
@@ -375,6 +376,8 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
             results = [_evaluate_run(pairs, lifted[k], r[0], r[1], r[2], lower, upper, params, num_active)
                        for k, r in enumerate(run_roots)]
             stats["num_runs"] += len(results)
+            if on_runs is not None:
+                on_runs(len(results))
             stats["wavefront_seconds"] += time.perf_counter() - wave_start
             best = min(range(len(results)), key=lambda k: (results[k].J, k))
             result = results[best]

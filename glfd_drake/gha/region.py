@@ -1,0 +1,439 @@
+"""GhaMap: the epsilon-GHA map of a scenario -- poses, configurations, subspaces, R*, classes, edges.
+
+Build it with `GhaMap.build(scenario)`, keep it with `save(path)` / `GhaMap.load(path, scenario)`, query it
+with `nearest_mapped`, and keep it current when objects appear with `update_for_object` / `remove_object`.
+
+Map file (.npz, written atomically, read with allow_pickle=False), as in DESIGN.md:
+`poses (N,4,4)`, `configs (N,6)` (NaN where unmapped), `subspace (N,)` (-1 where unmapped), `region (N,)`
+bool (R*), `pose_class (N,)` int8 (see `PoseClass`), `edges (E,2)` pose index pairs inside subspaces, and
+`metadata`, a JSON string with `format_version`, the scenario's path and hash, every map and task-space
+parameter, the package version and build statistics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from glfd_drake.errors import GlfdInputError
+from glfd_drake.gha.pose_class import PoseClass
+
+MAP_FORMAT_VERSION = 1
+# nearest_mapped: metres of position distance that one radian of tool rotation counts as.
+DEFAULT_ORIENTATION_WEIGHT = 0.1
+_ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
+
+
+class StaleMapError(GlfdInputError):
+    """A map file that does not belong to the scenario it is used with (or to this package's format)."""
+
+
+def _load_scenario_argument(scenario):
+    from glfd_drake.scenario import load_scenario
+    if scenario is None or isinstance(scenario, (str, os.PathLike)):
+        return load_scenario(scenario)
+    return scenario
+
+
+def _scenario_hash_of(scenario) -> str:
+    from glfd_drake.scenario import scenario_hash
+    return scenario.content_hash if getattr(scenario, "content_hash", None) else scenario_hash(scenario)
+
+
+def _scenario_label(scenario) -> str:
+    path = getattr(scenario, "path", None)
+    return str(path) if path is not None else "<scenario>"
+
+
+def _json_default(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value)}")
+
+
+@dataclasses.dataclass
+class ObjectUpdate:
+    """What `GhaMap.update_for_object` changed.
+
+    Attributes:
+        name: the object's name (its collision-checker geometry group).
+        removed: (K,) pose indices that left R* (colliding or cut off from the rest of R*).
+        removed_colliding: (K1,) mapped poses whose configuration collides with the object.
+        removed_edges: (E1,2) stored edges dropped (motion collides, or an end pose was removed).
+        reclassified: {pose index: new class} of the poses whose class changed.
+        num_near_configs: mapped configurations the spatial pre-filter passed on to exact checks.
+        num_near_edges: stored edges the pre-filter passed on to exact checks.
+        num_config_checks, num_edge_checks: exact collision queries spent.
+        seconds: wall time of the update.
+    """
+
+    name: str
+    shape_description: str
+    X_WO: np.ndarray
+    removed: np.ndarray
+    removed_colliding: np.ndarray
+    removed_edges: np.ndarray
+    reclassified: dict
+    num_near_configs: int
+    num_near_edges: int
+    num_config_checks: int
+    num_edge_checks: int
+    seconds: float
+    shape: object = dataclasses.field(default=None, repr=False)
+    _previous: dict = dataclasses.field(default=None, repr=False)
+
+
+class GhaMap:
+    """The epsilon-GHA map of a scenario's task space.
+
+    Attributes:
+        poses: (N,4,4) TCP poses X_WT (frame `tcp` of the scenario's plant).
+        configs: (N,6) mapped configuration of each pose, NaN where unmapped.
+        subspace: (N,) subspace id of each pose, -1 where unmapped.
+        region: (N,) bool, membership of R* (the largest subspace).
+        pose_class: (N,) int8 `PoseClass` codes.
+        edges: (E,2) int pose pairs (i < j) of the roadmap edges inside subspaces.
+        metadata: dict (format version, scenario path/hash, parameters, statistics).
+    """
+
+    def __init__(self, poses, configs, subspace, region, pose_class, edges, metadata, scenario=None):
+        self.poses = np.asarray(poses, dtype=float)
+        self.configs = np.asarray(configs, dtype=float)
+        self.subspace = np.asarray(subspace, dtype=np.int64)
+        self.region = np.asarray(region, dtype=bool)
+        self.pose_class = np.asarray(pose_class, dtype=np.int8)
+        self.edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.metadata = dict(metadata)
+        self._scenario = scenario
+        self._collision = None  # lazily created RobotCollisionQueries (for objects)
+        self._proximity = None
+        self._arm = None
+        self._objects = []  # ObjectUpdate stack, oldest first
+        self._nearest_tree = None
+
+    # ------------------------------------------------------------------------------------------------
+    # Properties used by the GUI, reproduction and reports
+
+    @property
+    def num_poses(self) -> int:
+        return len(self.poses)
+
+    @property
+    def in_region(self) -> np.ndarray:
+        """(N,) bool, R* membership."""
+        return self.region
+
+    @property
+    def classes(self) -> np.ndarray:
+        """(N,) int8 PoseClass codes."""
+        return self.pose_class
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(N,3) TCP positions in the world."""
+        return self.poses[:, :3, 3]
+
+    @property
+    def tool_axes(self) -> np.ndarray:
+        """(N,3) tool z (forward) axes in the world."""
+        return self.poses[:, :3, 2]
+
+    @property
+    def grid_resolution(self) -> float:
+        """The task-space position step (m)."""
+        return float(self.metadata["task_space"]["step"])
+
+    @property
+    def scenario(self):
+        return self._scenario
+
+    @property
+    def objects(self) -> list:
+        """The ObjectUpdates currently applied, oldest first."""
+        return list(self._objects)
+
+    def class_counts(self) -> dict:
+        """{reason: count} for every PoseClass."""
+        counts = np.bincount(self.pose_class.astype(np.int64), minlength=len(PoseClass))
+        return {PoseClass(k).reason: int(counts[k]) for k in range(len(PoseClass))}
+
+    def subspace_sizes(self) -> list:
+        if not np.any(self.subspace >= 0):
+            return []
+        return np.bincount(self.subspace[self.subspace >= 0]).tolist()
+
+    def summary(self) -> str:
+        """A few lines for the CLI: poses, classes, R* coverage, subspace sizes, build time."""
+        counts = self.class_counts()
+        lines = [
+            f"scenario: {self.metadata.get('scenario_path')} (robot {self.metadata.get('robot_model_instance')})",
+            f"poses: {self.num_poses}  edges: {len(self.edges)}",
+            "classes: " + ", ".join(f"{PoseClass(k).value} {name} {count}"
+                                    for k, (name, count) in enumerate(counts.items())),
+            f"R* coverage: {int(self.region.sum())} / {self.num_poses} "
+            f"({100.0 * self.region.mean():.1f} %)",
+            f"subspace sizes: {self.subspace_sizes()}",
+        ]
+        stats = self.metadata.get("statistics", {})
+        if stats:
+            lines.append(
+                f"build time: {stats.get('total_seconds', float('nan')):.2f} s (IK {stats.get('ik_seconds', 0):.2f}, "
+                f"collision {stats.get('config_check_seconds', 0):.2f}, wavefronts "
+                f"{stats.get('wavefront_seconds', 0):.2f}, edge checks {stats.get('edge_check_seconds', 0):.2f}); "
+                f"collision checks: {stats.get('num_config_checks', 0)} IK solutions + "
+                f"{stats.get('num_edge_checks', 0)} edges ({stats.get('num_edge_sample_checks', 0)} samples)")
+        if self._objects:
+            lines.append("objects: " + ", ".join(update.name for update in self._objects))
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------------------------------------
+    # Building
+
+    @staticmethod
+    def build(scenario=None, progress=True, seed=None) -> "GhaMap":
+        """Builds the map of a scenario: task space, IK candidates, collision checks, wavefronts, R*.
+
+        Args:
+            scenario: a Scenario, a scenario YAML path, or None for the default scenario.
+            progress: show a tqdm progress bar per stage.
+            seed: overrides the scenario's `map.seed` (root draws).
+
+        Returns:
+            The GhaMap.
+        """
+        from tqdm import tqdm
+
+        from glfd_drake.gha.candidates import RobotCollisionQueries, compute_candidates
+        from glfd_drake.gha.planner import PlannerParams, plan_subspaces
+        from glfd_drake.scenario import make_collision_checker, make_ur_arm
+        from glfd_drake.taskspace import TaskSpace
+        import glfd_drake
+
+        start = time.perf_counter()
+        scenario = _load_scenario_argument(scenario)
+        map_params = dataclasses.asdict(scenario.map)
+        if seed is not None:
+            map_params["seed"] = int(seed)
+        disable = not progress
+        bar = tqdm(total=5, desc="map", unit="stage", disable=disable, leave=False)
+        bar.set_postfix_str("task space")
+        task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
+        arm = make_ur_arm(scenario)
+        checker = make_collision_checker(scenario, parallelize=True)
+        collision = RobotCollisionQueries(checker, scenario.robot_model_instance, parallelize=True)
+        setup_seconds = time.perf_counter() - start
+        bar.update(1)
+        bar.set_postfix_str(f"IK + collision of {task_space.num_poses} poses")
+        candidates = compute_candidates(task_space.poses, arm, collision.configs_free)
+        bar.update(2)
+        bar.set_postfix_str("wavefronts")
+        params = PlannerParams(epsilon=map_params["epsilon"], c_max=map_params["c_max"],
+                               zeta=map_params["zeta"], num_roots=map_params["num_roots"],
+                               max_subspaces=map_params["max_subspaces"], seed=map_params["seed"])
+        run_bar = tqdm(desc="wavefronts", unit="run", disable=disable, leave=False)
+        edge_bar = tqdm(desc="edge checks", unit="edge", disable=disable, leave=False)
+
+        def check_edges(q_a, q_b):
+            # Both ends are candidates, already checked collision-free: only interior samples remain.
+            free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
+            edge_bar.update(len(q_a))
+            return free
+
+        config_checks_before_edges = collision.num_config_checks
+        result = plan_subspaces(candidates.node_pose, candidates.node_config, task_space.neighbors,
+                                arm.lower, arm.upper, params, check_edges,
+                                progress=lambda message: run_bar.set_postfix_str(message),
+                                on_runs=run_bar.update)
+        run_bar.close()
+        edge_bar.close()
+        bar.update(2)
+        bar.close()
+
+        region = result.subspace == result.region_id if result.region_id >= 0 else np.zeros(
+            task_space.num_poses, dtype=bool)
+        pose_class = candidates.candidate_classes()
+        pose_class[candidates.has_candidate & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
+        pose_class[region] = PoseClass.REPRODUCIBLE
+        total_seconds = time.perf_counter() - start
+        statistics = dict(
+            total_seconds=total_seconds, setup_seconds=setup_seconds, ik_seconds=candidates.seconds["ik"],
+            config_check_seconds=candidates.seconds["collision"],
+            candidate_pair_seconds=result.stats["candidate_pair_seconds"],
+            wavefront_seconds=result.stats["wavefront_seconds"],
+            edge_check_seconds=result.stats["edge_check_seconds"],
+            num_ik_solutions=int(candidates.num_ik_solutions.sum()),
+            num_candidates=int(len(candidates.node_pose)),
+            num_config_checks=int(candidates.num_config_checks),
+            num_edge_checks=int(result.stats["num_edge_checks"]),
+            num_edge_sample_checks=int(collision.num_config_checks - config_checks_before_edges),
+            num_colliding_edges=int(result.stats["num_colliding_edges"]),
+            num_candidate_pairs=int(result.stats["num_candidate_pairs"]),
+            num_pose_pairs=int(result.stats["num_pose_pairs"]),
+            num_runs=int(result.stats["num_runs"]), num_rounds=int(result.stats["num_rounds"]),
+            subspace_costs=[float(c) for c in result.subspace_costs],
+            roots=[[int(p), int(n)] for p, n in result.roots],
+        )
+        metadata = dict(
+            format_version=MAP_FORMAT_VERSION,
+            package_version=glfd_drake.__version__,
+            scenario_path=str(scenario.path) if scenario.path is not None else None,
+            scenario_hash=_scenario_hash_of(scenario),
+            robot_model_instance=scenario.robot_model_instance,
+            tcp_frame=scenario.tcp_frame,
+            map_params=map_params,
+            task_space=dataclasses.asdict(scenario.task_space),
+            region_subspace=int(result.region_id),
+            statistics=statistics,
+        )
+        gha_map = GhaMap(task_space.poses, result.configs, result.subspace, region, pose_class, result.edges,
+                         metadata, scenario=scenario)
+        gha_map._collision = collision
+        gha_map._arm = arm
+        return gha_map
+
+    # ------------------------------------------------------------------------------------------------
+    # Files
+
+    def save(self, path) -> Path:
+        """Writes the map to `path` (.npz) atomically (temporary file in the same directory, then rename)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+        metadata = dict(self.metadata)
+        metadata["objects"] = [update.name for update in self._objects]
+        arrays = {name: getattr(self, name) for name in _ARRAY_NAMES}
+        arrays["metadata"] = np.array(json.dumps(metadata, default=_json_default, sort_keys=True))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(handle, "wb") as stream:
+                np.savez(stream, **arrays)
+            os.replace(temporary, path)
+        except BaseException:
+            if os.path.exists(temporary):
+                os.unlink(temporary)
+            raise
+        return path
+
+    @staticmethod
+    def load(path, scenario=None, check_scenario=True) -> "GhaMap":
+        """Reads a map file, refusing other format versions and maps of a different (or changed) scenario.
+
+        Args:
+            path: the .npz file.
+            scenario: the Scenario (or YAML path) the map is to be used with. When None, the scenario file
+                recorded in the map is used if it still exists (and must still hash the same).
+            check_scenario: set False only to inspect a map whose scenario is gone or changed.
+
+        Raises:
+            GlfdInputError: unreadable file or missing arrays.
+            StaleMapError: other format version, or the scenario's hash differs from the map's.
+        """
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [name for name in _ARRAY_NAMES + ("metadata",) if name not in data.files]
+                if missing:
+                    raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
+                arrays = {name: data[name] for name in _ARRAY_NAMES}
+                metadata = json.loads(str(data["metadata"]))
+        except (OSError, ValueError) as error:
+            if isinstance(error, GlfdInputError):
+                raise
+            raise GlfdInputError(f"{path}: cannot read map file: {error}") from None
+        version = metadata.get("format_version")
+        if version != MAP_FORMAT_VERSION:
+            raise StaleMapError(f"{path}: map format version {version}, this glfd_drake reads version "
+                                f"{MAP_FORMAT_VERSION}; rebuild it with `glfd map`")
+        loaded_scenario = None
+        if check_scenario:
+            if scenario is None and metadata.get("scenario_path") and Path(metadata["scenario_path"]).exists():
+                scenario = metadata["scenario_path"]
+            if scenario is not None:
+                loaded_scenario = _load_scenario_argument(scenario)
+                actual = _scenario_hash_of(loaded_scenario)
+                if actual != metadata.get("scenario_hash"):
+                    raise StaleMapError(
+                        f"{path}: the map is stale: it was built for scenario "
+                        f"{metadata.get('scenario_path')} (robot '{metadata.get('robot_model_instance')}', "
+                        f"hash {str(metadata.get('scenario_hash'))[:12]}), but scenario "
+                        f"{_scenario_label(loaded_scenario)} (robot '{loaded_scenario.robot_model_instance}') "
+                        f"hashes to {actual[:12]}; rebuild it with `glfd map`")
+        gha_map = GhaMap(metadata=metadata, scenario=loaded_scenario, **arrays)
+        if metadata.get("objects"):
+            gha_map.metadata["objects_when_saved"] = metadata["objects"]
+        return gha_map
+
+    # ------------------------------------------------------------------------------------------------
+    # Queries
+
+    def _orientation_weight(self) -> float:
+        return float(self.metadata.get("orientation_weight", DEFAULT_ORIENTATION_WEIGHT))
+
+    def _region_features(self, poses):
+        """7-vectors [p, 4 rho q] whose Euclidean distance is the nearest_mapped metric (see there)."""
+        quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x, y, z, w
+        return np.concatenate([poses[:, :3, 3], 2.0 * self._orientation_weight() * quaternions], axis=1)
+
+    def nearest_mapped(self, X_WT, k=1):
+        """The k R* poses nearest to each query pose, with their configurations.
+
+        Metric: d(X, X_i)^2 = |p - p_i|^2 + (rho * c(R, R_i))^2, where c = 4 sin(theta / 4) is the
+        chordal quaternion distance scaled to agree with the rotation angle theta between R and R_i to
+        first order (c = theta - theta^3/96 + ...), and rho = `metadata["orientation_weight"]`
+        (default 0.1 m per rad: a 45 degree tilt counts like 7.9 cm). It is exact (a cKDTree over
+        [p, 2 rho q] with both quaternion signs), not a position-only pre-selection.
+
+        Args:
+            X_WT: (M,4,4) or (4,4) query poses.
+            k: neighbours per query.
+
+        Returns:
+            (index (M,k) pose indices, distance (M,k), configs (M,k,6)); where R* has fewer than k poses,
+            index -1, distance inf and NaN configs fill the rest.
+        """
+        X_WT = np.asarray(X_WT, dtype=float)
+        single = X_WT.ndim == 2
+        X_WT = X_WT.reshape(-1, 4, 4)
+        members = np.flatnonzero(self.region)
+        if self._nearest_tree is None or self._nearest_tree[0] is not self.region or \
+                len(self._nearest_tree[1]) != 2 * len(members):
+            features = self._region_features(self.poses[members])
+            doubled = np.concatenate([features, features * np.r_[1, 1, 1, -1, -1, -1, -1]])
+            self._nearest_tree = (self.region, np.concatenate([members, members]), cKDTree(doubled))
+        _, owners, tree = self._nearest_tree
+        M = len(X_WT)
+        index = np.full((M, k), -1, dtype=np.int64)
+        distance = np.full((M, k), np.inf)
+        if len(members):
+            query = self._region_features(X_WT)
+            count = min(2 * k, len(owners))
+            found_distance, found = tree.query(query, k=count)
+            found_distance = np.asarray(found_distance).reshape(M, count)
+            found = np.asarray(found).reshape(M, count)
+            for row in range(M):  # drop the second sign of the same pose (at most k duplicates per row)
+                pose_ids = owners[found[row]]
+                _, first = np.unique(pose_ids, return_index=True)
+                first = np.sort(first)[:k]
+                index[row, :len(first)] = pose_ids[first]
+                distance[row, :len(first)] = found_distance[row, first]
+        configs = np.where(index[..., None] >= 0, self.configs[np.maximum(index, 0)], np.nan)
+        if single:
+            return index[0], distance[0], configs[0]
+        return index, distance, configs
