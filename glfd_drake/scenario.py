@@ -277,6 +277,14 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
     for index, angle in enumerate(task_space.tilt_angles_deg):
         if not (0.0 < angle < 180.0):
             _fail(file_name, f"scenario.task_space.tilt_angles_deg[{index}] must be in (0, 180), got {angle}")
+    for name, values, period in (("tilt_angles_deg", task_space.tilt_angles_deg, None),
+                                 ("tilt_azimuths_deg", task_space.tilt_azimuths_deg, 360.0)):
+        keys = [round(v % period if period else v, 9) for v in values]
+        if len(set(keys)) != len(keys):
+            _fail(file_name, f"scenario.task_space.{name} repeats a value ({values}); every orientation "
+                             f"must be distinct")
+    if len({tuple(round(v, 9) for v in axis) for axis in normalized_axes}) != len(normalized_axes):
+        _fail(file_name, "scenario.task_space.nominal_axes repeats a direction")
     if task_space.tilt_angles_deg and not task_space.tilt_azimuths_deg:
         _fail(file_name, "scenario.task_space.tilt_azimuths_deg is empty but tilt angles are given")
     if task_space.num_orientations() == 0:
