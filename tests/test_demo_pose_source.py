@@ -5,13 +5,17 @@ joint origins for the Sawyer, the values set on Meshcat for teleop, the datagram
 from __future__ import annotations
 
 import socket
+import threading
 import time
+from pathlib import Path
 
 import msgpack
 import numpy as np
 import pytest
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial.transform import Rotation, Slerp
@@ -22,6 +26,7 @@ from glfd_drake.systems.demo_pose_source import (
     AddDemoRecorder,
     DemoPoseSource,
     UdpPacketCounters,
+    UdpPoseSender,
     encode_udp_ascii,
     encode_udp_binary,
     parse_udp_datagram,
@@ -120,6 +125,151 @@ def test_replay_in_real_time_is_paced_by_target_realtime_rate(demo):
     start = time.monotonic()
     simulator.AdvanceTo(2.0)
     assert time.monotonic() - start < 0.5  # simulated time: as fast as it computes
+
+
+# ---- Sawyer ---------------------------------------------------------------------------------------------
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+SAWYER_URDF = MODELS / "sawyer" / "sawyer.urdf"
+WELD_TOOL_SDF = MODELS / "tools" / "weld_tool.sdf"
+X_W_SAWYER_BASE = RigidTransform(RollPitchYaw(0.0, 0.0, -np.pi / 2), [0.9, 0.6, 0.0])
+
+
+def _write_sawyer_csv(path, t, q):
+    lines = ["t," + ",".join(f"q{j}" for j in range(7))]
+    lines += [",".join(repr(float(v)) for v in (t_k, *q_k)) for t_k, q_k in zip(t, q)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def oracle_sawyer_plant():
+    """The Sawyer and tool built directly with Drake's Parser, independently of build_sawyer_plant."""
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    parser.package_map().Add("glfd_drake", str(MODELS))
+    (sawyer,) = parser.AddModels(str(SAWYER_URDF))
+    (tool,) = parser.AddModels(str(WELD_TOOL_SDF))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", sawyer), X_W_SAWYER_BASE)
+    plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer), plant.GetFrameByName("body", tool))
+    plant.Finalize()
+    return plant, plant.GetFrameByName("tcp", tool)
+
+
+@pytest.fixture(scope="module")
+def sawyer_trajectory(oracle_sawyer_plant):
+    plant, _ = oracle_sawyer_plant
+    rng = np.random.default_rng(5)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    t = np.linspace(0.0, 0.5, 6)
+    q = rng.uniform(np.maximum(lower, -2.5), np.minimum(upper, 2.5), size=(6, 7))
+    return t, q
+
+
+def test_sawyer_fk_matches_separately_built_plant(oracle_sawyer_plant, sawyer_trajectory, tmp_path):
+    plant, tcp = oracle_sawyer_plant
+    plant_context = plant.CreateDefaultContext()
+    t, q = sawyer_trajectory
+    source = DemoPoseSource.sawyer(_write_sawyer_csv(tmp_path / "sawyer.csv", t, q),
+                                   X_W_SawyerBase=X_W_SAWYER_BASE)
+    simulator, context, _ = _build(source)
+    for k in range(len(t)):
+        for s in (0.0, 0.3) if k < len(t) - 1 else (0.0,):
+            t_query = t[k] + s * (t[1] - t[0])
+            q_expected = q[k] if s == 0.0 else (1 - s) * q[k] + s * q[k + 1]
+            simulator.AdvanceTo(t_query)
+            X_WT, valid, t_sample = _outputs(source, context)
+            assert valid == 1.0 and t_sample == pytest.approx(t_query, abs=1e-12)
+            np.testing.assert_allclose(source.get_sawyer_positions_output_port().Eval(context), q_expected,
+                                       atol=1e-12)
+            plant.SetPositions(plant_context, q_expected)
+            X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(), tcp)
+            np.testing.assert_allclose(X_WT.GetAsMatrix4(), X_expected.GetAsMatrix4(), atol=1e-12)
+    simulator.AdvanceTo(t[-1] + 0.2)
+    X_WT, valid, _ = _outputs(source, context)
+    assert valid == 0.0
+    np.testing.assert_allclose(source.get_sawyer_positions_output_port().Eval(context), q[-1], atol=0)
+
+
+def _published_sawyer_tcp_pose(q: np.ndarray, X_W_Base: np.ndarray) -> np.ndarray:
+    """Rethink Robotics' published Sawyer joint origins (sawyer_description), chained by hand: each joint is
+    a fixed origin (xyz, rpy = Rz(y) Ry(p) Rx(r)) followed by a rotation q_i about its z axis; then the fixed
+    right_hand frame and the weld tool's tcp 0.20 m along the hand's z."""
+    def origin(xyz, rpy):
+        X = np.eye(4)
+        X[:3, :3] = Rotation.from_euler("ZYX", rpy[::-1]).as_matrix()
+        X[:3, 3] = xyz
+        return X
+
+    def rot_z(angle):
+        X = np.eye(4)
+        X[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+        return X
+
+    joints = [([0, 0, 0.08], [0, 0, 0]),
+              ([0.081, 0.05, 0.237], [-np.pi / 2, np.pi / 2, 0]),
+              ([0, -0.14, 0.1425], [np.pi / 2, 0, 0]),
+              ([0, -0.042, 0.26], [-np.pi / 2, 0, 0]),
+              ([0, -0.125, -0.1265], [np.pi / 2, 0, 0]),
+              ([0, 0.031, 0.275], [-np.pi / 2, 0, 0]),
+              ([0, -0.11, 0.1053], [-np.pi / 2, -0.17453, np.pi])]
+    X = X_W_Base.copy()
+    for (xyz, rpy), q_i in zip(joints, q):
+        X = X @ origin(xyz, rpy) @ rot_z(q_i)
+    X = X @ origin([0, 0, 0.0245], [0, 0, np.pi / 2])  # right_l6 -> right_hand
+    return X @ origin([0, 0, 0.20], [0, 0, 0])  # right_hand = tool body -> tcp
+
+
+def test_sawyer_fk_matches_product_of_published_joint_origins(sawyer_trajectory, tmp_path):
+    t, q = sawyer_trajectory
+    q = np.vstack([np.zeros(7), q[:3]])  # the zero configuration and three random ones
+    t = np.arange(len(q)) * 0.1
+    source = DemoPoseSource.sawyer((t, q), X_W_SawyerBase=X_W_SAWYER_BASE)
+    simulator, context, _ = _build(source)
+    for k in range(len(t)):
+        simulator.AdvanceTo(t[k])
+        X_expected = _published_sawyer_tcp_pose(q[k], X_W_SAWYER_BASE.GetAsMatrix4())
+        np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(), X_expected, atol=1e-12)
+
+
+def test_sawyer_recording_round_trips_with_fk_poses(oracle_sawyer_plant, sawyer_trajectory, tmp_path):
+    plant, tcp = oracle_sawyer_plant
+    plant_context = plant.CreateDefaultContext()
+    t, q = sawyer_trajectory
+    source = DemoPoseSource.sawyer((t, q), X_W_SawyerBase=X_W_SAWYER_BASE)
+    simulator, _, recorder = _build(source, record_period=0.05)
+    simulator.AdvanceTo(source.end_time() + 0.1)
+    recorded = Demonstration.from_csv(recorder.Save(tmp_path / "sawyer_demo.csv"))
+    assert recorded.num_samples == 11  # 0.0, 0.05, ..., 0.5
+    for t_k, X_k in zip(recorded.t, recorded.poses()):
+        plant.SetPositions(plant_context, [np.interp(t_k, t, q[:, j]) for j in range(7)])
+        X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(), tcp).GetAsMatrix4()
+        np.testing.assert_allclose(X_k, X_expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("content, message", [
+    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n", r"sawyer\.csv:1: header"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0\n", r"sawyer\.csv:3: 7 fields"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,zero,0,0,0\n", r"sawyer\.csv:2: q3 = 'zero' is not a number"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,nan\n", r"sawyer\.csv:2: q6 = 'nan' is not finite"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n\n0,0,0,0,0,0,0,0\n", r"sawyer\.csv:4: t = 0\.0 does not"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,9\n", r"sawyer\.csv:3: q6 = 9 rad is outside"),
+    ("t,q0,q1,q2,q3,q4,q5,q6\n", r"sawyer\.csv: no samples"),
+    ("", r"sawyer\.csv: empty file"),
+])
+def test_sawyer_csv_errors_name_file_and_line(tmp_path, content, message):
+    path = tmp_path / "sawyer.csv"
+    path.write_text(content)
+    with pytest.raises(GlfdInputError, match=message):
+        DemoPoseSource.sawyer(path)
+
+
+def test_sawyer_csv_reader_accepts_spaces_and_blank_lines(tmp_path):
+    path = tmp_path / "sawyer.csv"
+    path.write_text("t, q0, q1, q2, q3, q4, q5, q6\n\n0, 0,0,0,0,0,0,0\n0.5, 0.1,0,0,0,0,0,-0.2\n")
+    t, q = read_sawyer_trajectory_csv(path)
+    np.testing.assert_array_equal(t, [0.0, 0.5])
+    np.testing.assert_array_equal(q[1], [0.1, 0, 0, 0, 0, 0, -0.2])
 
 
 # ---- teleop ---------------------------------------------------------------------------------------------
@@ -285,6 +435,34 @@ def test_udp_source_survives_a_closed_socket_and_a_flood():
         time.sleep(0.15)
         simulator.AdvanceTo(0.5)  # no exception from a closed socket; the stream timed out
         assert _outputs(source, context)[1] == 0.0
+    finally:
+        sender.close()
+        source.close()
+
+
+def test_udp_source_follows_a_live_100_hz_stream_in_real_time(demo):
+    """A sender thread streams a demonstration at 100 Hz while the diagram runs at real-time rate 1."""
+    stream = demo.resampled(rate_hz=100.0)  # 201 samples over 2 s
+    stream = Demonstration(stream.t[:61], stream.p[:61], stream.q[:61])  # 0.6 s of it
+    source = DemoPoseSource.udp(port=0, timeout=0.05)
+    sender = UdpPoseSender(source.address, binary=True)
+    try:
+        simulator, context, recorder = _build(source, record_period=0.005)
+        simulator.set_target_realtime_rate(1.0)
+        thread = threading.Thread(target=sender.SendDemonstration, args=(stream,))
+        thread.start()
+        simulator.AdvanceTo(0.8)
+        thread.join()
+        counters = source.GetPacketCounters(context)
+        assert counters.received == counters.accepted == 61
+        assert counters.malformed == counters.stale == 0
+        recorded = recorder.demonstration()
+        # Each recorded sample is exactly one that was sent; at most a few were superseded within one 5 ms
+        # update by scheduling jitter.
+        index = np.searchsorted(stream.t, recorded.t)
+        np.testing.assert_allclose(stream.t[index], recorded.t, atol=0)
+        np.testing.assert_allclose(recorded.poses(), stream.poses()[index], atol=1e-12)
+        assert recorded.num_samples >= 55
     finally:
         sender.close()
         source.close()

@@ -396,9 +396,11 @@ def _make_package_map():
     return glfd_package_map()
 
 
-SAWYER_BASE_BESIDE_WORKBENCH = RigidTransform(RollPitchYaw(0.0, 0.0, math.pi / 2), [0.45, -0.70, 0.0])
+SAWYER_BASE_BESIDE_WORKBENCH = RigidTransform(RollPitchYaw(0.0, 0.0, math.pi / 2), [0.45, -0.55, 0.0])
 """A Sawyer base pose for the default workbench scene: beside the table's -y edge at table-top height,
-facing across it (+y), like the paper's validation setup (the UR5 stands at the world origin)."""
+facing across it (+y), like the paper's validation setup (the UR5 stands at the world origin). From here the
+Sawyer reaches, tool pointing down, 14 of the 18 corner and mid-edge points of the default task space (checked
+with Drake's InverseKinematics); the far (+y) edge is out of its reach at the top and far corners."""
 
 
 def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
