@@ -23,7 +23,7 @@ from glfd_drake.kinematics.ur import (
     wrap_to_pi,
 )
 
-NUM_RANDOM = 10_000
+NUM_RANDOM = 10_007  # not a multiple of the solver's block size, so partial blocks are exercised
 POSE_TOLERANCE = 1e-9  # m and rad, for every valid IK solution
 
 
@@ -161,7 +161,7 @@ def _assert_finite_reachable_and_reproducing(q, params=UR5):
     return Q, valid
 
 
-@pytest.mark.parametrize("q5", [0.0, np.pi, -np.pi, 1e-11, np.pi - 1e-11])
+@pytest.mark.parametrize("q5", [0.0, np.pi, -np.pi, 1e-11, np.pi - 1e-11, 1e-9, 1e-7])
 def test_ik_wrist_singularity_gives_finite_solutions_that_reproduce_pose(q5):
     rng = np.random.default_rng(5)
     q = random_configurations(rng, 2000)
@@ -170,6 +170,9 @@ def test_ik_wrist_singularity_gives_finite_solutions_that_reproduce_pose(q5):
     # On the singular shoulder branch q5 is exactly 0 or pi, both wrist branches coincide, and q6 (arbitrary
     # here) is defined as 0 whenever the elbow reaches the pose that way (most of the time).
     singular = valid & (np.abs(np.sin(Q[..., 4])) < 1e-15)
+    if abs(np.sin(q5)) > 1e-10:  # outside the band the solver treats as singular: an ordinary pose
+        assert not singular.any()
+        return
     assert singular.any(axis=1).all()
     wrist_up, wrist_down = [0, 1, 4, 5], [2, 3, 6, 7]
     mask = singular[:, wrist_up]
@@ -192,10 +195,11 @@ def test_ik_shoulder_singularity_gives_finite_solutions_that_reproduce_pose():
     assert min_joint_distance_mod_2pi(Q, valid, q).max() < 1e-6  # sqrt-ill-conditioned, still recovered
 
 
-def test_ik_stretched_elbow_gives_solutions_that_reproduce_pose():
+@pytest.mark.parametrize("q3", [0.0, np.pi])
+def test_ik_stretched_or_folded_elbow_gives_solutions_that_reproduce_pose(q3):
     rng = np.random.default_rng(7)
     q = random_configurations(rng, 2000)
-    q[:, 2] = 0.0
+    q[:, 2] = q3
     _assert_finite_reachable_and_reproducing(q)
 
 
