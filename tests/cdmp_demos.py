@@ -57,9 +57,15 @@ def make_demo(kind: str, duration: float = 2.0, rate_hz: float = 1000.0) -> Demo
 
 
 def orientation_errors_rad(q_a, q_b):
-    """Rotation angle between unit quaternions, row by row (sign-insensitive)."""
-    dot = np.abs(np.einsum("ij,ij->i", q_a, q_b)).clip(max=1.0)
-    return 2.0 * np.arccos(dot)
+    """Rotation angle between unit quaternions, row by row (sign-insensitive).
+
+    Uses 2 atan2(|v|, |w|) of q_a^-1 q_b, which stays accurate for tiny angles (arccos of the dot
+    product bottoms out at ~3e-8 rad).
+    """
+    from glfd_drake import quaternions
+
+    relative = quaternions.product(quaternions.conjugate(np.asarray(q_a)), np.asarray(q_b))
+    return 2.0 * np.arctan2(np.linalg.norm(relative[..., 1:], axis=-1), np.abs(relative[..., 0]))
 
 
 def rmse_mm_deg(reference, trajectory):
