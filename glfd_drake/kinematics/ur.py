@@ -13,9 +13,10 @@ Conventions (the URDF in ``models/ur5/ur5.urdf`` is written to match them exactl
 * Branches that do not exist (wrist centre inside the shoulder cylinder of radius d4, or out of the elbow's
   reach) are flagged ``valid=False`` and their rows of ``Q`` are NaN (always: every invalid row is all-NaN,
   every valid row is finite).
-* Wrist singularity (``sin q5 ~ 0``, z axes of joints 4 and 6 aligned): only ``q4 + q6`` (or ``q4 - q6``) is
-  determined; we set ``q6 = 0`` on both wrist branches and ``q5`` to exactly 0 or pi, and solve ``q4`` for the
-  pose. The two wrist branches then coincide (duplicate rows, both valid).
+* Wrist singularity (``|sin q5| < 1e-10``, axes of joints 2, 3, 4 and 6 parallel): only ``q2+q3+q4 + q6``
+  (q5 = 0) or ``q2+q3+q4 - q6`` (q5 = pi) is fixed by the pose. We set ``q5`` to exactly 0 or pi and ``q6 = 0``
+  when the elbow reaches the pose that way, otherwise the ``q6`` of least magnitude for which it does, so a
+  reachable pose never loses its solutions; the two wrist branches then coincide (duplicate rows, both valid).
 * Shoulder singularity (the wrist centre's projection onto the arm plane on the base z axis, i.e.
   ``r = d4``): the two shoulder branches coincide (duplicate rows, both valid).
 
@@ -47,7 +48,7 @@ __all__ = [
 _TWO_PI = 2.0 * math.pi
 _UR_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
 
-# Poses are processed in blocks of this many; about 60 float64 work vectors of this length fit in L2.
+# Poses are processed in blocks of this many, so that a block's work arrays (about 2 MB) stay in L2 cache.
 _CHUNK = 5000
 # Tolerance on r^2 - d4^2 (m^2) below which the wrist centre still counts as on the shoulder cylinder; the
 # position error that clipping it to zero causes is about tol / (2 d4), i.e. < 1e-11 m.
@@ -584,7 +585,8 @@ def ik(X_BT, params: UrParameters = UR5, X_FT=None) -> tuple[np.ndarray, np.ndar
     Returns:
         Q: (N, 8, 6) joint solutions wrapped to (-pi, pi], branch order ``4*shoulder + 2*wrist + elbow`` (see
             the module docstring); rows of branches that do not exist are NaN.
-        valid: (N, 8) bool, True where the branch exists (its row reproduces the pose to about 1e-12).
+        valid: (N, 8) bool, True where the branch exists; its row reproduces the pose to better than 1e-9 m and
+            rad (typically 1e-14; up to 2e-10 within the band treated as wrist-singular).
     """
     X_FT = _as_transform(X_FT, "X_FT")
     X_right = None if X_FT is None else _inverse_transform(X_FT)
