@@ -251,13 +251,12 @@ def _fk_block(qt: np.ndarray, params: UrParameters) -> np.ndarray:
     """FK of a block of configurations qt (6, n) -> flange poses as a (12, n) block."""
     d1, a2, a3, d4, d5, d6 = params.d1, params.a2, params.a3, params.d4, params.d5, params.d6
     n = qt.shape[1]
-    angles = np.empty((9, n))
+    angles = np.empty((8, n))
     angles[:6] = qt
     np.add(qt[1], qt[2], out=angles[6])  # q2 + q3
     np.add(angles[6], qt[3], out=angles[7])  # q2 + q3 + q4
-    angles[8] = 0.0
-    c = np.cos(angles[:8])
-    s = np.sin(angles[:8])
+    c = np.cos(angles)
+    s = np.sin(angles)
     c1, c2, c5, c6, c23, c234 = c[0], c[1], c[4], c[5], c[6], c[7]
     s1, s2, s5, s6, s23, s234 = s[0], s[1], s[4], s[5], s[6], s[7]
     # R16 = Rz(q234) Ry(-q5) Rz(q6); rows M0, M1, M2 of Ry(-q5) Rz(q6).
@@ -633,8 +632,9 @@ def equivalents_within_limits(q, lower, upper) -> np.ndarray:
         upper: Upper limits (6,).
 
     Returns:
-        (K, 6) array, the Cartesian product of each joint's equivalents (K = 0 if some joint has none); the
-        row nearest q itself comes first, the rest in lexicographic order of the per-joint shifts.
+        (K, 6) array, the Cartesian product of each joint's equivalents (K = 0 if some joint has none), each
+        joint's taken in the order of its shift 0, -2pi, +2pi, -4pi, ... that lies inside the limits, so row 0
+        is the equivalent nearest q (q itself when it is inside the limits).
     """
     q = np.asarray(q, dtype=np.float64).reshape(-1)
     lower = np.asarray(lower, dtype=np.float64).reshape(-1)
