@@ -336,6 +336,26 @@ def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
         source.DeleteControls()
 
 
+def test_teleop_recording_keeps_the_poses_the_user_set(meshcat, tmp_path):
+    source = DemoPoseSource.teleop(meshcat, X_WT_initial=RigidTransform([0.1, 0.0, 0.3]), period=0.02,
+                                   name_prefix="C")
+    try:
+        simulator, _, recorder = _build(source, record_period=0.01)
+        set_x = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+        for k, x in enumerate(set_x):
+            meshcat.SetSliderValue(source.slider_names[0], x)
+            simulator.AdvanceTo(0.1 * k + 0.09)  # between reads: no tie with a read time
+        recorded = Demonstration.from_csv(recorder.Save(tmp_path / "teleop.csv"))
+        # One sample per 0.02 s slider read (t = 0, 0.02, ..., 0.58), each with the x that was set when it
+        # was read: the reads at 0.1 k ... 0.1 k + 0.08 see set_x[k].
+        np.testing.assert_allclose(recorded.t, np.arange(30) * 0.02, atol=1e-9)
+        expected_x = np.array(set_x)[np.floor(recorded.t / 0.1 + 1e-9).astype(int)]
+        np.testing.assert_allclose(recorded.p[:, 0], expected_x, atol=1e-12)
+        np.testing.assert_allclose(recorded.p[:, 1:], np.tile([0.0, 0.3], (30, 1)), atol=1e-12)
+    finally:
+        source.DeleteControls()
+
+
 # ---- UDP ------------------------------------------------------------------------------------------------
 
 def _random_pose(rng):

@@ -59,10 +59,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from glfd_drake.errors import GlfdInputError
 
@@ -92,6 +92,7 @@ _UDP_BINARY_FORMAT = "<4s8d"
 _UDP_BINARY_SIZE = struct.calcsize(_UDP_BINARY_FORMAT)  # 68 bytes
 _UDP_MAX_DATAGRAM = 4096
 _QUATERNION_NORM_TOLERANCE = 1e-3
+_CLOCK_SLACK = 1e-9  # s
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,8 +274,8 @@ class _TimedSamples:
         """Returns (tau, i, s, valid): sample time, segment index, fraction in [0,1], tau within [t0,tN]."""
         t = self.t
         tau = context_time - self.start_time + t[0]
-        # Exact comparison on the shifted clock: with the default start_time, tau == context time bit for bit.
-        valid = bool(t[0] <= tau <= t[-1])
+        # A nanosecond of slack: event times such as 30 * 0.1 land an ulp past the sample time they mean.
+        valid = bool(t[0] - _CLOCK_SLACK <= tau <= t[-1] + _CLOCK_SLACK)
         if len(t) == 1 or tau <= t[0]:
             return tau, 0, 0.0, valid
         if tau >= t[-1]:
@@ -292,7 +293,8 @@ class ReplayPoseSource(DemoPoseSource):
 
     Position is interpolated linearly and orientation by slerp between the two samples around the sample time
     tau = t - start_time + t0. Before the first sample the first pose is held, after the last the last pose is
-    held, and ``valid`` is false outside [t0, tN]; ``t_sample`` is tau (clamped to [t0, tN]).
+    held, and ``valid`` is false outside [t0, tN] (with 1 ns of slack for floating-point event times);
+    ``t_sample`` is tau clamped to [t0, tN].
     """
 
     def __init__(self, demo, start_time: float | None = None):
