@@ -1,0 +1,232 @@
+"""Diagram builders: the guided-demonstration GUI (and, from the reproduction issue, the reproduction).
+
+In the style of RussTedrake/manipulation: each builder takes a scenario (and a Meshcat), adds named systems,
+exports named ports, and returns the built diagram. Small `AddXxx(builder, ...)` helpers return what they
+added, so other diagrams can reuse the pieces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _robot_and_carried_directives(scenario) -> list:
+    """The scenario's directives that add the robot and the models welded to it (the tool), in order.
+
+    Lets the ghost robot be drawn without a second copy of the workbench and obstacles. Only `add_model`
+    and `add_weld` directives are followed; a weld whose parent is a kept model keeps its child model.
+    """
+    kept_models = {scenario.robot_model_instance}
+    kept = []
+    changed = True
+    while changed:  # welds may come before or after the models they attach; iterate to a fixed point
+        changed = False
+        for directive in scenario.directives:
+            weld = directive.add_weld
+            if weld is None:
+                continue
+            parent_model = weld.parent.split("::")[0] if "::" in weld.parent else None
+            child_model = weld.child.split("::")[0] if "::" in weld.child else None
+            if parent_model in kept_models and child_model and child_model not in kept_models:
+                kept_models.add(child_model)
+                changed = True
+    for directive in scenario.directives:
+        if directive.add_model is not None and directive.add_model.name in kept_models:
+            kept.append(directive)
+        elif directive.add_weld is not None:
+            weld = directive.add_weld
+            child_model = weld.child.split("::")[0] if "::" in weld.child else None
+            if child_model in kept_models:
+                kept.append(directive)
+    return kept
+
+
+def _add_display_plant(builder, scene_graph, directives, name: str, sawyer_X_WBase=None):
+    """A finalized MultibodyPlant registered with `scene_graph`, posed from a position input.
+
+    The plant is for drawing only: it is not added to the diagram (no dynamics to integrate); a
+    `MultibodyPositionToGeometryPose` turns a position vector into the scene graph's poses.
+
+    Returns:
+        (plant, to_pose system, sawyer instance or None).
+    """
+    from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+    from glfd_drake.scenario import glfd_package_map
+
+    plant = MultibodyPlant(time_step=0.0)
+    plant.set_name(name)
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    parser = Parser(plant)
+    parser.package_map().AddMap(glfd_package_map())
+    ProcessModelDirectives(ModelDirectives(directives=list(directives)), plant, parser)
+    sawyer_instance = None
+    if sawyer_X_WBase is not None:
+        sawyer_instance = _add_sawyer_models(plant, parser, sawyer_X_WBase)
+    plant.Finalize()
+    to_pose = builder.AddNamedSystem(f"{name}_to_pose", MultibodyPositionToGeometryPose(plant))
+    builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    return plant, to_pose, sawyer_instance
+
+
+def _add_sawyer_models(plant, parser, X_W_SawyerBase):
+    """Adds the Sawyer holding the weld tool, as `demo_pose_source.build_sawyer_plant` builds it, so the
+    Sawyer drawn is the one whose FK gives the demonstrated pose."""
+    from glfd_drake.scenario import models_directory
+
+    models = models_directory()
+    (sawyer,) = parser.AddModels(str(models / "sawyer" / "sawyer.urdf"))
+    if plant.GetModelInstanceName(sawyer) != "sawyer":
+        plant.RenameModelInstance(sawyer, "sawyer")
+    parser.SetAutoRenaming(True)
+    (tool,) = parser.AddModels(str(models / "tools" / "weld_tool.sdf"))
+    parser.SetAutoRenaming(False)
+    base_body = (plant.GetBodyByName("base", sawyer) if plant.HasBodyNamed("base", sawyer)
+                 else plant.get_body(plant.GetBodyIndices(sawyer)[0]))
+    plant.WeldFrames(plant.world_frame(), base_body.body_frame(), X_W_SawyerBase)
+    plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer), plant.GetFrameByName("body", tool))
+    return sawyer
+
+
+def _positions_selector(plant, instances_and_sizes):
+    """A (num_positions x sum sizes) matrix placing stacked per-instance positions into the plant's vector."""
+    total = sum(size for _, size in instances_and_sizes)
+    D = np.zeros((plant.num_positions(), total))
+    column = 0
+    for instance, size in instances_and_sizes:
+        probe = np.zeros(plant.num_positions())
+        for k in range(size):
+            probe[:] = 0.0
+            unit = np.zeros(size)
+            unit[k] = 1.0
+            plant.SetPositionsInArray(instance, unit, probe)
+            D[:, column + k] = probe
+        column += size
+    return D
+
+
+def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str = "scene"):
+    """Adds the scenario's world (robot at its home configuration, tool, workbench, obstacles) for drawing,
+    with the Sawyer too when it is the demonstration source, and a `MeshcatVisualizer` for it.
+
+    Returns:
+        dict(scene_graph, plant, visualizer, robot_instance).
+    """
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
+    from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, Multiplexer
+
+    from glfd_drake.scenario import robot_model_instance_index
+
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    sawyer_X = sawyer_source.X_W_SawyerBase if sawyer_source is not None else None
+    plant, to_pose, sawyer = _add_display_plant(builder, scene_graph, scenario.directives, "plant", sawyer_X)
+    robot = robot_model_instance_index(scenario, plant)
+    home = builder.AddNamedSystem("home_configuration",
+                                  ConstantVectorSource(np.asarray(scenario.home_configuration, float)))
+    parts = [(robot, plant.num_positions(robot))]
+    if sawyer is not None:
+        parts.append((sawyer, plant.num_positions(sawyer)))
+    selector = builder.AddNamedSystem("scene_positions", MatrixGain(_positions_selector(plant, parts)))
+    if sawyer is None:
+        builder.Connect(home.get_output_port(), selector.get_input_port())
+    else:
+        mux = builder.AddNamedSystem("scene_positions_mux", Multiplexer([size for _, size in parts]))
+        builder.Connect(home.get_output_port(), mux.get_input_port(0))
+        builder.Connect(sawyer_source.get_sawyer_positions_output_port(), mux.get_input_port(1))
+        builder.Connect(mux.get_output_port(), selector.get_input_port())
+    builder.Connect(selector.get_output_port(), to_pose.get_input_port())
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
+        visualizer.set_name("meshcat_visualizer")
+    return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, robot_instance=robot)
+
+
+def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str = "ghost"):
+    """Adds a semi-transparent UR5 (with its tool) posed by a 6-vector input, e.g. the GHA controller's q.
+
+    It has its own SceneGraph and `MeshcatVisualizer` (prefix ``/ghost``, with Meshcat's alpha slider set
+    to `opacity`), so it never mixes with the scene's geometry or collision queries.
+
+    Returns:
+        dict(scene_graph, plant, visualizer, q_input) where `q_input` is the input port to connect or export.
+    """
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
+    from pydrake.systems.primitives import MatrixGain
+
+    from glfd_drake.scenario import robot_model_instance_index
+
+    scene_graph = builder.AddNamedSystem("ghost_scene_graph", SceneGraph())
+    plant, to_pose, _ = _add_display_plant(builder, scene_graph, _robot_and_carried_directives(scenario),
+                                           "ghost_plant")
+    robot = robot_model_instance_index(scenario, plant)
+    selector = builder.AddNamedSystem(
+        "ghost_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))])))
+    builder.Connect(selector.get_output_port(), to_pose.get_input_port())
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, scene_graph, meshcat, MeshcatVisualizerParams(
+            prefix=prefix, enable_alpha_slider=True, initial_alpha_slider_value=float(opacity)))
+    visualizer.set_name("ghost_meshcat_visualizer")
+    return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer,
+                q_input=selector.get_input_port())
+
+
+def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = False, record: bool = False,
+                           record_period: float = 0.01, filter_options: dict | None = None,
+                           gui_options: dict | None = None):
+    """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
+    the scene (UR5, tool, workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
+
+    Named systems: ``demo_pose_source*`` (the source), ``guidance_voxel_filter``, ``guidance_meshcat``,
+    ``meshcat_visualizer``, and when asked ``demo_recorder`` and the ``ghost_*`` systems.
+    Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class``;
+    input ``ghost_q`` (6-vector) when `ghost` is true — connect the GHA controller, or fix it.
+
+    Args:
+        scenario: the `Scenario` the map was built for.
+        gha_map: the `GhaMap` (its R* guides the demonstration).
+        source: a `DemoPoseSource` (not yet in any diagram).
+        meshcat: a `pydrake.geometry.Meshcat`, or None for a diagram without drawing (tests, batch runs).
+        ghost: add the semi-transparent ghost UR5 and export its ``ghost_q`` input.
+        record: add a `DemoRecorder` (``diagram.GetSubsystemByName("demo_recorder").Save(path)``).
+        record_period: the recorder's sampling period (s).
+        filter_options: keyword arguments of `GuidanceVoxelFilter` (threshold, distances, opacities).
+        gui_options: keyword arguments of `GuidanceMeshcat`.
+
+    Returns:
+        The built Diagram (named ``guidance``).
+    """
+    from pydrake.systems.framework import DiagramBuilder
+
+    from glfd_drake.systems.demo_pose_source import AddDemoRecorder, SawyerPoseSource
+    from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+
+    builder = DiagramBuilder()
+    builder.AddSystem(source)
+    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, **(filter_options or {})))
+    builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
+    AddGuidanceScene(builder, scenario, meshcat,
+                     sawyer_source=source if isinstance(source, SawyerPoseSource) else None)
+    if meshcat is not None:
+        from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat
+
+        gui = builder.AddSystem(GuidanceMeshcat(meshcat, **(gui_options or {})))
+        builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
+        builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
+        builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
+        if ghost:
+            ghost_parts = AddGhostRobot(builder, scenario, meshcat)
+            builder.ExportInput(ghost_parts["q_input"], "ghost_q")
+    if record:
+        AddDemoRecorder(builder, source, period=record_period)
+    builder.ExportOutput(source.get_X_WT_output_port(), "X_WT")
+    builder.ExportOutput(source.get_valid_output_port(), "valid")
+    builder.ExportOutput(guidance_filter.get_voxels_output_port(), "voxels")
+    builder.ExportOutput(guidance_filter.get_tool_inside_red_output_port(), "tool_inside_red")
+    builder.ExportOutput(guidance_filter.get_tool_class_output_port(), "tool_class")
+    diagram = builder.Build()
+    diagram.set_name("guidance")
+    return diagram

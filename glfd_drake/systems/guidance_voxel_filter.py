@@ -1,0 +1,162 @@
+"""GuidanceVoxelFilter: the voxels to show a demonstrator for the current tool pose, as a Drake system.
+
+Wraps `glfd_drake.guidance.visible_voxels` (the pure function the simulated user study also calls). The map
+arrays the filter needs live in an abstract *parameter* of the context, not in a Python attribute, so that
+swapping in an updated map (after `GhaMap.update_for_object`) with `SetGhaMap` invalidates exactly the cached
+outputs that depend on it, in that context only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from glfd_drake.guidance import (
+    DEFAULT_AXIS_SIMILARITY_THRESHOLD, GuidanceVoxels, infer_voxel_size, position_ids,
+    visible_voxels)
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceMapArrays:
+    """What the filter reads from a GhaMap, copied once per map (so later in-place edits of the map cannot
+    silently desynchronise cached outputs) with the per-map precomputation (position ids) done.
+
+    Attributes:
+        positions: (N, 3) pose positions in the world (m).
+        tool_axes: (N, 3) unit tool z axes.
+        pose_class: (N,) int8 `PoseClass` codes.
+        position_ids: (N,) grid-position id of each pose.
+        voxel_size: the grid step (m).
+    """
+
+    positions: np.ndarray
+    tool_axes: np.ndarray
+    pose_class: np.ndarray
+    position_ids: np.ndarray
+    voxel_size: float
+
+    @classmethod
+    def from_map(cls, gha_map) -> "GuidanceMapArrays":
+        """Copies the arrays of a `GhaMap` (or anything with `positions`, `tool_axes`, `pose_class` and
+        optionally `grid_resolution`)."""
+        positions = np.array(gha_map.positions, dtype=float)
+        tool_axes = np.array(gha_map.tool_axes, dtype=float)
+        pose_class = np.array(gha_map.pose_class, dtype=np.int8)
+        if not (positions.shape == tool_axes.shape == (len(pose_class), 3)):
+            raise ValueError(f"map arrays disagree: positions {positions.shape}, tool_axes "
+                             f"{tool_axes.shape}, pose_class {pose_class.shape}")
+        voxel_size = getattr(gha_map, "grid_resolution", None)
+        voxel_size = float(voxel_size) if voxel_size else infer_voxel_size(positions)
+        for array in (positions, tool_axes, pose_class):
+            array.setflags(write=False)
+        ids = position_ids(positions, voxel_size)
+        ids.setflags(write=False)
+        return cls(positions, tool_axes, pose_class, ids, voxel_size)
+
+
+class GuidanceVoxelFilter(LeafSystem):
+    """Input ``X_WT`` (abstract RigidTransform, the demonstrated tool pose); outputs:
+
+    - ``voxels`` (abstract `GuidanceVoxels`): the voxels outside R* to draw (see `visible_voxels`);
+    - ``tool_inside_red`` (1-vector, 1.0 when the tool is inside a shown red voxel);
+    - ``tool_class`` (1-vector, the `PoseClass` code of the tool's voxel, -1 outside the task space).
+
+    Both vector outputs read the one cached `GuidanceVoxels`, so the filter runs once per new tool pose or
+    map, however many systems look at it.
+    """
+
+    def __init__(self, gha_map, axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+                 near_distance: float = 0.15, far_opacity: float = 0.25, near_opacity: float = 0.9,
+                 hide_radius: float = 0.10, hide_height_margin: float | None = None):
+        """
+        Args:
+            gha_map: the `GhaMap` whose R* guides the demonstration (copied into the default parameter).
+            axis_similarity_threshold, near_distance, far_opacity, near_opacity, hide_radius,
+                hide_height_margin: see `glfd_drake.guidance.visible_voxels`.
+        """
+        super().__init__()
+        self._filter_options = dict(
+            axis_similarity_threshold=float(axis_similarity_threshold), near_distance=float(near_distance),
+            far_opacity=float(far_opacity), near_opacity=float(near_opacity), hide_radius=float(hide_radius),
+            hide_height_margin=hide_height_margin)
+        self._map_parameter_index = self.DeclareAbstractParameter(
+            AbstractValue.Make(GuidanceMapArrays.from_map(gha_map)))
+        self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        empty = visible_voxels(np.eye(4), np.zeros((0, 3)), np.zeros(0, dtype=np.int8),
+                               tool_axes=np.zeros((0, 3)), voxel_size=1.0,
+                               pose_position_ids=np.zeros(0, dtype=np.int64))
+        self._voxels_cache = self.DeclareCacheEntry(
+            "guidance_voxels",
+            ValueProducer(allocate=lambda: AbstractValue.Make(empty), calc=self._CalcVoxelsCache),
+            prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()})
+        voxels_ticket = {self._voxels_cache.ticket()}
+        self._voxels_port = self.DeclareAbstractOutputPort(
+            "voxels", lambda: AbstractValue.Make(empty), self._CalcVoxels,
+            prerequisites_of_calc=voxels_ticket)
+        self._tool_inside_red_port = self.DeclareVectorOutputPort(
+            "tool_inside_red", 1, self._CalcToolInsideRed, prerequisites_of_calc=voxels_ticket)
+        self._tool_class_port = self.DeclareVectorOutputPort(
+            "tool_class", 1, self._CalcToolClass, prerequisites_of_calc=voxels_ticket)
+        self.set_name("guidance_voxel_filter")
+
+    # ---- ports ---------------------------------------------------------------------------------------
+    def get_X_WT_input_port(self):
+        return self._X_WT_port
+
+    def get_voxels_output_port(self):
+        return self._voxels_port
+
+    def get_tool_inside_red_output_port(self):
+        return self._tool_inside_red_port
+
+    def get_tool_class_output_port(self):
+        return self._tool_class_port
+
+    # ---- the map -------------------------------------------------------------------------------------
+    def SetGhaMap(self, context, gha_map) -> None:
+        """Swaps in an updated map (e.g. after `GhaMap.update_for_object`) in `context`.
+
+        Writing the parameter invalidates the cached voxels and every output computed from them, so the
+        next evaluation (and the visualiser's next publish) reflects the new R*.
+
+        Args:
+            context: this system's context, or the root context of a diagram that contains it.
+            gha_map: the map to read (its arrays are copied now).
+        """
+        try:
+            self.ValidateContext(context)
+            my_context = context
+        except RuntimeError:  # not ours: the root context of a diagram holding this filter
+            my_context = self.GetMyMutableContextFromRoot(context)
+        my_context.get_mutable_abstract_parameter(self._map_parameter_index).set_value(
+            GuidanceMapArrays.from_map(gha_map))
+
+    def GetMapArrays(self, context) -> GuidanceMapArrays:
+        """The map arrays currently used in `context` (this system's context)."""
+        return context.get_abstract_parameter(self._map_parameter_index).get_value()
+
+    # ---- calc ----------------------------------------------------------------------------------------
+    def _CalcVoxelsCache(self, context, abstract_value):
+        arrays = self.GetMapArrays(context)
+        X_WT = self._X_WT_port.Eval(context).GetAsMatrix4()
+        abstract_value.set_value(visible_voxels(
+            X_WT, arrays.positions, arrays.pose_class, tool_axes=arrays.tool_axes,
+            voxel_size=arrays.voxel_size, pose_position_ids=arrays.position_ids, **self._filter_options))
+
+    def EvalVoxels(self, context) -> GuidanceVoxels:
+        """The cached voxels for `context`."""
+        return self._voxels_cache.Eval(context)
+
+    def _CalcVoxels(self, context, output):
+        output.set_value(self.EvalVoxels(context))
+
+    def _CalcToolInsideRed(self, context, output):
+        output.SetAtIndex(0, 1.0 if self.EvalVoxels(context).tool_inside_red else 0.0)
+
+    def _CalcToolClass(self, context, output):
+        voxels = self.EvalVoxels(context)
+        output.SetAtIndex(0, float(voxels.tool_class))

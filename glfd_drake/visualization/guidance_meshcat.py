@@ -1,0 +1,469 @@
+"""The guidance GUI in Drake's Meshcat: red voxels by reason, the tool arrow, a status line, placed objects.
+
+What a demonstrator sees (the paper's Interactive Visual Guidance, with the user study's additions): the poses
+outside R* similar to the current tool orientation drawn as voxels, shaded by the reason they fail (the
+study's users asked for the source of failure), more opaque near the tool, hidden above it; an arrow at the
+tool pose along its forward (z) axis, coloured by status; a status line ("inside R*", "outside R*:
+collision", ...) and a legend; objects placed in the scene, with R* updated through `update_for_object`.
+
+Drawing cost is what keeps a 100 Hz tracker stream responsive, so the voxels are drawn in few Meshcat
+objects: one triangle mesh per (class, opacity level), re-sent only when the set of voxels in it changes;
+moving the tool inside a voxel only moves the arrow (one `SetTransform`).
+
+Meshcat has no text object, and its control panel starts collapsed; so the status line and the legend are
+drawn as text meshes attached to the camera (`meshcat_text`, a head-up display in the top-left corner), one
+mesh per status switched by its ``visible`` property, which a recording animates, so the self-contained
+replay page (`StaticHtml`) shows the status of each moment too. The arrow colour repeats the status.
+
+Paths (under ``/<prefix>``, default ``/guidance``): ``voxels/<reason>/<level>`` the live voxel meshes,
+``recorded/<k>/<reason>/<level>`` the voxel sets of a recording (one per distinct set, shown in the
+recording's time span), ``tool`` the arrow, ``objects/<name>`` placed objects.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Box, Cylinder, MeshcatCone, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.guidance import NO_VOXEL, GuidanceVoxels
+from glfd_drake.visualization.meshcat_text import SetHudText
+
+# Shades of red, one per failure reason (the paper's figure uses red/green/blue for the same three; red
+# tones keep "red = do not go there" while telling the reasons apart).
+CLASS_RGB = {
+    PoseClass.COLLISION: (0.86, 0.08, 0.08),
+    PoseClass.LARGE_CONFIGURATION_CHANGE: (1.0, 0.50, 0.0),
+    PoseClass.UNREACHABLE: (0.55, 0.0, 0.40),
+}
+CLASS_COLOUR_NAMES = {
+    PoseClass.COLLISION: "red",
+    PoseClass.LARGE_CONFIGURATION_CHANGE: "orange",
+    PoseClass.UNREACHABLE: "purple",
+}
+# Tool arrow colours by status.
+TOOL_RGBA_INSIDE_REGION = (0.10, 0.75, 0.20, 1.0)
+TOOL_RGBA_INSIDE_RED = (0.95, 0.05, 0.05, 1.0)
+TOOL_RGBA_NO_VOXEL = (0.45, 0.45, 0.50, 1.0)
+TOOL_RGBA_INVALID = (0.80, 0.80, 0.80, 0.5)
+
+DEFAULT_OPACITY_LEVELS = (0.25, 0.45, 0.65, 0.9)
+
+# A unit cube as 6 faces x 4 vertices (flat normals per face), 12 outward counter-clockwise triangles.
+_CUBE_FACE_CORNERS = np.array([
+    [[1, -1, -1], [1, 1, -1], [1, 1, 1], [1, -1, 1]],  # +x
+    [[-1, 1, -1], [-1, -1, -1], [-1, -1, 1], [-1, 1, 1]],  # -x
+    [[1, 1, -1], [-1, 1, -1], [-1, 1, 1], [1, 1, 1]],  # +y
+    [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]],  # -y
+    [[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]],  # +z
+    [[-1, 1, -1], [1, 1, -1], [1, -1, -1], [-1, -1, -1]],  # -z
+], dtype=float).reshape(24, 3) * 0.5
+_CUBE_TRIANGLES = np.concatenate([[[4 * f, 4 * f + 1, 4 * f + 2], [4 * f, 4 * f + 2, 4 * f + 3]]
+                                  for f in range(6)]).astype(np.int32)
+# Per-vertex brightness by face: tops lighter, bottoms darker, so stacked transparent voxels read as 3D.
+_CUBE_FACE_SHADE = np.repeat([0.85, 0.85, 0.75, 0.75, 1.0, 0.55], 4)
+
+
+def voxel_mesh_arrays(centres: np.ndarray, size: float, rgb) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices (3, 24M), faces (3, 12M) and per-vertex colours (3, 24M) of M axis-aligned cubes.
+
+    Args:
+        centres: (M, 3) cube centres.
+        size: cube side (m).
+        rgb: the base colour; faces are shaded by direction.
+    """
+    centres = np.asarray(centres, dtype=float)
+    count = len(centres)
+    vertices = (centres[:, None, :] + size * _CUBE_FACE_CORNERS[None, :, :]).reshape(-1, 3)
+    faces = (_CUBE_TRIANGLES[None, :, :] + 24 * np.arange(count, dtype=np.int32)[:, None, None]).reshape(-1, 3)
+    colours = np.tile(_CUBE_FACE_SHADE[:, None] * np.asarray(rgb, dtype=float)[None, :], (count, 1))
+    return (np.asfortranarray(vertices.T), np.asfortranarray(faces.T), np.asfortranarray(colours.T))
+
+
+def status_text(voxels: GuidanceVoxels, valid: bool = True) -> str:
+    """The status line: "inside R*", "outside R*: collision", ..., or "no tool pose" when invalid."""
+    return voxels.status_text if valid else "no valid tool pose"
+
+
+def tool_rgba(voxels: GuidanceVoxels, valid: bool = True) -> tuple[float, float, float, float]:
+    """The arrow colour for a status: green inside R*, red inside a red voxel, grey otherwise."""
+    if not valid:
+        return TOOL_RGBA_INVALID
+    if voxels.tool_inside_red:
+        return TOOL_RGBA_INSIDE_RED
+    if voxels.tool_class == NO_VOXEL:
+        return TOOL_RGBA_NO_VOXEL
+    return TOOL_RGBA_INSIDE_REGION
+
+
+def legend_lines_and_colours() -> list[tuple[str, tuple]]:
+    """Legend entries with their colours, one per voxel class, and the arrow's."""
+    lines = [(f"{CLASS_COLOUR_NAMES[c]}: {c.reason.replace('_', ' ')}", CLASS_RGB[c]) for c in CLASS_RGB]
+    lines.append(("arrow: green inside R*, red in a red voxel", (0.2, 0.2, 0.2)))
+    return lines
+
+
+def legend_lines() -> list[str]:
+    """Legend entries, one per voxel class and the arrow colours."""
+    return [line for line, _ in legend_lines_and_colours()]
+
+
+def AddToolArrow(meshcat, path: str, length: float = 0.15, radius: float = 0.008,
+                 rgba=TOOL_RGBA_NO_VOXEL) -> str:
+    """Draws an arrow whose tip is the origin of `path`'s frame and which points along its +z axis.
+
+    The tool frame T is the TCP with z the forward tool axis, so setting `path`'s transform to X_WT puts the
+    tip at the TCP, pointing where the tool points. Returns `path`.
+    """
+    head_length = 0.3 * length
+    shaft_length = length - head_length
+    colour = Rgba(*rgba)
+    meshcat.SetObject(f"{path}/shaft", Cylinder(radius, shaft_length), colour)
+    meshcat.SetTransform(f"{path}/shaft", RigidTransform([0.0, 0.0, -head_length - 0.5 * shaft_length]))
+    meshcat.SetObject(f"{path}/head", MeshcatCone(head_length, 2.5 * radius, 2.5 * radius), colour)
+    # The cone's apex is at its origin and it opens toward +z: flip it so it opens backward from the tip.
+    meshcat.SetTransform(f"{path}/head", RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0, 0, 0]))
+    return path
+
+
+class GuidanceMeshcat(LeafSystem):
+    """Draws the guidance voxels, the tool arrow and the status in Meshcat (a publish-only system).
+
+    Input ports: ``voxels`` (abstract `GuidanceVoxels`, from `GuidanceVoxelFilter`), ``X_WT`` (abstract
+    RigidTransform, the tool pose) and the optional ``valid`` (1-vector from `DemoPoseSource`; when connected
+    and 0 the arrow is drawn greyed out and the status says so).
+
+    What this system has sent to the browser (meshes, status label) is remembered on the system, like
+    Drake's `MeshcatVisualizer` does: it is the outside world's state, not the diagram's, and never feeds
+    back into a computation.
+    """
+
+    def __init__(self, meshcat, prefix: str = "guidance", publish_period: float = 1.0 / 60.0,
+                 opacity_levels=DEFAULT_OPACITY_LEVELS, voxel_fill: float = 0.88,
+                 tool_length: float = 0.15, show_hud: bool = True):
+        """
+        Args:
+            meshcat: the `pydrake.geometry.Meshcat` to draw in.
+            prefix: the Meshcat path everything is drawn under.
+            publish_period: seconds between draws (the GUI's frame rate).
+            opacity_levels: the opacities voxels are drawn with; each voxel uses the level nearest its
+                filter opacity (one mesh per class and level).
+            voxel_fill: drawn cube side as a fraction of the grid step (small gaps separate the voxels).
+            tool_length: arrow length (m).
+            show_hud: draw the status line and the legend in the view (head-up text).
+        """
+        super().__init__()
+        self._meshcat = meshcat
+        self._prefix = "/" + prefix.strip("/")
+        self._opacity_levels = np.asarray(sorted(opacity_levels), dtype=float)
+        self._voxel_fill = float(voxel_fill)
+        self._show_hud = bool(show_hud)
+        self._voxels_port = self.DeclareAbstractInputPort(
+            "voxels", AbstractValue.Make(GuidanceVoxels(
+                np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, np.int8), np.zeros(0), np.zeros(0, int),
+                False, NO_VOXEL, NO_VOXEL, 1.0)))
+        self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        self._valid_port = self.DeclareVectorInputPort("valid", 1)
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._Publish)
+        self.DeclareForcedPublishEvent(self._Publish)
+        self.DeclareInitializationPublishEvent(self._Publish)
+        self.set_name("guidance_meshcat")
+
+        # What the browser shows (see the class docstring).
+        self._sent_indices: dict[tuple[int, int], np.ndarray] = {}
+        self._sent_X_WT: np.ndarray | None = None
+        self._sent_tool_rgba = None
+        self._sent_status: str | None = None
+        self._status_paths: dict[str, str] = {}
+        self._recording = False
+        self._recorded_frames: dict[bytes, int] = {}
+        self._recorded_current: int | None = None
+        self.num_mesh_sends = 0  # meshes sent since construction (the benchmark reports it)
+
+        AddToolArrow(meshcat, self.tool_path, length=tool_length)
+        if self._show_hud:
+            for number, (line, rgb) in enumerate(legend_lines_and_colours()):
+                SetHudText(meshcat, f"{prefix.strip('/')}_legend_{number}", line, line=number + 1, rgb=rgb)
+
+    # ---- ports and paths -----------------------------------------------------------------------------
+    def get_voxels_input_port(self):
+        return self._voxels_port
+
+    def get_X_WT_input_port(self):
+        return self._X_WT_port
+
+    def get_valid_input_port(self):
+        return self._valid_port
+
+    @property
+    def prefix(self) -> str:
+        return self._prefix
+
+    @property
+    def tool_path(self) -> str:
+        return f"{self._prefix}/tool"
+
+    @property
+    def status(self) -> str | None:
+        """The status line currently shown (None before the first draw)."""
+        return self._sent_status
+
+    def status_path(self, status: str) -> str | None:
+        """Meshcat path of the head-up text of `status`, once it has been shown."""
+        return self._status_paths.get(status)
+
+    def voxel_path(self, pose_class, level: int) -> str:
+        return f"{self._prefix}/voxels/{PoseClass(pose_class).reason}/{level}"
+
+    # ---- recording -----------------------------------------------------------------------------------
+    def StartRecording(self):
+        """Records voxel sets for a replay page: call together with `Meshcat.StartRecording` (or
+        `MeshcatVisualizer.StartRecording`). Each distinct voxel set becomes a group of meshes whose
+        ``visible`` property the animation switches at the times it was shown; the live meshes are hidden
+        meanwhile (the recorded groups are drawn live too)."""
+        self._recording = True
+        self._sent_X_WT = None  # key the arrow's pose and colour at the recording's first draw
+        self._sent_tool_rgba = None
+        for path in self._status_paths.values():  # each keyed again when first shown in the recording
+            self._meshcat.SetProperty(path, "visible", False, 0.0)
+        self._sent_status = None
+        self._meshcat.SetProperty(f"{self._prefix}/voxels", "visible", False)
+
+    def StopRecording(self):
+        """Stops recording voxel sets; the live meshes are shown again from the next draw on."""
+        self._recording = False
+        if self._recorded_current is not None:
+            self._meshcat.SetProperty(f"{self._prefix}/recorded/{self._recorded_current}", "visible", False)
+        self._recorded_current = None
+        self._meshcat.SetProperty(f"{self._prefix}/voxels", "visible", True)
+
+    @property
+    def num_recorded_voxel_sets(self) -> int:
+        return len(self._recorded_frames)
+
+    # ---- drawing -------------------------------------------------------------------------------------
+    def _Publish(self, context):
+        voxels = self._voxels_port.Eval(context)
+        X_WT = self._X_WT_port.Eval(context)
+        valid = (not self._valid_port.HasValue(context)) or self._valid_port.Eval(context)[0] > 0.5
+        time = context.get_time() if self._recording else None
+        self.Draw(voxels, X_WT, valid, time)
+        return EventStatus.Succeeded()
+
+    def Draw(self, voxels: GuidanceVoxels, X_WT: RigidTransform, valid: bool = True,
+             time_in_recording: float | None = None):
+        """Draws one update (also usable without a diagram, e.g. by the simulated user study)."""
+        meshcat = self._meshcat
+        X = X_WT.GetAsMatrix4()
+        if self._sent_X_WT is None or not np.array_equal(X, self._sent_X_WT):
+            meshcat.SetTransform(self.tool_path, X_WT, time_in_recording)
+            self._sent_X_WT = X
+        rgba = tool_rgba(voxels, valid)
+        if rgba != self._sent_tool_rgba:
+            meshcat.SetProperty(self.tool_path, "color", list(rgba), time_in_recording)
+            self._sent_tool_rgba = rgba
+        groups = self._GroupVoxels(voxels)
+        if self._recording:
+            self._DrawRecordedVoxels(voxels, groups, time_in_recording or 0.0)
+        else:
+            self._DrawLiveVoxels(voxels, groups)
+        status = status_text(voxels, valid)
+        if status != self._sent_status:
+            self._ShowStatus(status, rgba, time_in_recording)
+
+    def _ShowStatus(self, status: str, rgba, time_in_recording):
+        if self._show_hud:
+            path = self._status_paths.get(status)
+            if path is None:
+                name = f"{self._prefix.strip('/')}_status_{len(self._status_paths)}"
+                path = SetHudText(self._meshcat, name, f"status: {status}", line=0,
+                                  rgb=tuple(min(1.0, 1.3 * c) for c in rgba[:3]))
+                self._status_paths[status] = path
+                if time_in_recording:
+                    self._meshcat.SetProperty(path, "visible", False, 0.0)
+            previous = self._status_paths.get(self._sent_status)
+            if previous is not None:
+                self._meshcat.SetProperty(previous, "visible", False, time_in_recording)
+            self._meshcat.SetProperty(path, "visible", True, time_in_recording)
+        self._sent_status = status
+
+    def _GroupVoxels(self, voxels: GuidanceVoxels) -> dict[tuple[int, int], np.ndarray]:
+        """{(class, level): row indices into `voxels`} for the non-empty groups."""
+        if len(voxels) == 0:
+            return {}
+        levels = np.argmin(np.abs(voxels.opacity[:, None] - self._opacity_levels[None, :]), axis=1)
+        keys = voxels.classes.astype(np.int64) * len(self._opacity_levels) + levels
+        order = np.argsort(keys, kind="stable")
+        sorted_keys = keys[order]
+        starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+        ends = np.r_[starts[1:], len(order)]
+        groups = {}
+        for start, end in zip(starts, ends):  # at most classes x levels groups
+            key = int(sorted_keys[start])
+            groups[(key // len(self._opacity_levels), key % len(self._opacity_levels))] = order[start:end]
+        return groups
+
+    def _SendMesh(self, path: str, centres: np.ndarray, voxel_size: float, pose_class: int, level: int):
+        vertices, faces, colours = voxel_mesh_arrays(centres, self._voxel_fill * voxel_size,
+                                                     CLASS_RGB[PoseClass(pose_class)])
+        self._meshcat.SetTriangleColorMesh(path, vertices, faces, colours)
+        self._meshcat.SetProperty(path, "opacity", float(self._opacity_levels[level]))
+        self.num_mesh_sends += 1
+
+    def _DrawLiveVoxels(self, voxels: GuidanceVoxels, groups):
+        # A mesh is re-sent only when its voxels (map indices; a map swap resets them) change.
+        for key in set(self._sent_indices) | set(groups):
+            pose_class, level = key
+            path = self.voxel_path(pose_class, level)
+            rows = groups.get(key)
+            previous = self._sent_indices.get(key)
+            if rows is None:
+                if previous is not None and len(previous):
+                    self._meshcat.SetProperty(path, "visible", False)
+                    self._sent_indices[key] = previous[:0]
+                continue
+            indices = voxels.indices[rows]
+            if previous is not None and np.array_equal(indices, previous):
+                continue
+            self._SendMesh(path, voxels.positions[rows], voxels.voxel_size, pose_class, level)
+            if previous is not None and len(previous) == 0:
+                self._meshcat.SetProperty(path, "visible", True)
+            self._sent_indices[key] = indices
+
+    def _DrawRecordedVoxels(self, voxels: GuidanceVoxels, groups, time: float):
+        signature = b"".join(
+            np.int64([pose_class, level, len(rows)]).tobytes() + voxels.indices[rows].tobytes()
+            for (pose_class, level), rows in sorted(groups.items()))
+        frame = self._recorded_frames.get(signature)
+        if frame is None:
+            frame = len(self._recorded_frames)
+            self._recorded_frames[signature] = frame
+            for (pose_class, level), rows in groups.items():
+                self._SendMesh(f"{self._prefix}/recorded/{frame}/{PoseClass(pose_class).reason}/{level}",
+                               voxels.positions[rows], voxels.voxel_size, pose_class, level)
+            if time > 0.0:
+                self._meshcat.SetProperty(f"{self._prefix}/recorded/{frame}", "visible", False, 0.0)
+        if frame != self._recorded_current:
+            if self._recorded_current is not None:
+                self._meshcat.SetProperty(f"{self._prefix}/recorded/{self._recorded_current}", "visible",
+                                          False, time)
+            self._meshcat.SetProperty(f"{self._prefix}/recorded/{frame}", "visible", True, time)
+            self._recorded_current = frame
+
+
+# ---- placed objects --------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class PlacedObject:
+    """An object placed in the scene for the guidance: its name, Drake shape and pose X_WO.
+
+    Box sizes are full lengths (m); a box or cylinder stands on its bottom face at the given position
+    (X_WO's origin is the centre of the bottom face), a sphere's position is its centre.
+    """
+
+    name: str
+    shape: object
+    X_WO: RigidTransform
+
+    @property
+    def X_W_ShapeCentre(self) -> RigidTransform:
+        """Pose of the shape's own frame (its centre, as Drake shapes are defined) in the world."""
+        if isinstance(self.shape, Box):
+            return self.X_WO @ RigidTransform([0.0, 0.0, 0.5 * self.shape.height()])
+        if isinstance(self.shape, Cylinder):
+            return self.X_WO @ RigidTransform([0.0, 0.0, 0.5 * self.shape.length()])
+        return self.X_WO
+
+
+def parse_object_spec(spec: str, index: int = 0) -> PlacedObject:
+    """Parses ``box:LX,LY,LZ@X,Y,Z,YAW``, ``cylinder:R,L@X,Y,Z,YAW`` or ``sphere:R@X,Y,Z``.
+
+    Lengths in metres, YAW in degrees about world z; X, Y, Z is the centre of the bottom face of a box or
+    cylinder (it stands on the table at Z = 0) and the centre of a sphere. YAW may be omitted (0).
+
+    Raises:
+        GlfdInputError: naming the argument and the field that is wrong.
+    """
+    from glfd_drake.errors import GlfdInputError
+
+    where = f"--object {spec!r}"
+    kind, colon, rest = spec.partition(":")
+    kind = kind.strip().lower()
+    sizes_needed = {"box": 3, "cylinder": 2, "sphere": 1}
+    if kind not in sizes_needed or not colon:
+        raise GlfdInputError(f"{where}: expected box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW or "
+                             f"sphere:R@X,Y,Z (unknown shape {kind!r})" if colon else
+                             f"{where}: expected SHAPE:SIZES@X,Y,Z[,YAW], e.g. box:0.1,0.1,0.2@0.6,0,0,0")
+    sizes_text, at, pose_text = rest.partition("@")
+    if not at:
+        raise GlfdInputError(f"{where}: missing '@X,Y,Z[,YAW]' after the sizes")
+
+    def numbers(text, what):
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            raise GlfdInputError(f"{where}: {what} {text!r} are not comma-separated numbers") from None
+        if not np.all(np.isfinite(values)):
+            raise GlfdInputError(f"{where}: {what} {text!r} must be finite")
+        return values
+
+    sizes = numbers(sizes_text, "sizes")
+    if len(sizes) != sizes_needed[kind]:
+        raise GlfdInputError(f"{where}: a {kind} needs {sizes_needed[kind]} size(s), got {len(sizes)}")
+    if min(sizes) <= 0:
+        raise GlfdInputError(f"{where}: sizes must be positive, got {sizes_text!r}")
+    pose = numbers(pose_text, "pose")
+    if len(pose) not in (3, 4):
+        raise GlfdInputError(f"{where}: the pose needs X,Y,Z or X,Y,Z,YAW, got {len(pose)} numbers")
+    yaw = np.radians(pose[3]) if len(pose) == 4 else 0.0
+    shape = Box(*sizes) if kind == "box" else Cylinder(*sizes) if kind == "cylinder" else Sphere(sizes[0])
+    X_WO = RigidTransform(RotationMatrix.MakeZRotation(yaw), pose[:3])
+    return PlacedObject(name=f"{kind}_{index}", shape=shape, X_WO=X_WO)
+
+
+OBJECT_RGBA = Rgba(0.35, 0.55, 0.85, 1.0)
+
+
+def draw_placed_object(meshcat, placed: PlacedObject, prefix: str = "guidance") -> str:
+    """Draws a placed object (blue, opaque) at ``/<prefix>/objects/<name>``; returns the path."""
+    path = f"/{prefix.strip('/')}/objects/{placed.name}"
+    meshcat.SetObject(path, placed.shape, OBJECT_RGBA)
+    meshcat.SetTransform(path, placed.X_W_ShapeCentre)
+    return path
+
+
+def place_object(gha_map, guidance_filter, root_context, meshcat, placed: PlacedObject,
+                 prefix: str = "guidance"):
+    """Adds an object to the scene: updates R* (`GhaMap.update_for_object`), swaps the updated map into the
+    filter (invalidating its cached voxels in `root_context`) and draws the object.
+
+    Returns:
+        The map's `ObjectUpdate` (its ``removed`` poses left R*).
+    """
+    update = gha_map.update_for_object(placed.shape, placed.X_W_ShapeCentre)
+    guidance_filter.SetGhaMap(root_context, gha_map)
+    if meshcat is not None:
+        draw_placed_object(meshcat, placed, prefix)
+    return update
+
+
+def static_html(meshcat, title: str = "glfd guidance replay") -> str:
+    """Meshcat's self-contained page (`StaticHtml`) with the legend added as a fixed overlay.
+
+    The replay page has no control panel, so the legend that the live page shows as labels is written
+    into the page itself.
+    """
+    page = meshcat.StaticHtml()
+    items = "".join(f"<div>{html.escape(line)}</div>" for line in legend_lines())
+    overlay = (f'<div id="glfd-legend" style="position:fixed;left:8px;bottom:8px;z-index:10;'
+               f'background:rgba(255,255,255,0.85);font:13px sans-serif;padding:6px 8px;'
+               f'border-radius:4px"><b>{html.escape(title)}</b>{items}</div>')
+    marker = "</body>"
+    position = page.rfind(marker)
+    return page[:position] + overlay + page[position:] if position >= 0 else page + overlay
