@@ -26,8 +26,54 @@ def _run_demo(args) -> int:
     return run_main_job(scenario_path=args.scenario)
 
 
+def _add_map_parser(subparsers):
+    parser = subparsers.add_parser(
+        "map", help="build the epsilon-GHA map (R*) of a scenario and save it as .npz")
+    parser.add_argument("scenario", help="scenario YAML (e.g. models/scenes/workbench_wall.yaml)")
+    parser.add_argument("-o", "--output", required=True, help="map file to write (.npz)")
+    parser.add_argument("--seed", type=int, default=None, help="root-draw seed (default: the scenario's map.seed)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def _run_map(args) -> int:
+    from glfd_drake.gha.region import GhaMap
+    gha_map = GhaMap.build(args.scenario, progress=not args.quiet, seed=args.seed)
+    path = gha_map.save(args.output)
+    print(gha_map.summary())
+    print(f"wrote {path}")
+    return 0
+
+
+def _add_inspect_parser(subparsers):
+    parser = subparsers.add_parser("inspect", help="print the summary of a saved map")
+    parser.add_argument("map", help="map file (.npz) written by `glfd map`")
+    return parser
+
+
+def _run_inspect(args) -> int:
+    from pathlib import Path
+
+    from glfd_drake.gha.region import GhaMap, StaleMapError
+    if not Path(args.map).exists():
+        raise GlfdInputError(f"{args.map}: no such map file")
+    try:
+        gha_map = GhaMap.load(args.map)
+        note = None
+    except StaleMapError as error:
+        # Still show what the file holds, but say plainly that it no longer fits its scenario.
+        gha_map = GhaMap.load(args.map, check_scenario=False)
+        note = f"warning: {error}"
+    print(gha_map.summary())
+    if note:
+        print(note)
+    return 0
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
+    (_add_map_parser, _run_map),
+    (_add_inspect_parser, _run_inspect),
 ]
 
 
