@@ -70,10 +70,46 @@ def _run_inspect(args) -> int:
     return 0
 
 
+def _add_guide_parser(subparsers):
+    parser = subparsers.add_parser(
+        "guide", help="guided demonstration: live guidance voxels in Meshcat for a pose source",
+        description="Shows, in a Meshcat page (URL printed, localhost only), the red voxels of the poses "
+                    "outside R* for the current tool orientation, the tool arrow and the status, while a "
+                    "demonstration source plays. Runs until the source ends or Ctrl-C.")
+    parser.add_argument("map", help="map file (.npz) written by `glfd map`")
+    parser.add_argument("--source", required=True,
+                        help="replay:FILE (demonstration CSV/NPZ), sawyer:FILE (Sawyer joint CSV t,q0..q6), "
+                             "teleop (Meshcat sliders/keys/gamepad) or udp:PORT (tracker datagrams)")
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML (default: the one recorded in the map)")
+    parser.add_argument("--record", metavar="OUT.csv", default=None,
+                        help="save what the source produced as a demonstration CSV")
+    parser.add_argument("--object", action="append", default=[], metavar="SPEC",
+                        help="place an object and update R*: box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW "
+                             "or sphere:R@X,Y,Z (m, yaw in degrees; boxes/cylinders stand on X,Y,Z); "
+                             "repeatable")
+    parser.add_argument("--html", metavar="OUT.html", default=None,
+                        help="write a self-contained replay page (opens with no server)")
+    parser.add_argument("--realtime", type=float, default=1.0, metavar="R",
+                        help="target realtime rate (default 1; replay/sawyer only: 0 = as fast as possible)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many seconds of simulated time (default: the source's end, "
+                             "or Ctrl-C for teleop/udp)")
+    return parser
+
+
+def _run_guide(args) -> int:
+    from glfd_drake.experiments.guide import run_guide
+    return run_guide(map_path=args.map, source_spec=args.source, scenario_path=args.scenario,
+                     record_path=args.record, object_specs=args.object, html_path=args.html,
+                     realtime_rate=args.realtime, duration=args.duration)
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
     (_add_map_parser, _run_map),
     (_add_inspect_parser, _run_inspect),
+    (_add_guide_parser, _run_guide),
 ]
 
 

@@ -1,0 +1,119 @@
+"""`glfd guide`: run a guided demonstration with live guidance in Meshcat (library code the CLI calls)."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from glfd_drake.errors import GlfdInputError
+
+
+def write_text_atomically(path, text: str) -> Path:
+    """Writes `text` to `path` through a temporary file in the same directory and `os.replace`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(descriptor, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    return path
+
+
+def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, object_specs=(),
+              html_path=None, realtime_rate: float = 1.0, duration: float | None = None, meshcat=None,
+              out=sys.stdout) -> int:
+    """Builds the guidance diagram for a map and a source and runs it.
+
+    Args:
+        map_path: the map (.npz).
+        source_spec: ``replay:FILE``, ``sawyer:FILE``, ``teleop`` or ``udp:PORT``.
+        scenario_path: scenario YAML; default the map's own.
+        record_path: where to save the source's samples as a demonstration CSV (None: do not record).
+        object_specs: ``--object`` strings (see `parse_object_spec`), placed before the run.
+        html_path: where to write the self-contained replay page (None: none).
+        realtime_rate: the simulator's target realtime rate (0 = as fast as possible).
+        duration: simulated seconds to run; default the source's end (replay/sawyer) or until Ctrl-C.
+        meshcat: an existing Meshcat to draw in (default: a new one on localhost).
+        out: where progress lines go.
+
+    Returns:
+        The exit code (0).
+    """
+    from pydrake.geometry import Meshcat, MeshcatParams
+    from pydrake.systems.analysis import Simulator
+
+    from glfd_drake.diagrams import build_guidance_diagram
+    from glfd_drake.gha.region import GhaMap
+    from glfd_drake.scenario import load_scenario
+    from glfd_drake.systems.demo_pose_source import DemoPoseSource
+    from glfd_drake.visualization.guidance_meshcat import (
+        parse_object_spec, place_object, static_html)
+
+    placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
+    if not Path(map_path).is_file():
+        raise GlfdInputError(f"{map_path}: no such map file")
+    if realtime_rate < 0 or not math.isfinite(realtime_rate):
+        raise GlfdInputError(f"--realtime {realtime_rate}: must be a finite rate >= 0")
+    if duration is not None and not duration > 0:
+        raise GlfdInputError(f"--duration {duration}: must be positive")
+    gha_map = GhaMap.load(map_path, scenario=scenario_path)
+    scenario = gha_map.scenario if gha_map.scenario is not None else load_scenario(scenario_path)
+    if meshcat is None:
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    print(f"Meshcat: {meshcat.web_url()}", file=out, flush=True)
+    source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat)
+    diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, record=record_path is not None)
+    simulator = Simulator(diagram)
+    root_context = simulator.get_mutable_context()
+    guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
+    for placed in placed_objects:
+        update = place_object(gha_map, guidance_filter, root_context, meshcat, placed)
+        print(f"placed {placed.name}: {len(update.removed)} poses left R*", file=out, flush=True)
+
+    gui = diagram.GetSubsystemByName("guidance_meshcat")
+    visualizer = diagram.GetSubsystemByName("meshcat_visualizer")
+    if html_path is not None:
+        visualizer.StartRecording()
+        gui.StartRecording()
+    end_time = duration
+    if end_time is None and hasattr(source, "end_time"):
+        end_time = source.end_time()
+    live = end_time is None
+    simulator.set_target_realtime_rate(realtime_rate if not live else max(realtime_rate, 1.0))
+    simulator.Initialize()
+    try:
+        if live:
+            print("running until Ctrl-C", file=out, flush=True)
+            while True:
+                simulator.AdvanceTo(root_context.get_time() + 1.0)
+        else:
+            simulator.AdvanceTo(end_time)
+    except KeyboardInterrupt:
+        print("interrupted", file=out, flush=True)
+    diagram.ForcedPublish(root_context)
+    voxels = diagram.GetOutputPort("voxels").Eval(root_context)
+    print(f"t = {root_context.get_time():.3f} s, status: {voxels.status_text}", file=out, flush=True)
+
+    if record_path is not None:
+        recorder = diagram.GetSubsystemByName("demo_recorder")
+        if recorder.num_samples:
+            print(f"wrote {recorder.Save(record_path)} ({recorder.num_samples} samples)", file=out)
+        else:
+            print(f"no valid samples: {record_path} not written", file=out)
+    if html_path is not None:
+        gui.StopRecording()
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+        path = write_text_atomically(html_path, static_html(meshcat))
+        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets)", file=out)
+    if hasattr(source, "close"):
+        source.close()
+    return 0
