@@ -488,6 +488,15 @@ def test_udp_source_follows_a_live_100_hz_stream_in_real_time(demo):
         source.close()
 
 
+def test_udp_port_in_use_is_a_user_error_naming_the_address():
+    first = DemoPoseSource.udp(port=0)
+    try:
+        with pytest.raises(GlfdInputError, match=f"cannot bind 127.0.0.1:{first.port}"):
+            DemoPoseSource.udp(port=first.port)
+    finally:
+        first.close()
+
+
 # ---- recording ------------------------------------------------------------------------------------------
 
 def test_replay_recording_round_trips_through_csv(demo, tmp_path):
