@@ -105,11 +105,107 @@ def _run_guide(args) -> int:
                      realtime_rate=args.realtime, duration=args.duration)
 
 
+def _parse_pose_argument(text: str, option: str):
+    """Parses ``x,y,z,qw,qx,qy,qz`` (metres, unit quaternion) for --goal/--start."""
+    from glfd_drake.cdmp import pose_to_position_quaternion
+
+    parts = [part.strip() for part in text.split(",")]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        raise GlfdInputError(f"{option}: expected 7 numbers x,y,z,qw,qx,qy,qz, got {text!r}") from None
+    if len(values) != 7:
+        raise GlfdInputError(f"{option}: expected 7 numbers x,y,z,qw,qx,qy,qz, got {len(values)}")
+    try:
+        p, q = pose_to_position_quaternion(values)
+    except GlfdInputError as error:
+        raise GlfdInputError(f"{option}: {error}") from None
+    return [*p, *q]
+
+
+def _add_learn_parser(subparsers):
+    parser = subparsers.add_parser(
+        "learn", help="fit a Cartesian DMP to a demonstration (CSV or NPZ) and save the model")
+    parser.add_argument("demo", help="demonstration .csv (t,x,y,z,qw,qx,qy,qz) or .npz (t, p, q)")
+    parser.add_argument("-o", "--output", required=True, help="model .npz to write")
+    parser.add_argument("--kernels", type=int, default=50, help="Gaussian kernels per channel (default 50)")
+    parser.add_argument("--resample", type=float, default=None, metavar="HZ",
+                        help="resample the demonstration to this uniform rate first")
+    parser.add_argument("--smooth", type=float, default=None, metavar="HZ",
+                        help="zero-phase low-pass cutoff for noisy tracker data (applied after --resample)")
+    parser.add_argument("--phase", choices=["sigmoid", "exponential"], default="sigmoid")
+    parser.add_argument("--weights", choices=["least_squares", "lwr"], default="least_squares")
+    return parser
+
+
+def _run_learn(args) -> int:
+    import numpy as np
+
+    from glfd_drake.cdmp import CartesianDmp
+    from glfd_drake.demo import Demonstration
+
+    demo = Demonstration.load(args.demo)
+    if args.resample is not None:
+        demo = demo.resampled(rate_hz=args.resample)
+    if args.smooth is not None:
+        demo = demo.smoothed(cutoff_hz=args.smooth)
+    model = CartesianDmp(args.kernels, phase=args.phase, weight_method=args.weights).fit(demo)
+    model.save(args.output)
+    steps = np.diff(demo.t)
+    message = f"learnt {model.n_kernels} kernels from {demo.num_samples} samples over {model.tau:.3f} s"
+    if np.ptp(steps) <= 1e-6 * steps.mean():  # uniform: report how well the model reproduces the demo
+        reproduction = model.rollout(dt=float(steps.mean()))
+        if len(reproduction.t) == demo.num_samples:
+            position = np.linalg.norm(reproduction.p - demo.p, axis=1)
+            dot = np.abs(np.einsum("ij,ij->i", reproduction.q, demo.q)).clip(max=1.0)
+            message += (f"; reproduction RMSE {1e3 * np.sqrt(np.mean(position ** 2)):.3g} mm, "
+                        f"{np.degrees(np.sqrt(np.mean((2 * np.arccos(dot)) ** 2))):.3g} deg")
+    print(f"{message} -> {args.output}")
+    return 0
+
+
+def _add_rollout_parser(subparsers):
+    parser = subparsers.add_parser(
+        "rollout", help="generate a motion from a learnt DMP model and write it as a demonstration CSV")
+    parser.add_argument("model", help="model .npz written by `glfd learn`")
+    parser.add_argument("-o", "--output", required=True, help="trajectory .csv (or .npz) to write")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="duration of the motion (temporal scaling; default: demonstrated)")
+    parser.add_argument("--goal", default=None, metavar="x,y,z,qw,qx,qy,qz",
+                        help="new goal pose of the tool in the world (default: demonstrated)")
+    parser.add_argument("--start", default=None, metavar="x,y,z,qw,qx,qy,qz",
+                        help="new start pose (default: demonstrated)")
+    parser.add_argument("--dt", type=float, default=0.001, help="sample period, s (default 0.001)")
+    parser.add_argument("--settle", type=float, default=0.0, metavar="S",
+                        help="extra time after the motion while the DMP settles at the goal")
+    return parser
+
+
+def _run_rollout(args) -> int:
+    from glfd_drake.cdmp import CartesianDmp
+    from glfd_drake.demo import Demonstration
+
+    model = CartesianDmp.load(args.model)
+    goal = None if args.goal is None else _parse_pose_argument(args.goal, "--goal")
+    start = None if args.start is None else _parse_pose_argument(args.start, "--start")
+    trajectory = model.rollout(dt=args.dt, duration=args.duration, start=start, goal=goal,
+                               settle_time=args.settle)
+    result = Demonstration(trajectory.t, trajectory.p, trajectory.q)
+    if str(args.output).lower().endswith(".npz"):
+        result.to_npz(args.output)
+    else:
+        result.to_csv(args.output)
+    print(f"wrote {result.num_samples} samples over {result.duration:.3f} s -> {args.output}")
+    return 0
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
     (_add_map_parser, _run_map),
     (_add_inspect_parser, _run_inspect),
     (_add_guide_parser, _run_guide),
+    (_add_learn_parser, _run_learn),
+    (_add_rollout_parser, _run_rollout),
 ]
 
 
