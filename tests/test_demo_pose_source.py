@@ -31,6 +31,7 @@ from glfd_drake.systems.demo_pose_source import (
     encode_udp_binary,
     parse_udp_datagram,
     read_sawyer_trajectory_csv,
+    write_sawyer_trajectory_csv,
 )
 
 
@@ -262,6 +263,14 @@ def test_sawyer_csv_errors_name_file_and_line(tmp_path, content, message):
     path.write_text(content)
     with pytest.raises(GlfdInputError, match=message):
         DemoPoseSource.sawyer(path)
+
+
+def test_sawyer_csv_writer_round_trips_exactly(sawyer_trajectory, tmp_path):
+    t, q = sawyer_trajectory
+    t_read, q_read = read_sawyer_trajectory_csv(write_sawyer_trajectory_csv(tmp_path / "w.csv", t, q))
+    np.testing.assert_array_equal(t_read, t)
+    np.testing.assert_array_equal(q_read, q)
+    assert not list(tmp_path.glob(".*tmp"))
 
 
 def test_sawyer_csv_reader_accepts_spaces_and_blank_lines(tmp_path):

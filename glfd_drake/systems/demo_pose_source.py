@@ -55,6 +55,7 @@ import math
 import os
 import socket
 import struct
+import tempfile
 import time
 from pathlib import Path
 
@@ -80,6 +81,7 @@ __all__ = [
     "encode_udp_binary",
     "parse_udp_datagram",
     "read_sawyer_trajectory_csv",
+    "write_sawyer_trajectory_csv",
     "build_sawyer_plant",
     "SAWYER_BASE_BESIDE_WORKBENCH",
     "DemoRecorder",
@@ -385,6 +387,35 @@ def read_sawyer_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
     if not times:
         raise GlfdInputError(f"{path}: no samples after the header")
     return np.asarray(times), np.asarray(positions).reshape(-1, SAWYER_NUM_JOINTS)
+
+
+def write_sawyer_trajectory_csv(path, t, q) -> Path:
+    """Writes a Sawyer joint trajectory CSV (header ``t,q0,...,q6``) atomically, readable by
+    `read_sawyer_trajectory_csv` with the same values (17 significant digits).
+
+    Args:
+        path: destination file.
+        t: (N,) strictly increasing times, s.
+        q: (N, 7) joint angles, rad.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    q = np.asarray(q, dtype=float).reshape(len(t), SAWYER_NUM_JOINTS)
+    lines = ["t," + ",".join(f"q{j}" for j in range(SAWYER_NUM_JOINTS))]
+    lines += [",".join(f"{v:.17g}" for v in row) for row in np.column_stack([t, q])]
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write("\n".join(lines) + "\n")
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    return path
 
 
 def _models_dir() -> Path:
