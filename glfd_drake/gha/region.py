@@ -437,3 +437,209 @@ class GhaMap:
         if single:
             return index[0], distance[0], configs[0]
         return index, distance, configs
+
+    # ------------------------------------------------------------------------------------------------
+    # Objects
+
+    def _ensure_collision(self):
+        """The collision queries, arm and sphere model of the map's scenario (created on first use)."""
+        if self._scenario is None:
+            raise GlfdInputError("this map was loaded without its scenario; load it with "
+                                 "GhaMap.load(path, scenario) to add objects")
+        if self._collision is None or self._arm is None:
+            from glfd_drake.gha.candidates import RobotCollisionQueries
+            from glfd_drake.scenario import make_collision_checker, make_ur_arm
+            if self._collision is None:
+                checker = make_collision_checker(self._scenario, parallelize=True)
+                self._collision = RobotCollisionQueries(checker, self._scenario.robot_model_instance)
+            if self._arm is None:
+                self._arm = make_ur_arm(self._scenario)
+        if self._proximity is None:
+            from glfd_drake.gha.proximity import RobotSpheres
+            self._proximity = RobotSpheres(self._collision.checker, self._arm,
+                                           self._scenario.robot_model_instance)
+        return self._collision, self._arm, self._proximity
+
+    def _state(self) -> dict:
+        return dict(configs=self.configs.copy(), subspace=self.subspace.copy(), region=self.region.copy(),
+                    pose_class=self.pose_class.copy(), edges=self.edges.copy())
+
+    def _restore(self, state: dict) -> None:
+        self.configs = state["configs"].copy()
+        self.subspace = state["subspace"].copy()
+        self.region = state["region"].copy()
+        self.pose_class = state["pose_class"].copy()
+        self.edges = state["edges"].copy()
+        self._nearest_tree = None
+
+    def update_for_object(self, shape, X_WO, name=None) -> ObjectUpdate:
+        """Adds an object to the scene and removes from the map what now collides with it.
+
+        The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
+        collision checker, fixed to the world. A spatial pre-filter (`RobotSpheres`: bounding spheres of
+        the arm's geometry against the object's bounding sphere, with a sweep bound for edges) selects the
+        mapped configurations and stored edges that could touch it; only those are checked exactly. Then:
+
+        * a mapped pose whose configuration collides leaves its subspace; it becomes class 2 (collision)
+          if every one of its IK solutions inside the limits now collides, else class 3;
+        * a stored edge whose motion collides, or that touches a removed pose, is dropped;
+        * every subspace keeps only its largest connected component (so each stays connected by stored
+          edges); the poses cut off leave it and become class 3;
+        * R* becomes the largest subspace; its poses are class 0, poses that left R* are class 3 unless
+          they are class 2 by the rule above.
+
+        Poses that were unmapped before are not re-examined. `remove_object` undoes the update exactly.
+
+        Args:
+            shape: pydrake.geometry Box, Cylinder or Sphere (any Drake shape is checked exactly; the
+                three have closed-form bounding spheres for the pre-filter, others are checked everywhere).
+            X_WO: pose of the object's frame in the world (RigidTransform or (4,4)).
+            name: name of the object (default object_<k>); also its collision-checker geometry group.
+
+        Returns:
+            ObjectUpdate with what changed.
+        """
+        from pydrake.math import RigidTransform
+
+        from glfd_drake.gha.proximity import bounding_radius
+
+        start = time.perf_counter()
+        collision, arm, spheres = self._ensure_collision()
+        X = X_WO if isinstance(X_WO, RigidTransform) else RigidTransform(np.asarray(X_WO, dtype=float))
+        name = name or f"object_{len(self._objects)}"
+        if any(update.name == name for update in self._objects):
+            raise GlfdInputError(f"an object named '{name}' is already in the map; remove it first")
+        checker = collision.checker
+        plant = checker.plant()
+        added = checker.AddCollisionShapeToFrame(name, plant.world_frame(), shape, X)
+        if not added:
+            raise GlfdInputError(f"the collision checker refused object '{name}' ({shape})")
+        previous = self._state()
+        center = X.translation()
+        try:
+            radius = bounding_radius(shape)
+            prefilter = True
+        except ValueError:
+            radius, prefilter = np.inf, False
+
+        mapped = np.flatnonzero(self.subspace >= 0)
+        config_checks_before = collision.num_config_checks
+        edge_checks_before = collision.num_edge_checks
+        # 1. Configurations near the object, checked exactly.
+        if prefilter and not spheres.exact_only:
+            clearance = spheres.clearance_to_sphere(self.configs[mapped], center, radius)  # (n,S)
+            near_config = (clearance <= 0.0).any(axis=1)
+        else:
+            clearance = None
+            near_config = np.ones(len(mapped), dtype=bool)
+        near_poses = mapped[near_config]
+        colliding = near_poses[~collision.configs_free(self.configs[near_poses])]
+        is_colliding = np.zeros(self.num_poses, dtype=bool)
+        is_colliding[colliding] = True
+        # 2. Stored edges: those touching a colliding pose go; those near the object are checked.
+        edges = self.edges
+        drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
+        if clearance is not None:
+            row_of = np.full(self.num_poses, -1, dtype=np.int64)
+            row_of[mapped] = np.arange(len(mapped))
+            remaining = np.flatnonzero(~drop)
+            a, b = edges[remaining, 0], edges[remaining, 1]
+            near_edge = spheres.edges_near(clearance[row_of[a]], clearance[row_of[b]], self.configs[a],
+                                           self.configs[b], center, radius)
+            to_check = remaining[near_edge]
+        else:
+            to_check = np.flatnonzero(~drop)
+        if len(to_check):
+            # Both ends are collision-free (checked above or certified by the pre-filter).
+            free = collision.edges_free(self.configs[edges[to_check, 0]], self.configs[edges[to_check, 1]],
+                                        endpoints_known_free=True)
+            drop[to_check[~free]] = True
+        removed_edges = edges[drop]
+        kept_edges = edges[~drop]
+
+        # 3. Each subspace keeps its largest connected component.
+        subspace = self.subspace.copy()
+        subspace[colliding] = -1
+        graph = scipy.sparse.coo_matrix((np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
+                                        shape=(self.num_poses, self.num_poses))
+        _, component = connected_components(graph, directed=False)
+        members = np.flatnonzero(subspace >= 0)
+        if len(members):
+            keys, counts = np.unique(np.stack([subspace[members], component[members]], axis=1), axis=0,
+                                     return_counts=True)
+            # Per subspace, the component with most poses (ties: the lower component label).
+            order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
+            keys = keys[order]
+            first = np.ones(len(keys), dtype=bool)
+            first[1:] = keys[1:, 0] != keys[:-1, 0]
+            keep_component = np.full(subspace.max() + 1, -1, dtype=np.int64)
+            keep_component[keys[first, 0]] = keys[first, 1]
+            cut_off = members[component[members] != keep_component[subspace[members]]]
+            subspace[cut_off] = -1
+        in_subspace = subspace >= 0
+        kept_edges = kept_edges[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
+        sizes = np.bincount(subspace[in_subspace], minlength=max(int(self.subspace.max()) + 1, 1))
+        region_id = self._region_id()
+        if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
+            region_id = int(np.argmax(sizes))
+        region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(self.region)
+
+        # 4. Classes.
+        pose_class = self.pose_class.copy()
+        left_subspace = (self.subspace >= 0) & ~in_subspace
+        pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
+        if len(colliding):
+            pose_class[colliding[self._all_candidates_collide(colliding)]] = PoseClass.COLLISION
+        pose_class[region] = PoseClass.REPRODUCIBLE
+        configs = self.configs.copy()
+        configs[~in_subspace] = np.nan
+
+        removed = np.flatnonzero(self.region & ~region)
+        changed = np.flatnonzero(pose_class != self.pose_class)
+        self.configs, self.subspace, self.region, self.pose_class, self.edges = (
+            configs, subspace, region, pose_class, kept_edges)
+        self._nearest_tree = None
+        update = ObjectUpdate(
+            name=name, shape_description=repr(shape), X_WO=X.GetAsMatrix4(), removed=removed,
+            removed_colliding=colliding, removed_edges=removed_edges,
+            reclassified={int(i): int(pose_class[i]) for i in changed},
+            num_near_configs=int(len(near_poses)), num_near_edges=int(len(to_check)),
+            num_config_checks=int(collision.num_config_checks - config_checks_before),
+            num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
+            seconds=time.perf_counter() - start, shape=shape, _previous=previous)
+        self._objects.append(update)
+        return update
+
+    def _region_id(self) -> int:
+        ids = np.unique(self.subspace[self.region])
+        return int(ids[0]) if len(ids) else -1
+
+    def _all_candidates_collide(self, poses) -> np.ndarray:
+        """(len(poses),) True where every IK solution inside the limits collides (objects included)."""
+        from glfd_drake.gha.candidates import compute_candidates
+        collision, arm, _ = self._ensure_collision()
+        candidates = compute_candidates(self.poses[poses], arm, collision.configs_free)
+        return candidates.num_collision_free == 0
+
+    def remove_object(self, update_or_name) -> None:
+        """Removes an object added by `update_for_object` and restores the map as it was without it.
+
+        Objects added after it stay: the map is restored to its state before this object and the later
+        objects are applied again, in order.
+
+        Args:
+            update_or_name: the ObjectUpdate returned when the object was added, or its name.
+        """
+        name = update_or_name.name if isinstance(update_or_name, ObjectUpdate) else str(update_or_name)
+        position = next((i for i, update in enumerate(self._objects) if update.name == name), None)
+        if position is None:
+            raise GlfdInputError(f"no object named '{name}' in the map (objects: "
+                                 f"{[update.name for update in self._objects]})")
+        collision, _, _ = self._ensure_collision()
+        later = self._objects[position + 1:]
+        for update in self._objects[position:]:
+            collision.checker.RemoveAllAddedCollisionShapes(update.name)
+        self._restore(self._objects[position]._previous)
+        del self._objects[position:]
+        for update in later:
+            self.update_for_object(update.shape, update.X_WO, name=update.name)
