@@ -1,13 +1,25 @@
-"""A synthetic task space with the GhaMap field names, for guidance tests that must not wait on a real map.
+"""Helpers for the guidance tests: a synthetic task space, random tool poses, the brute-force oracle of the
+guidance filter, and a real map of the small reference scenario cached across test runs.
 
-Grid positions x the default orientation set (nominal down + 45-degree tilts toward +x, +y, -x, -y), with
-classes drawn at random (seeded) so every class and every mix at one position occurs.
+The synthetic task space has the GhaMap field names: grid positions x the default orientation set (nominal
+down + 45-degree tilts toward +x, +y, -x, -y), with classes drawn at random (seeded) so every class and
+every mix at one position occurs.
 """
+
+import math
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from glfd_drake.gha.pose_class import PoseClass
+
+# The filter options the oracle reproduces (the filter's defaults).
+NEAR, FAR_OPACITY, NEAR_OPACITY, HIDE_RADIUS = 0.15, 0.25, 0.9, 0.10
+# The documented priority, written out independently: collision > large configuration change > unreachable.
+PRIORITY = {int(PoseClass.COLLISION): 3, int(PoseClass.LARGE_CONFIGURATION_CHANGE): 2,
+            int(PoseClass.UNREACHABLE): 1}
+NO_VOXEL = -1
 
 
 def default_orientation_rotations():
@@ -51,3 +63,61 @@ def random_tool_poses(rng, count, lower, upper, max_tilt_deg=60.0):
     X[:, :3, :3] = R.as_matrix()
     X[:, :3, 3] = rng.uniform(lower, upper, size=(count, 3))
     return X
+
+
+def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
+    """Per voxel, in plain Python: {position tuple: (index, class, opacity, hidden)}, tool class."""
+    tool = [float(v) for v in X_WT[:3, 3]]
+    tool_axis = [float(v) for v in X_WT[:3, 2]]
+    by_position = {}
+    lower = [min(float(X[k, 3]) for X in poses) for k in range(3)]
+    for i, X in enumerate(poses):
+        key = tuple(round((float(v) - low) / step) for v, low in zip(X[:3, 3], lower))
+        by_position.setdefault(key, []).append(i)
+    shown, tool_class, best_tool_distance = {}, NO_VOXEL, math.inf
+    for key, members in by_position.items():
+        similar = [i for i in members
+                   if sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis)) > threshold]
+        if not similar:
+            continue
+        centre = [float(v) for v in poses[similar[0]][:3, 3]]
+        red = [i for i in similar if pose_class[i] != 0]
+        # Tool voxel: cube containing the tool, nearest centre wins.
+        if all(abs(c - t) <= step / 2 + 1e-9 for c, t in zip(centre, tool)):
+            distance = math.dist(centre, tool)
+            if distance < best_tool_distance:
+                best_tool_distance = distance
+                if red:
+                    tool_class = max((PRIORITY[int(pose_class[i])], int(pose_class[i]))
+                                     for i in red)[1]
+                else:
+                    tool_class = 0
+        if not red:
+            continue
+        best = max(red, key=lambda i: (PRIORITY[int(pose_class[i])],
+                                       sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis))))
+        distance = math.dist(centre, tool)
+        opacity = FAR_OPACITY + (NEAR_OPACITY - FAR_OPACITY) * max(0.0, 1.0 - distance / NEAR)
+        hidden = centre[2] - tool[2] > step / 2 and math.hypot(centre[0] - tool[0],
+                                                                centre[1] - tool[1]) <= HIDE_RADIUS
+        shown[key] = (best, int(pose_class[best]), opacity, hidden)
+    return shown, tool_class
+
+
+def cached_reference_map(cache_directory, scenario_name="hap_reference_wall.yaml"):
+    """The real GhaMap of a small scenario (1,400 poses, ~12 s to build), cached in `cache_directory`
+    (pytest's cache) and rebuilt when the scenario changed (GhaMap.load refuses a stale map)."""
+    from glfd_drake.errors import GlfdInputError
+    from glfd_drake.gha.region import GhaMap
+    from glfd_drake.scenario import load_scenario, models_directory
+
+    scenario = load_scenario(models_directory() / "scenes" / scenario_name)
+    path = Path(cache_directory) / scenario_name.replace(".yaml", ".npz")
+    if path.exists():
+        try:
+            return GhaMap.load(path, scenario=scenario)
+        except GlfdInputError:
+            pass
+    gha_map = GhaMap.build(scenario, progress=False)
+    gha_map.save(path)
+    return GhaMap.load(path, scenario=scenario)

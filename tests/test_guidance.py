@@ -1,7 +1,5 @@
 """visible_voxels against a brute-force per-voxel Python computation, and the behaviours it promises."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -10,55 +8,14 @@ from glfd_drake.guidance import (
     DEFAULT_AXIS_SIMILARITY_THRESHOLD, NO_VOXEL, axis_similarity_threshold_for,
     infer_voxel_size, position_ids, visible_voxels)
 
-from guidance_synthetic import make_synthetic_map_arrays, random_tool_poses
+from guidance_testing import (FAR_OPACITY, HIDE_RADIUS, NEAR, NEAR_OPACITY, brute_force_voxels,
+                              make_synthetic_map_arrays, random_tool_poses)
 
-NEAR, FAR_OPACITY, NEAR_OPACITY, HIDE_RADIUS = 0.15, 0.25, 0.9, 0.10
-# The documented priority, written out independently: collision > large configuration change > unreachable.
-PRIORITY = {int(PoseClass.COLLISION): 3, int(PoseClass.LARGE_CONFIGURATION_CHANGE): 2,
-            int(PoseClass.UNREACHABLE): 1}
 
 
 @pytest.fixture(scope="module")
 def synthetic_map():
     return make_synthetic_map_arrays(seed=3)
-
-
-def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
-    """Per voxel, in plain Python: {position tuple: (index, class, opacity, hidden)}, tool class."""
-    tool = [float(v) for v in X_WT[:3, 3]]
-    tool_axis = [float(v) for v in X_WT[:3, 2]]
-    by_position = {}
-    for i, X in enumerate(poses):
-        key = tuple(round(float(v) / step) for v in X[:3, 3])
-        by_position.setdefault(key, []).append(i)
-    shown, tool_class, best_tool_distance = {}, NO_VOXEL, math.inf
-    for key, members in by_position.items():
-        similar = [i for i in members
-                   if sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis)) > threshold]
-        if not similar:
-            continue
-        centre = [float(v) for v in poses[similar[0]][:3, 3]]
-        red = [i for i in similar if pose_class[i] != 0]
-        # Tool voxel: cube containing the tool, nearest centre wins.
-        if all(abs(c - t) <= step / 2 + 1e-9 for c, t in zip(centre, tool)):
-            distance = math.dist(centre, tool)
-            if distance < best_tool_distance:
-                best_tool_distance = distance
-                if red:
-                    tool_class = max((PRIORITY[int(pose_class[i])], int(pose_class[i]))
-                                     for i in red)[1]
-                else:
-                    tool_class = 0
-        if not red:
-            continue
-        best = max(red, key=lambda i: (PRIORITY[int(pose_class[i])],
-                                       sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis))))
-        distance = math.dist(centre, tool)
-        opacity = FAR_OPACITY + (NEAR_OPACITY - FAR_OPACITY) * max(0.0, 1.0 - distance / NEAR)
-        hidden = centre[2] - tool[2] > step / 2 and math.hypot(centre[0] - tool[0],
-                                                                centre[1] - tool[1]) <= HIDE_RADIUS
-        shown[key] = (best, int(pose_class[best]), opacity, hidden)
-    return shown, tool_class
 
 
 def test_visible_voxels_match_brute_force_on_random_tool_poses(synthetic_map):
@@ -119,7 +76,7 @@ def test_default_threshold_shows_one_orientation_layer_at_a_time(synthetic_map):
 
 def _one_position_map(classes, step=0.05):
     """Poses at two positions (0,0,0) and (step,0,0), the given classes at the first, all tilts."""
-    from guidance_synthetic import default_orientation_rotations
+    from guidance_testing import default_orientation_rotations
     R = default_orientation_rotations().as_matrix()
     poses = np.tile(np.eye(4), (2 * len(R), 1, 1))
     poses[:, :3, :3] = np.concatenate([R, R])

@@ -1,0 +1,171 @@
+"""GuidanceVoxelFilter and the guidance diagram: the filter system against the brute-force oracle on a real
+map, map swaps invalidating the cache, and the whole diagram (replay, Sawyer, ghost UR5, CLI) in a Simulator.
+"""
+
+import types
+
+import numpy as np
+import pytest
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+
+from glfd_drake.demo import Demonstration
+from glfd_drake.diagrams import build_guidance_diagram
+from glfd_drake.errors import GlfdInputError
+from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD, visible_voxels
+from glfd_drake.kinematics.ur import UR5, fk
+from glfd_drake.systems.demo_pose_source import DemoPoseSource
+from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+from glfd_drake.visualization.guidance_meshcat import parse_object_spec
+
+from guidance_testing import brute_force_voxels, cached_reference_map, random_tool_poses
+
+
+@pytest.fixture(scope="module")
+def reference_map(request):
+    return cached_reference_map(request.config.cache.mkdir("glfd_guidance_maps"))
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat(MeshcatParams(host="localhost"))
+
+
+def _line_demo(p_start, p_end, R_WT, duration=2.0, hold=0.0, samples=41):
+    """A demonstration moving in a straight line at a fixed orientation, then holding still for `hold` s."""
+    t = np.linspace(0.0, duration, samples)
+    X = np.tile(np.eye(4), (samples, 1, 1))
+    X[:, :3, :3] = R_WT
+    X[:, :3, 3] = np.linspace(p_start, p_end, samples)
+    if hold > 0:
+        t = np.r_[t, duration + hold]
+        X = np.concatenate([X, X[-1:]])
+    return Demonstration.from_poses(t, X)
+
+
+def test_filter_system_matches_brute_force_on_a_real_map(reference_map):
+    guidance_filter = GuidanceVoxelFilter(reference_map)
+    context = guidance_filter.CreateDefaultContext()
+    step = reference_map.grid_resolution
+    rng = np.random.default_rng(11)
+    positions = reference_map.positions
+    tool_poses = random_tool_poses(rng, 12, positions.min(axis=0), positions.max(axis=0))
+    tool_poses[:6] = reference_map.poses[rng.choice(reference_map.num_poses, 6, replace=False)]
+    saw_red = 0
+    for X_WT in tool_poses:
+        guidance_filter.get_X_WT_input_port().FixValue(context, RigidTransform(X_WT))
+        voxels = guidance_filter.get_voxels_output_port().Eval(context)
+        expected, tool_class = brute_force_voxels(X_WT, reference_map.poses, reference_map.pose_class,
+                                                  DEFAULT_AXIS_SIMILARITY_THRESHOLD, step)
+        shown = {v[0]: v for v in expected.values() if not v[3]}
+        assert sorted(voxels.indices.tolist()) == sorted(shown)
+        np.testing.assert_allclose(voxels.opacity, [shown[i][2] for i in voxels.indices], atol=1e-12)
+        assert voxels.classes.tolist() == [shown[i][1] for i in voxels.indices]
+        assert guidance_filter.get_tool_inside_red_output_port().Eval(context)[0] == float(tool_class > 0)
+        assert guidance_filter.get_tool_class_output_port().Eval(context)[0] == tool_class
+        saw_red += len(voxels) > 0
+    assert saw_red >= 3
+
+
+def test_set_gha_map_invalidates_the_cached_voxels_and_copies_the_map(reference_map):
+    guidance_filter = GuidanceVoxelFilter(reference_map)
+    context = guidance_filter.CreateDefaultContext()
+    other_context = guidance_filter.CreateDefaultContext()
+    red = np.flatnonzero(reference_map.pose_class != 0)
+    X_WT = RigidTransform(reference_map.poses[red[0]])
+    for c in (context, other_context):
+        guidance_filter.get_X_WT_input_port().FixValue(c, X_WT)
+    before = guidance_filter.get_voxels_output_port().Eval(context)
+    assert before.tool_inside_red and len(before) > 0
+    cleared = types.SimpleNamespace(positions=reference_map.positions, tool_axes=reference_map.tool_axes,
+                                    pose_class=np.zeros_like(reference_map.pose_class),
+                                    grid_resolution=reference_map.grid_resolution)
+    guidance_filter.SetGhaMap(context, cleared)
+    after = guidance_filter.get_voxels_output_port().Eval(context)
+    assert len(after) == 0 and not after.tool_inside_red and after.tool_class == 0
+    assert guidance_filter.get_tool_inside_red_output_port().Eval(context)[0] == 0.0
+    # The other context keeps its own map, and changing the cleared arrays later changes nothing.
+    assert guidance_filter.get_voxels_output_port().Eval(other_context).same_voxels_as(before)
+    cleared.pose_class[:] = 2
+    assert len(guidance_filter.get_voxels_output_port().Eval(context)) == 0
+
+
+def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, meshcat, tmp_path):
+    scenario = reference_map.scenario
+    R_down = reference_map.poses[0][:3, :3] if abs(reference_map.tool_axes[0, 2] + 1) < 1e-9 else \
+        np.diag([1.0, -1.0, -1.0])
+    demo = _line_demo([0.35, -0.35, 0.25], [0.75, 0.35, 0.25], R_down, duration=2.0, hold=1.0)
+    source = DemoPoseSource.replay(demo)
+    diagram = build_guidance_diagram(scenario, reference_map, source, meshcat, record=True)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    gui = diagram.GetSubsystemByName("guidance_meshcat")
+    statuses = set()
+    for t in np.arange(0.05, 2.0, 0.1):
+        simulator.AdvanceTo(t)
+        X_WT = diagram.GetOutputPort("X_WT").Eval(context).GetAsMatrix4()
+        np.testing.assert_allclose(X_WT[:3, 3], [0.35 + 0.2 * t, -0.35 + 0.35 * t, 0.25], atol=1e-9)
+        expected = visible_voxels(X_WT, reference_map.poses, reference_map.pose_class, voxel_size=0.1)
+        voxels = diagram.GetOutputPort("voxels").Eval(context)
+        assert voxels.same_voxels_as(expected)
+        assert diagram.GetOutputPort("tool_inside_red").Eval(context)[0] == float(expected.tool_inside_red)
+        statuses.add(voxels.status_text)
+        diagram.ForcedPublish(context)
+        assert gui.status == voxels.status_text  # the GUI draws this pose's status
+    assert len(statuses) >= 2, statuses  # the line crosses R* and red voxels
+    # Holding still: publishes continue at 60 Hz, but no mesh is re-sent.
+    simulator.AdvanceTo(2.2)
+    sends = gui.num_mesh_sends
+    simulator.AdvanceTo(3.0)
+    assert gui.num_mesh_sends == sends
+    recorder = diagram.GetSubsystemByName("demo_recorder")
+    recorded = recorder.demonstration()
+    np.testing.assert_allclose(recorded.poses()[-1], demo.poses()[-1], atol=1e-9)
+    assert recorder.num_samples >= 2.0 / 0.01
+
+
+def test_sawyer_source_draws_the_sawyer_and_ghost_follows_ghost_q(reference_map, meshcat, tmp_path):
+    csv = tmp_path / "sawyer.csv"
+    csv.write_text("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n1,0.2,0,0,0.1,0,0,0\n")
+    source = DemoPoseSource.sawyer(str(csv), X_W_SawyerBase=RigidTransform([0.0, 0.8, 0.0]))
+    diagram = build_guidance_diagram(reference_map.scenario, reference_map, source, meshcat, ghost=True)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q = np.array([0.3, -1.2, 1.1, -1.4, -1.5, 0.2])
+    diagram.GetInputPort("ghost_q").FixValue(context, q)
+    simulator.Initialize()
+    simulator.AdvanceTo(1.0)
+    assert meshcat.HasPath("/drake/scene/sawyer") and meshcat.HasPath("/drake/ghost/ur5")
+    assert not meshcat.HasPath("/drake/ghost/wall")  # the ghost is the robot and its tool only
+    # The ghost's tool0 is where the analytic FK puts it for ghost_q (base_link at the world origin).
+    ghost_scene_graph = diagram.GetSubsystemByName("ghost_scene_graph")
+    query = ghost_scene_graph.get_query_output_port().Eval(ghost_scene_graph.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    tool0 = [f for f in inspector.GetAllFrameIds() if inspector.GetName(f).endswith("ur5::tool0")]
+    assert len(tool0) == 1
+    np.testing.assert_allclose(query.GetPoseInWorld(tool0[0]).GetAsMatrix4(), fk(q[None], UR5)[0],
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("box:0.1,0.1@0.5,0,0", "needs 3 size"),
+    ("box:0.1,0.1,0.2", "missing '@"),
+    ("cone:0.1@0,0,0", "unknown shape 'cone'"),
+    ("box:0.1,x,0.2@0,0,0", "not comma-separated numbers"),
+    ("sphere:-0.1@0,0,0", "must be positive"),
+    ("cylinder:0.1,0.2@0,0", "X,Y,Z or X,Y,Z,YAW"),
+    ("box0.1", "expected SHAPE:SIZES"),
+])
+def test_object_spec_errors_name_the_argument_and_field(spec, message):
+    with pytest.raises(GlfdInputError, match=message) as error:
+        parse_object_spec(spec)
+    assert spec in str(error.value)
+
+
+def test_object_spec_places_a_box_standing_on_its_position():
+    placed = parse_object_spec("box:0.1,0.2,0.3@0.5,0.1,0.0,90", index=2)
+    assert placed.name == "box_2"
+    np.testing.assert_allclose(placed.X_W_ShapeCentre.translation(), [0.5, 0.1, 0.15])
+    np.testing.assert_allclose(placed.X_WO.rotation().matrix() @ [1, 0, 0], [0, 1, 0], atol=1e-12)
