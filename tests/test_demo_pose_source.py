@@ -248,6 +248,41 @@ def test_sawyer_recording_round_trips_with_fk_poses(oracle_sawyer_plant, sawyer_
         np.testing.assert_allclose(X_k, X_expected, atol=1e-9)
 
 
+def test_sawyer_added_to_the_scenario_scene_draws_where_the_source_says(sawyer_trajectory):
+    """AddSawyerWithTool puts the Sawyer into the UR5 scene's plant (with SceneGraph, as a diagram that
+    draws it would); fed with the source's sawyer_positions, its tool tcp is the source's X_WT."""
+    from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from glfd_drake.scenario import default_scenario_path, glfd_package_map, load_scenario
+    from glfd_drake.systems.demo_pose_source import AddSawyerWithTool
+
+    t, q = sawyer_trajectory
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    parser = Parser(plant)
+    parser.package_map().AddMap(glfd_package_map())
+    ProcessModelDirectives(ModelDirectives(directives=load_scenario(default_scenario_path()).directives),
+                           plant, parser)
+    sawyer, tool = AddSawyerWithTool(plant, X_W_SAWYER_BASE)
+    plant.Finalize()
+    assert plant.GetModelInstanceName(sawyer) == "sawyer"
+    assert plant.HasModelInstanceNamed("weld_tool")  # the UR5's tool keeps its name
+    assert len(scene_graph.model_inspector().GetGeometries(plant.GetBodyFrameIdOrThrow(
+        plant.GetBodyByName("right_l3", sawyer).index()))) > 0
+    source = builder.AddSystem(DemoPoseSource.sawyer((t, q), X_W_SawyerBase=X_W_SAWYER_BASE))
+    diagram = builder.Build()
+    # Evaluated, not simulated: the drawing plant is continuous and would fall under gravity.
+    context = diagram.CreateDefaultContext()
+    context.SetTime(t[2] + 0.3 * (t[3] - t[2]))
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, sawyer,
+                       source.get_sawyer_positions_output_port().Eval(source.GetMyContextFromRoot(context)))
+    X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(),
+                                             plant.GetFrameByName("tcp", tool))
+    X_WT = source.get_X_WT_output_port().Eval(source.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(X_WT.GetAsMatrix4(), X_expected.GetAsMatrix4(), atol=1e-12)
+
+
 @pytest.mark.parametrize("content, message", [
     ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n", r"sawyer\.csv:1: header"),
     ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0\n", r"sawyer\.csv:3: 7 fields"),

@@ -83,6 +83,7 @@ __all__ = [
     "read_sawyer_trajectory_csv",
     "write_sawyer_trajectory_csv",
     "build_sawyer_plant",
+    "AddSawyerWithTool",
     "SAWYER_BASE_BESIDE_WORKBENCH",
     "DemoRecorder",
     "AddDemoRecorder",
@@ -436,12 +437,16 @@ Sawyer reaches, tool pointing down, 14 of the 18 corner and mid-edge points of t
 with Drake's InverseKinematics); the far (+y) edge is out of its reach at the top and far corners."""
 
 
-def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
-    """Builds a finalized Sawyer MultibodyPlant holding the weld tool at ``right_hand``.
+def AddSawyerWithTool(plant, X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
+    """Adds the Sawyer, welded to the world, holding the weld tool at ``right_hand``, to an unfinalized plant.
+
+    Use it on the plant of a diagram's SceneGraph to draw the Sawyer from the ``sawyer_positions`` output of
+    a `SawyerPoseSource` built with the same arguments (e.g. through `MultibodyPositionToGeometryPose`).
 
     Args:
+        plant: an unfinalized MultibodyPlant (it may already hold the UR5 scene and its own weld tool).
         X_W_SawyerBase: pose of the Sawyer's root link (``base``) in the world (RigidTransform or (4,4));
-            identity if None. Lets the Sawyer stand beside the workbench in the scenario's world frame.
+            identity if None. Lets the Sawyer stand beside the workbench (`SAWYER_BASE_BESIDE_WORKBENCH`).
         sawyer_urdf: the Sawyer URDF (default models/sawyer/sawyer.urdf, parsed with the package map of
             `glfd_drake.scenario`).
         weld_tool_sdf: the weld tool model (default models/tools/weld_tool.sdf).
@@ -449,11 +454,10 @@ def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None
             (identity if None: the mounting face on the flange, tool z along the hand's z).
 
     Returns:
-        (plant, sawyer_instance, tool_instance, tcp_frame); the Sawyer's model instance is named
-        ``sawyer`` and the TCP is the tool's frame ``tcp``.
+        (sawyer_instance, tool_instance), named ``sawyer`` and ``sawyer_weld_tool``; the TCP is the tool
+        instance's frame ``tcp``.
     """
     from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import MultibodyPlant
 
     sawyer_urdf = Path(sawyer_urdf) if sawyer_urdf is not None else _models_dir() / "sawyer" / "sawyer.urdf"
     weld_tool_sdf = (Path(weld_tool_sdf) if weld_tool_sdf is not None
@@ -461,22 +465,40 @@ def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None
     for model_path in (sawyer_urdf, weld_tool_sdf):
         if not model_path.is_file():
             raise GlfdInputError(f"model file {str(model_path)!r} does not exist")
-    plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
     parser.package_map().AddMap(_make_package_map())
+    parser.SetAutoRenaming(True)  # the plant may already hold a `weld_tool` (the UR5's)
     (sawyer_instance,) = parser.AddModels(str(sawyer_urdf))
     if plant.GetModelInstanceName(sawyer_instance) != "sawyer":
         plant.RenameModelInstance(sawyer_instance, "sawyer")
     (tool_instance,) = parser.AddModels(str(weld_tool_sdf))
+    plant.RenameModelInstance(tool_instance, "sawyer_weld_tool")
     base_body = (plant.GetBodyByName("base", sawyer_instance) if plant.HasBodyNamed("base", sawyer_instance)
                  else plant.get_body(plant.GetBodyIndices(sawyer_instance)[0]))
     plant.WeldFrames(plant.world_frame(), base_body.body_frame(), _as_rigid_transform(X_W_SawyerBase))
     plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer_instance),
                      plant.GetFrameByName("body", tool_instance), _as_rigid_transform(X_HandTool))
+    return sawyer_instance, tool_instance
+
+
+def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
+    """Builds a finalized MultibodyPlant of the Sawyer holding the weld tool (see `AddSawyerWithTool`).
+
+    Returns:
+        (plant, sawyer_instance, tool_instance, tcp_frame).
+
+    Raises:
+        GlfdInputError: when a model file is missing or the Sawyer does not have 7 joints.
+    """
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(time_step=0.0)
+    sawyer_instance, tool_instance = AddSawyerWithTool(plant, X_W_SawyerBase, sawyer_urdf, weld_tool_sdf,
+                                                       X_HandTool)
     plant.Finalize()
     if plant.num_positions() != SAWYER_NUM_JOINTS:
-        raise GlfdInputError(f"{sawyer_urdf}: the Sawyer and tool have {plant.num_positions()} "
-                             f"positions; expected {SAWYER_NUM_JOINTS} revolute joints")
+        raise GlfdInputError(f"the Sawyer and tool have {plant.num_positions()} positions; expected "
+                             f"{SAWYER_NUM_JOINTS} revolute joints")
     return plant, sawyer_instance, tool_instance, plant.GetFrameByName("tcp", tool_instance)
 
 
