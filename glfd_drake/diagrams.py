@@ -1,4 +1,4 @@
-"""Diagram builders: the guided-demonstration GUI (and, from the reproduction issue, the reproduction).
+"""Diagram builders: the guided-demonstration GUI and the reproduction on the UR5.
 
 In the style of RussTedrake/manipulation: each builder takes a scenario (and a Meshcat), adds named systems,
 exports named ports, and returns the built diagram. Small `AddXxx(builder, ...)` helpers return what they
@@ -230,3 +230,170 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
     diagram = builder.Build()
     diagram.set_name("guidance")
     return diagram
+
+
+# --------------------------------------------------------------------------------------------------
+# Reproduction (engineer REP): CdmpRollout -> GhaIkController -> the UR5 plant, kinematic playback
+
+
+def AddPlaybackRobot(builder, scenario, meshcat=None, prefix: str = "reproduction"):
+    """Adds the scenario's world for drawing, with the UR5's joints driven by a 6-vector input.
+
+    Kinematic playback: the plant is not simulated (`_add_display_plant`); a
+    `MultibodyPositionToGeometryPose` poses its geometry in a `SceneGraph` from the commanded joint
+    positions, drawn by a `MeshcatVisualizer` when `meshcat` is given.
+
+    Returns:
+        dict(scene_graph, plant, visualizer, q_input) where `q_input` takes the UR5's 6 positions.
+    """
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
+    from pydrake.systems.primitives import MatrixGain
+
+    from glfd_drake.scenario import robot_model_instance_index
+
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    plant, to_pose, _ = _add_display_plant(builder, scene_graph, scenario.directives, "plant")
+    robot = robot_model_instance_index(scenario, plant)
+    selector = builder.AddNamedSystem(
+        "robot_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))])))
+    builder.Connect(selector.get_output_port(), to_pose.get_input_port())
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
+        visualizer.set_name("meshcat_visualizer")
+    return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, q_input=selector.get_input_port())
+
+
+def build_reproduction_diagram(scenario, gha_map, model, meshcat=None, *, period: float = 0.01,
+                               duration: float | None = None, X_WS=None, X_WG=None, robot=None, k: int = 5,
+                               thresholds=None, continuity_weight: float | None = None,
+                               avoid_collisions: bool = True):
+    """The reproduction diagram: CdmpRollout -> GhaIkController -> the UR5 (kinematic playback).
+
+    Named systems: ``cdmp_rollout``, ``gha_ik_controller``, ``scene_graph``, ``plant_to_pose``,
+    ``robot_positions``, ``meshcat_visualizer`` (with `meshcat`), and the loggers ``q_logger``
+    (commanded configuration), ``status_logger`` (controller status) and ``X_WT_logger`` (the rollout's
+    pose as a row-major 16-vector), all sampled every `period`. Exported outputs: ``X_WT``,
+    ``q_desired``, ``status``. Run it with `simulate_reproduction`.
+
+    Args:
+        scenario: the `Scenario` of the map.
+        gha_map: the `GhaMap`.
+        model: a fitted `CartesianDmp`.
+        meshcat: a `pydrake.geometry.Meshcat`, or None.
+        period: the controller's period (s): the sample spacing of the reproduction.
+        duration: the rollout's temporal scaling tau (None = demonstrated duration).
+        X_WS, X_WG: new start / goal of the rollout (None = demonstrated).
+        robot: a prebuilt `reproduction.ReproductionRobot` (else built from the scenario).
+        k, thresholds, continuity_weight, avoid_collisions: as for `reproduction.reproduce`.
+
+    Returns:
+        The built Diagram (named ``reproduction``).
+    """
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from glfd_drake.reproduction import DEFAULT_CONTINUITY_WEIGHT, ReproductionRobot
+    from glfd_drake.systems.cdmp_rollout import CdmpRollout
+    from glfd_drake.systems.gha_ik_controller import GhaIkController
+    from glfd_drake.systems.pose_vector import RigidTransformToVector
+
+    robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
+    builder = DiagramBuilder()
+    rollout = builder.AddNamedSystem("cdmp_rollout", CdmpRollout(model, duration=duration, X_WS=X_WS, X_WG=X_WG))
+    controller = builder.AddNamedSystem("gha_ik_controller", GhaIkController(
+        gha_map, robot, period, scenario.home_configuration, k=k,
+        continuity_weight=DEFAULT_CONTINUITY_WEIGHT if continuity_weight is None else continuity_weight,
+        thresholds=thresholds, avoid_collisions=avoid_collisions))
+    X_WT = rollout.GetOutputPort("X_WT")
+    builder.Connect(X_WT, controller.get_X_WT_input_port())
+    playback = AddPlaybackRobot(builder, scenario, meshcat)
+    builder.Connect(controller.get_q_desired_output_port(), playback["q_input"])
+    q_logger = LogVectorOutput(controller.get_q_desired_output_port(), builder, period)
+    q_logger.set_name("q_logger")
+    status_logger = LogVectorOutput(controller.get_status_output_port(), builder, period)
+    status_logger.set_name("status_logger")
+    pose_vector = builder.AddNamedSystem("X_WT_vector", RigidTransformToVector())
+    builder.Connect(X_WT, pose_vector.get_X_input_port())
+    pose_logger = LogVectorOutput(pose_vector.get_X_vector_output_port(), builder, period)
+    pose_logger.set_name("X_WT_logger")
+    builder.ExportOutput(X_WT, "X_WT")
+    builder.ExportOutput(controller.get_q_desired_output_port(), "q_desired")
+    builder.ExportOutput(controller.get_status_output_port(), "status")
+    diagram = builder.Build()
+    diagram.set_name("reproduction")
+    return diagram
+
+
+def simulate_reproduction(diagram, duration: float | None = None, realtime_rate: float = 0.0):
+    """Runs a `build_reproduction_diagram` diagram over the rollout and returns what it did.
+
+    The controller updates at t_i = i * period and reads the rollout's pose there; the pose logger
+    publishes at the same instants and so records exactly that pose. Drake publishes before the
+    discrete update of the same instant, so the configuration commanded for t_i is logged at t_(i+1):
+    the simulation runs one period past the last sample and the q log is shifted back by one.
+
+    Args:
+        diagram: the built reproduction diagram.
+        duration: how long to run (s); None = the rollout's duration.
+        realtime_rate: 0 = as fast as possible, 1 = real time (for watching in Meshcat).
+
+    Returns:
+        dict(joints=JointTrajectory at t_i, X_WT=(N,4,4) the poses the controller saw,
+             status=(N,) int controller status codes).
+    """
+    from pydrake.systems.analysis import Simulator
+
+    from glfd_drake.reproduction import JointTrajectory
+    from glfd_drake.systems.pose_vector import matrices_from_vectors
+
+    controller = diagram.GetSubsystemByName("gha_ik_controller")
+    rollout = diagram.GetSubsystemByName("cdmp_rollout")
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    if duration is None:
+        duration = rollout.GetDuration(rollout.GetMyContextFromRoot(context))
+    period = controller.period
+    num_samples = int(np.floor(duration / period + 1e-9)) + 1
+    simulator.set_target_realtime_rate(realtime_rate)
+    simulator.Initialize()
+    simulator.AdvanceTo(num_samples * period)
+    q_log = diagram.GetSubsystemByName("q_logger").FindLog(context)
+    status_log = diagram.GetSubsystemByName("status_logger").FindLog(context)
+    pose_log = diagram.GetSubsystemByName("X_WT_logger").FindLog(context)
+    t = pose_log.sample_times()[:num_samples]
+    joints = JointTrajectory(t, q_log.data()[:, 1:num_samples + 1].T)
+    return dict(joints=joints, X_WT=matrices_from_vectors(pose_log.data()[:, :num_samples]),
+                status=status_log.data()[0, 1:num_samples + 1].astype(int))
+
+
+def play_joint_trajectory(scenario, joints, meshcat, prefix: str = "reproduction") -> None:
+    """Draws a joint trajectory in Meshcat as an animation (a published Meshcat recording).
+
+    Args:
+        scenario: the `Scenario` (world to draw).
+        joints: a `reproduction.JointTrajectory`.
+        meshcat: a `pydrake.geometry.Meshcat`.
+    """
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    builder = DiagramBuilder()
+    playback = AddPlaybackRobot(builder, scenario, meshcat, prefix=prefix)
+    t = np.asarray(joints.t, dtype=float)
+    q = np.asarray(joints.q, dtype=float)
+    if t.size == 1:
+        t, q = np.array([t[0], t[0] + 1e-3]), np.repeat(q, 2, axis=0)
+    source = builder.AddNamedSystem("joint_trajectory", TrajectorySource(
+        PiecewisePolynomial.FirstOrderHold(t - t[0], q.T)))
+    builder.Connect(source.get_output_port(), playback["q_input"])
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    visualizer = playback["visualizer"]
+    visualizer.StartRecording()
+    simulator.AdvanceTo(float(t[-1] - t[0]))
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
