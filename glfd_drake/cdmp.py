@@ -45,7 +45,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 import scipy.signal
 
 from glfd_drake import quaternions
@@ -167,6 +166,26 @@ def _scaling_matrix(kind: str, demo_delta: np.ndarray, new_delta: np.ndarray, mi
     if np.allclose(demo_delta, new_delta, rtol=0.0, atol=1e-12):
         return np.eye(3)
     return new_norm / demo_norm * _minimal_rotation(demo_delta / demo_norm, new_delta / new_norm)
+
+
+def _small_expm(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small matrix: Taylor series with scaling and squaring.
+
+    Used instead of scipy.linalg.expm for the 5x5 discretisation matrix because scipy's version
+    calls multi-threaded BLAS, which on a busy machine costs milliseconds in thread wake-ups for a
+    microsecond of work. With |M / 2^s| <= 1/4 the 18-term series is exact to double precision.
+    """
+    norm = float(np.abs(M).sum(axis=0).max())
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
+    X = M / 2.0**squarings
+    result = np.eye(len(M))
+    term = np.eye(len(M))
+    for k in range(1, 19):
+        term = term @ X / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
 
 
 def _cubic_midpoints(F: np.ndarray) -> np.ndarray:
@@ -303,10 +322,15 @@ class CartesianDmp:
         # instead would replay the poorly constrained last weight and make a rest-to-rest motion
         # drift away from its goal after tau before the gate closes.
         kernel_s = np.clip(s, 0.0, 1.0)
-        exponent = -0.5 * ((kernel_s[:, None] - centers[None, :]) / sigma) ** 2
-        # Normalised kernels, shifted by the row maximum so they never underflow far past the ends.
-        psi = np.exp(exponent - exponent.max(axis=1, keepdims=True))
-        return (self.gate(s) / psi.sum(axis=1))[:, None] * psi
+        # In place, as this is the largest array of a fit or rollout. With kernel_s in [0, 1] and the
+        # centres covering [0, 1], the nearest kernel is within half a spacing: no underflow.
+        psi = np.subtract(kernel_s[:, None], centers[None, :])
+        psi *= np.sqrt(0.5) / sigma
+        np.square(psi, out=psi)
+        np.negative(psi, out=psi)
+        np.exp(psi, out=psi)
+        psi *= (self.gate(s) / psi.sum(axis=1))[:, None]
+        return psi
 
     def forcing(self, s: np.ndarray) -> np.ndarray:
         """Unscaled forcing term (M, 6) at normalised times s."""
@@ -411,7 +435,7 @@ class CartesianDmp:
         M[:2, :2] = A
         M[:2, 2] = B
         M[2, 3] = M[3, 4] = 1.0
-        E = scipy.linalg.expm(M * h)
+        E = _small_expm(M * h)
         Phi, I0, I1, I2 = E[:2, :2], E[:2, 2], E[:2, 3], E[:2, 4]
         # Lagrange weights of the nodes 0, h/2, h integrated against the kernel.
         B0 = I0 - 3.0 * I1 / h + 4.0 * I2 / h**2
