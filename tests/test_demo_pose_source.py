@@ -376,6 +376,17 @@ def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
         p_rest = _outputs(source, context)[0].translation()
         simulator.AdvanceTo(simulator.get_context().get_time() + 0.2)
         np.testing.assert_allclose(_outputs(source, context)[0].translation(), p_rest, atol=1e-12)
+        # D-pad right rolls the tool (45 deg/s) through roll = +-180 deg without sticking at the limit.
+        roll_slider = source.slider_names[3]
+        meshcat.SetSliderValue(roll_slider, 170.0)
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
+        R_before = _outputs(source, context)[0].rotation().matrix()
+        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
+            "index": 0, "button_values": [0.0] * 15 + [1.0], "axes": [0.0] * 4}}))
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.5)
+        R_after = _outputs(source, context)[0].rotation().matrix()
+        assert np.degrees(_rotation_angle(R_before, R_after)) == pytest.approx(22.5, abs=1.5)
+        assert -180.0 < meshcat.GetSliderValue(roll_slider) < -165.0
     finally:
         source.DeleteControls()
 

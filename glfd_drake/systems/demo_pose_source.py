@@ -731,7 +731,10 @@ class TeleopPoseSource(DemoPoseSource):
         elif self._gamepad:
             velocity = self._gamepad_velocity()
             if np.any(velocity != 0.0):
-                pose = np.clip(pose + velocity * self._period, self._lower, self._upper)
+                pose = pose + velocity * self._period
+                pose[:3] = np.clip(pose[:3], self._lower[:3], self._upper[:3])
+                # Angles wrap rather than clip: a tool pointing down sits at roll = 180 deg.
+                pose[3:] = np.where(np.abs(pose[3:]) > 180.0, (pose[3:] + 180.0) % 360.0 - 180.0, pose[3:])
                 sliders = self._SetSliders(pose)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             np.concatenate([pose, sliders, [clicks, context.get_time()]]))
