@@ -199,6 +199,90 @@ def _run_rollout(args) -> int:
     return 0
 
 
+def _add_reproduce_parser(subparsers):
+    parser = subparsers.add_parser(
+        "reproduce", help="reproduce a demonstration (or its DMP rollout) on the UR5 and say whether it worked",
+        description="Maps every tool pose to a UR5 configuration (gha: nearest the map's R* configurations; "
+                    "naive: nearest the previous configuration; optimal: ladder graph), then checks joint "
+                    "steps, speeds, tracking, collisions and R* membership. Exit code 0 when the motion is "
+                    "reproducible, 3 when it is not, 2 on bad input.")
+    parser.add_argument("map", help="map .npz written by `glfd map`")
+    parser.add_argument("demo", help="demonstration .csv (t,x,y,z,qw,qx,qy,qz) or .npz (t, p, q)")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--model", default=None, help="reproduce the rollout of this DMP model (.npz of `glfd learn`)")
+    source.add_argument("--fit", action="store_true", help="fit a DMP to the demonstration and reproduce its rollout")
+    parser.add_argument("--kernels", type=int, default=50, help="kernels per channel for --fit (default 50)")
+    parser.add_argument("--dt", type=float, default=0.01, help="rollout sample period, s (default 0.01)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="rollout duration (temporal scaling; default: demonstrated)")
+    parser.add_argument("-o", "--output", default=None, help="joint trajectory .csv (t,q0,...,q5) to write")
+    parser.add_argument("--report", default=None, help="reproduction report .json to write")
+    parser.add_argument("--method", choices=["gha", "naive", "optimal"], default="gha",
+                        help="gha (the map, default), naive (nearest previous IK) or optimal (ladder graph)")
+    parser.add_argument("-k", type=int, default=5, help="nearest R* poses compared with (gha, default 5)")
+    parser.add_argument("--scenario", default=None,
+                        help="scenario YAML of the map (default: the one recorded in the map)")
+    parser.add_argument("--meshcat", action="store_true", help="play the joint trajectory in Meshcat")
+    return parser
+
+
+def _run_reproduce(args) -> int:
+    import sys
+    from pathlib import Path
+
+    from glfd_drake import reproduction
+    from glfd_drake.demo import Demonstration
+    from glfd_drake.gha.region import GhaMap
+
+    if not Path(args.map).exists():
+        raise GlfdInputError(f"{args.map}: no such map file")
+    if not args.dt > 0:
+        raise GlfdInputError(f"--dt must be positive, got {args.dt}")
+    if args.k < 1:
+        raise GlfdInputError(f"-k must be at least 1, got {args.k}")
+    gha_map = GhaMap.load(args.map, scenario=args.scenario)
+    scenario = gha_map.scenario
+    if scenario is None:
+        raise GlfdInputError(f"{args.map}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; "
+                             f"pass --scenario")
+    demo = Demonstration.load(args.demo)
+    trajectory = demo
+    if args.model is not None or args.fit:
+        from glfd_drake.cdmp import CartesianDmp
+        if args.model is not None:
+            if not Path(args.model).exists():
+                raise GlfdInputError(f"{args.model}: no such model file")
+            model = CartesianDmp.load(args.model)
+        else:
+            model = CartesianDmp(args.kernels).fit(demo)
+        trajectory = model.rollout(dt=args.dt, duration=args.duration)
+    robot = reproduction.ReproductionRobot.from_scenario(scenario)
+    if args.method == "gha":
+        joints, report = reproduction.reproduce(gha_map, trajectory, k=args.k, robot=robot)
+    elif args.method == "naive":
+        joints, report = reproduction.reproduce_naive(scenario, trajectory, gha_map=gha_map, k=args.k, robot=robot)
+    else:
+        joints, report = reproduction.reproduce_optimal(scenario, trajectory, gha_map=gha_map, k=args.k,
+                                                        robot=robot)
+    print(report.describe())
+    if args.output:
+        joints.to_csv(args.output)
+        print(f"joint trajectory ({len(joints)} samples) -> {args.output}")
+    if args.report:
+        report.to_json(args.report)
+        print(f"report -> {args.report}")
+    if args.meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        from glfd_drake.diagrams import play_joint_trajectory
+        meshcat = StartMeshcat()
+        play_joint_trajectory(scenario, joints, meshcat)
+        print(f"Meshcat: {meshcat.web_url()} (the reproduction is published as an animation)")
+        if sys.stdin.isatty():
+            input("press Enter to quit ")
+    return 0 if report.reproducible else 3
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
     (_add_map_parser, _run_map),
@@ -206,6 +290,7 @@ _SUBCOMMANDS = [
     (_add_guide_parser, _run_guide),
     (_add_learn_parser, _run_learn),
     (_add_rollout_parser, _run_rollout),
+    (_add_reproduce_parser, _run_reproduce),
 ]
 
 

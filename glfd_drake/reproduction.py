@@ -157,10 +157,10 @@ class JointTrajectory:
         return float(self.t[-1] - self.t[0]) if len(self) else 0.0
 
     def to_csv(self, path) -> None:
-        """Writes the `t,q0,...,q5` CSV of DESIGN.md atomically, with round-trip (17 digit) precision."""
+        """Writes the `t,q0,...,q5` CSV of DESIGN.md atomically; values read back bit for bit."""
         rows = np.column_stack([self.t, self.q])
         lines = [self.CSV_HEADER]
-        lines += [",".join(f"{value:.17g}" for value in row) for row in rows]
+        lines += [",".join(repr(value) for value in row) for row in rows.tolist()]  # shortest exact
         _write_text_atomically(path, "\n".join(lines) + "\n")
 
     @classmethod
@@ -421,8 +421,9 @@ class ReproductionThresholds:
         max_tracking_error_rad: same, rotation angle (default 0.5 degree).
         region_tolerance_m: a pose is inside R* when one of its k nearest R* poses lies within this
             distance; None = the map's grid resolution (its position step).
-        region_tolerance_rad: ... and within this angle between tool axes; None = half the smallest tilt
-            angle of the scenario's orientation set (22.5 degrees for the default 45 degree tilts).
+        region_tolerance_rad: ... and within this angle between tool axes; None = 0.6 x the smallest tilt
+            angle of the scenario's orientation set (27 degrees for the default 45 degree tilts: a pose
+            halfway between two R* orientations counts as inside).
         require_inside_region: whether `outside_region` counts as a failure (it is the map's
             guarantee that is missing, not necessarily a bad motion).
         check_collisions: whether to re-check collisions (the slow part of the verification).
@@ -1203,7 +1204,7 @@ def resolved_thresholds(thresholds: ReproductionThresholds, robot: ReproductionR
         "region_tolerance_m": None if grid is None and thresholds.region_tolerance_m is None else float(
             thresholds.region_tolerance_m if thresholds.region_tolerance_m is not None else grid),
         "region_tolerance_rad": float(thresholds.region_tolerance_rad if thresholds.region_tolerance_rad
-                                      is not None else 0.5 * robot.min_tilt_rad),
+                                      is not None else 0.6 * robot.min_tilt_rad),
         "require_inside_region": bool(thresholds.require_inside_region),
         "check_collisions": bool(thresholds.check_collisions and robot.collision_checker is not None),
         "collision_step_rad": float(thresholds.collision_step_rad if thresholds.collision_step_rad
@@ -1324,7 +1325,11 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
     X_fk = robot.arm.fk_world(q)
     position_error = np.linalg.norm(X_fk[:, :3, 3] - X_WT[:, :3, 3], axis=1)
     relative = np.einsum("nji,njk->nik", X_fk[:, :3, :3], X_WT[:, :3, :3])
-    rotation_error = np.arccos(np.clip((np.einsum("nii->n", relative) - 1.0) / 2.0, -1.0, 1.0))
+    # angle = atan2(sin, cos) from the skew and trace parts: accurate near 0, where arccos is not
+    skew = np.stack([relative[:, 2, 1] - relative[:, 1, 2], relative[:, 0, 2] - relative[:, 2, 0],
+                     relative[:, 1, 0] - relative[:, 0, 1]], axis=1)
+    rotation_error = np.arctan2(0.5 * np.linalg.norm(skew, axis=1),
+                                0.5 * (np.einsum("nii->n", relative) - 1.0))
     tracking_ok = (position_error <= resolved["max_tracking_error_m"]) & (
         rotation_error <= resolved["max_tracking_error_rad"])
     if reachable is None:
