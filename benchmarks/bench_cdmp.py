@@ -138,8 +138,14 @@ def main(argv=None) -> int:
         angle_peer, along_peer = overshoot_profile(q_peer, goal[3:])
         k_ours = np.searchsorted(t_ours, 2.0 - 1e-9)
         k_peer = np.searchsorted(t_peer, 2.0 - 1e-9)
+        # Ablation: the same Koutras error-space DMP without spatial scaling of its forcing term
+        # (K = I), i.e. what the attractor alone does when the demonstrated rotation is replayed.
+        unscaled = CartesianDmp(args.kernels, orientation_scaling="none").fit(demos[name]).rollout(
+            dt=0.001, goal=goal, settle_time=1.0)
+        _, along_unscaled = overshoot_profile(unscaled.q, goal[3:])
         print(f"{name:13s} +{angle:5.1f} deg about {axis}: start {angle_ours[0]:6.1f} deg from goal | "
-              f"overshoot ours {max(0.0, -along_ours.min()):7.2f}  peer {max(0.0, -along_peer.min()):7.2f} | "
+              f"overshoot ours {max(0.0, -along_ours.min()):6.2f}  peer {max(0.0, -along_peer.min()):6.2f}"
+              f"  (ours with K=I {max(0.0, -along_unscaled.min()):6.2f}) | "
               f"error at tau ours {angle_ours[k_ours]:6.3f}  peer {angle_peer[k_peer]:6.3f}")
         plotted.append((f"{name} +{angle:.0f} deg", t_ours, angle_ours, along_ours, t_peer, angle_peer, along_peer))
 

@@ -14,10 +14,14 @@ Gaussian kernels equally spaced in time.
 * Orientation: the formulation of Koutras & Doulgeri (CoRL 2019). The DMP runs on the orientation error
   e = log(Q_g * Q^-1) in R^3 with goal 0; the orientation is Q = exp(-e) * Q_g, so it is a unit
   quaternion by construction, and the angular velocity is w = -J_r(e) e_dot with J_r the quaternion-log
-  (rotation-vector) Jacobian. The error e is a plain vector, so the attractor is a true linear
-  spring-damper in it and does not overshoot a far goal the way the Ude et al. (2014) formulation can,
-  whose spring acts on log(Q_g * Q^-1) but whose damper acts on the angular velocity. `log` here is the
-  rotation vector (twice Koutras' quaternion log); that only rescales e.
+  (rotation-vector) Jacobian. Because e is a plain vector obeying a linear ODE, the forcing term can
+  be spatially scaled like the position one (K_o maps the demonstrated e_0 onto the new one), and the
+  motion to a far goal (>= 90 degrees away) is a rotated, scaled copy of the demonstrated one with no
+  overshoot. The Ude et al. (2014) formulation (spring on log(Q_g * Q^-1), damper on the angular
+  velocity) has no such consistent scaling and replays the demonstrated rotation on top of the new
+  goal, which overshoots: see benchmarks/bench_cdmp.py (with K_o = I our DMP overshoots too — the
+  scaling is what removes it). `log` here is the rotation vector (twice Koutras' quaternion log);
+  that only rescales e.
 * Phase: linear canonical system (s = t / tau) with a sigmoid gate (default), or the classic exponential
   phase x = exp(-a_x t / tau) with gate = x. The sigmoid is centred at the end of the demonstration
   (gate(1) = 0.5) and falls to < 1 % by s = 1.25: the forcing term is still active while a

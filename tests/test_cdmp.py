@@ -200,3 +200,22 @@ def test_bad_parameters_are_named():
         model.rollout(duration=-1.0)
     with pytest.raises(GlfdInputError, match="unit quaternion"):
         model.rollout(goal=[0, 0, 0, 2, 0, 0, 0])
+
+
+@pytest.mark.parametrize("options, position_goal_mm, orientation_goal_deg", [
+    ({"weight_method": "lwr"}, 1.0, 0.5),  # Schaal's LWR: local fits, just inside the goals
+    ({"phase": "exponential"}, 0.01, 0.005),  # classic exponential phase and gate
+])
+def test_weight_and_phase_options_reproduce_the_weld_seam(demos, options, position_goal_mm,
+                                                          orientation_goal_deg):
+    demo = demos["weld_seam"]
+    trajectory = CartesianDmp(N_KERNELS, **options).fit(demo).rollout(dt=0.001)
+    position_mm, orientation_deg = rmse_mm_deg(demo, trajectory)
+    assert position_mm <= position_goal_mm and orientation_deg <= orientation_goal_deg
+
+
+def test_start_at_rest_ignores_the_demonstrated_start_velocity(demos, models):
+    trajectory = models["moving_ends"].rollout(dt=0.001, start_at_rest=True)
+    np.testing.assert_allclose(trajectory.v[0], 0.0, atol=1e-15)
+    np.testing.assert_allclose(trajectory.w[0], 0.0, atol=1e-15)
+    assert np.linalg.norm(demos["moving_ends"].linear_velocity()[0]) > 0.05  # the demo does move
