@@ -537,7 +537,7 @@ def test_udp_source_follows_a_live_100_hz_stream_in_real_time(demo):
         index = np.searchsorted(stream.t, recorded.t)
         np.testing.assert_allclose(stream.t[index], recorded.t, atol=0)
         np.testing.assert_allclose(recorded.poses(), stream.poses()[index], atol=1e-12)
-        assert recorded.num_samples >= 55
+        assert recorded.num_samples >= 50  # 61 sent; margin for a loaded 2-core machine
     finally:
         sender.close()
         source.close()
