@@ -345,8 +345,10 @@ class CartesianDmp:
     def fit(self, demo: Demonstration, n_kernels: int | None = None) -> "CartesianDmp":
         """Learns the weights from one demonstration.
 
-        Velocities and accelerations come from second-order finite differences (resample noisy or
-        irregular data with `Demonstration.resampled` / `smoothed` first).
+        Velocities and accelerations come from second-order finite differences (smooth noisy data
+        with `Demonstration.smoothed` first). A demonstration with fewer than 4 samples per kernel is
+        first resampled through C2 splines to 8 samples per kernel, so that every kernel is
+        constrained and the accelerations are those of a smooth curve.
 
         Args:
             demo: the demonstration (any sampling; 1 kHz is typical).
@@ -359,6 +361,10 @@ class CartesianDmp:
             if int(n_kernels) < 2:
                 raise GlfdInputError(f"n_kernels must be at least 2, got {n_kernels}")
             self.n_kernels = int(n_kernels)
+        if demo.num_samples < 4 * self.n_kernels:
+            # Too few samples to constrain the kernels (and for finite-difference accelerations):
+            # fit to the C2 spline through them instead (positions CubicSpline, RotationSpline).
+            demo = demo.resampled(dt=demo.duration / (8 * self.n_kernels))
         t = demo.t - demo.t[0]
         tau = float(t[-1])
         s = t / tau

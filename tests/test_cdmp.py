@@ -219,3 +219,15 @@ def test_start_at_rest_ignores_the_demonstrated_start_velocity(demos, models):
     np.testing.assert_allclose(trajectory.v[0], 0.0, atol=1e-15)
     np.testing.assert_allclose(trajectory.w[0], 0.0, atol=1e-15)
     assert np.linalg.norm(demos["moving_ends"].linear_velocity()[0]) > 0.05  # the demo does move
+
+
+def test_sparse_demonstration_is_fitted_through_its_spline():
+    """20 Hz samples (21 for 50 kernels): the fit goes through a C2 spline, not an underdetermined
+    regression on finite differences, and follows the true motion between the samples."""
+    from cdmp_demos import weld_seam_poses
+
+    sparse = make_demo("weld_seam", duration=1.0, rate_hz=20.0)
+    trajectory = CartesianDmp(N_KERNELS).fit(sparse).rollout(dt=0.001)
+    p_true, q_true = weld_seam_poses(trajectory.t, 1.0)
+    assert np.sqrt(np.mean(np.sum((trajectory.p - p_true) ** 2, axis=1))) < 1e-4
+    assert np.degrees(np.max(orientation_errors_rad(trajectory.q, q_true))) < 0.5
