@@ -26,9 +26,17 @@ Gaussian kernels equally spaced in time.
   phase x = exp(-a_x t / tau) with gate = x. The sigmoid is centred at the end of the demonstration
   (gate(1) = 0.5) and falls to < 1 % by s = 1.25: the forcing term is still active while a
   demonstration that does not end at rest is still moving, and the spring-damper takes over
-  afterwards. The exponential gate is ~0.01 at the end, so it cannot reproduce a final velocity.
-* Start velocity: the demonstration's initial velocity (scaled by K) is the default initial z, so a
-  demo that starts moving is reproduced from its first sample; `start_at_rest=True` starts at rest.
+  afterwards. The exponential gate is ~0.01 at the end: least squares still fits a moving end (with
+  ~100x larger end weights), LWR does not.
+* Demonstrations that do not start or end at rest: the demonstration's initial velocity (scaled by K)
+  is the default initial z, so the rollout starts exactly as the demo did instead of being yanked
+  from rest (`start_at_rest=True` starts at rest). The final velocity is reproduced by the forcing
+  term itself (the gate is still open at s = 1), so on [0, tau] the demo is followed to its last
+  sample with its final velocity; the goal g stays the demonstrated end pose and, after tau, the
+  spring-damper brings the motion back to rest at g (overshooting it by about the stopping distance
+  of the final velocity). We chose this over a moving goal (g + v_T (t - tau)) because it keeps g a
+  fixed attractor, which is what the LeafSystem, the new-goal scaling and the reproduction checks
+  assume.
 * Weights: least squares on the forcing targets (default) or Schaal's locally weighted regression.
 * Kernels: centres equally spaced in time, one spacing beyond each end of the demonstration, so the
   first and last samples are as well fitted as the middle ones; past the end the kernel mix is frozen
