@@ -240,6 +240,9 @@ class CartesianDmp:
         kernel_width: Gaussian standard deviation in units of the kernel spacing.
         regularization: ridge term of the least-squares fit, relative to the mean diagonal of the
             normal matrix (keeps the solve well posed when kernels outnumber samples).
+        gate_steepness, gate_center: sigmoid gate 1 / (1 + exp(steepness (s - center))); the
+            defaults leave it at 0.5 at the end of the demonstration and < 1 % at s = 1.25.
+        exponential_alpha: a_x of the exponential phase (default: x = 0.01 at the end).
     """
 
     def __init__(self, n_kernels: int = 50, alpha: float = 20.0, beta: float | None = None,
@@ -256,8 +259,10 @@ class CartesianDmp:
                                      ("orientation_scaling", orientation_scaling, _SCALINGS)):
             if value not in allowed:
                 raise GlfdInputError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
-        if not alpha > 0.0:
-            raise GlfdInputError(f"alpha must be positive, got {alpha}")
+        for name, value in (("alpha", alpha), ("kernel_width", kernel_width),
+                            ("gate_steepness", gate_steepness), ("exponential_alpha", exponential_alpha)):
+            if not float(value) > 0.0:
+                raise GlfdInputError(f"{name} must be positive, got {value}")
         self.n_kernels = int(n_kernels)
         self.alpha = float(alpha)
         self.beta = float(alpha) / 4.0 if beta is None else float(beta)
