@@ -169,3 +169,33 @@ def test_object_spec_places_a_box_standing_on_its_position():
     assert placed.name == "box_2"
     np.testing.assert_allclose(placed.X_W_ShapeCentre.translation(), [0.5, 0.1, 0.15])
     np.testing.assert_allclose(placed.X_WO.rotation().matrix() @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+
+
+def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request, meshcat):
+    from glfd_drake.visualization.guidance_meshcat import place_object
+
+    gha_map = cached_reference_map(request.config.cache.mkdir("glfd_guidance_maps"))  # a fresh copy
+    nominal = np.flatnonzero((np.abs(gha_map.tool_axes[:, 2] + 1) < 1e-9) & (gha_map.pose_class == 0))
+    # Tool at a reproducible nominal pose; a box placed just below it on the table.
+    target = nominal[np.argmin(np.linalg.norm(gha_map.positions[nominal] - [0.45, -0.25, 0.25], axis=1))]
+    X_WT = gha_map.poses[target]
+    demo = Demonstration.from_poses(np.linspace(0.0, 1.0, 5), np.stack([X_WT] * 5))
+    diagram = build_guidance_diagram(gha_map.scenario, gha_map, DemoPoseSource.replay(demo), meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    gui = diagram.GetSubsystemByName("guidance_meshcat")
+    before = diagram.GetOutputPort("voxels").Eval(context)
+    assert before.tool_class == 0
+    sends_before = gui.num_mesh_sends
+    placed = parse_object_spec(f"box:0.2,0.2,0.3@{X_WT[0, 3]:.3f},{X_WT[1, 3]:.3f},0.0,0")
+    update = place_object(gha_map, diagram.GetSubsystemByName("guidance_voxel_filter"), context, meshcat,
+                          placed)
+    assert len(update.removed) > 0 and target in update.removed
+    after = diagram.GetOutputPort("voxels").Eval(context)
+    expected = visible_voxels(X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution)
+    assert after.same_voxels_as(expected) and not after.same_voxels_as(before)
+    assert after.tool_inside_red and len(after) > len(before)
+    simulator.AdvanceTo(0.1)  # the next publish draws the new set
+    assert gui.num_mesh_sends > sends_before and gui.status == after.status_text
+    assert meshcat.HasPath("/guidance/objects/box_0")

@@ -40,7 +40,7 @@ from glfd_drake.visualization.meshcat_text import SetHudText
 CLASS_RGB = {
     PoseClass.COLLISION: (0.86, 0.08, 0.08),
     PoseClass.LARGE_CONFIGURATION_CHANGE: (1.0, 0.50, 0.0),
-    PoseClass.UNREACHABLE: (0.55, 0.0, 0.40),
+    PoseClass.UNREACHABLE: (0.60, 0.0, 0.35),
 }
 CLASS_COLOUR_NAMES = {
     PoseClass.COLLISION: "red",
@@ -217,6 +217,11 @@ class GuidanceMeshcat(LeafSystem):
     def status_path(self, status: str) -> str | None:
         """Meshcat path of the head-up text of `status`, once it has been shown."""
         return self._status_paths.get(status)
+
+    def drawn_voxel_meshes(self) -> dict[str, np.ndarray]:
+        """{Meshcat path: map indices of the voxels in that mesh} for the live meshes now shown."""
+        return {self.voxel_path(pose_class, level): indices
+                for (pose_class, level), indices in self._sent_indices.items() if len(indices)}
 
     def voxel_path(self, pose_class, level: int) -> str:
         return f"{self._prefix}/voxels/{PoseClass(pose_class).reason}/{level}"
@@ -446,7 +451,7 @@ def place_object(gha_map, guidance_filter, root_context, meshcat, placed: Placed
     Returns:
         The map's `ObjectUpdate` (its ``removed`` poses left R*).
     """
-    update = gha_map.update_for_object(placed.shape, placed.X_W_ShapeCentre)
+    update = gha_map.update_for_object(placed.shape, placed.X_W_ShapeCentre, name=placed.name)
     guidance_filter.SetGhaMap(root_context, gha_map)
     if meshcat is not None:
         draw_placed_object(meshcat, placed, prefix)
