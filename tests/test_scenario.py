@@ -117,14 +117,31 @@ def _wall_body_pairs(scenario, q):
             for p in query.ComputePointPairPenetration()}
 
 
-def test_checker_reports_the_wall_for_a_wrist_through_it(default_scenario, default_checker, default_arm):
-    # Tool horizontal along +x with the flange (tool0) 1 cm behind the wall's centre plane at x = 0.55:
+@pytest.fixture(scope="module")
+def wall_box(default_scenario):
+    """(p_W of the wall's bottom centre, (thickness, width, height)) read from the plant, so that tuning
+    the wall's pose or size in the scenario does not invalidate these tests."""
+    from pydrake.geometry import Role
+    robot_diagram = make_robot_diagram(default_scenario)
+    plant, inspector = robot_diagram.plant(), robot_diagram.scene_graph().model_inspector()
+    body = plant.GetBodyByName("wall")
+    (geometry_id,) = plant.GetCollisionGeometriesForBody(body)
+    box = inspector.GetShape(geometry_id)
+    X_WG = plant.EvalBodyPoseInWorld(plant.CreateDefaultContext(), body) @ inspector.GetPoseInFrame(geometry_id)
+    np.testing.assert_allclose(X_WG.rotation().matrix(), np.eye(3), atol=1e-12)  # tests assume no yaw
+    assert inspector.GetProperties(geometry_id, Role.kProximity) is not None
+    size = np.array([box.depth(), box.width(), box.height()])
+    return X_WG.translation() - [0.0, 0.0, size[2] / 2], size
+
+
+def test_checker_reports_the_wall_for_a_wrist_through_it(default_scenario, default_checker, default_arm, wall_box):
+    # Tool horizontal along +x with the flange (tool0) 1 cm behind the wall's centre plane, half way up:
     # the wrist-3 housing sits in the wall.
+    p_W_wall, size = wall_box
     R_WT = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-    X_WT = _pose([0.55 + 0.01 + 0.20, 0.0, 0.15], R_WT)
+    X_WT = _pose(p_W_wall + [0.01 + 0.20, 0.0, size[2] / 2], R_WT)
     Q, valid = default_arm.ik_world(X_WT[None])
     assert valid[0].any()
-    wall_scenario = default_scenario
     no_wall = load_scenario(default_scenario_path())
     no_wall.directives = [d for d in no_wall.directives
                           if not ((d.add_model and d.add_model.name == "wall")
@@ -136,15 +153,16 @@ def test_checker_reports_the_wall_for_a_wrist_through_it(default_scenario, defau
             continue  # this solution collides with something else as well (table or itself)
         checked += 1
         assert not default_checker.CheckConfigCollisionFree(q)
-        pairs = _wall_body_pairs(wall_scenario, q)
+        pairs = _wall_body_pairs(default_scenario, q)
         assert any("wall" in pair and "wrist_3_link" in pair for pair in pairs), pairs
     assert checked >= 1
 
 
-def test_checker_counts_the_tool_as_part_of_the_robot(default_scenario, default_checker, default_arm):
+def test_checker_counts_the_tool_as_part_of_the_robot(default_scenario, default_checker, default_arm, wall_box):
     # Only the tool enters the wall (TCP 3 cm into its top, tool straight down): a collision of the
     # tool's model instance, not of a UR5 link, which the checker must still report.
-    X_WT = _pose([0.55, 0.0, 0.27], np.diag([1.0, -1.0, -1.0]))
+    p_W_wall, size = wall_box
+    X_WT = _pose(p_W_wall + [0.0, 0.0, size[2] - 0.03], np.diag([1.0, -1.0, -1.0]))
     Q, valid = default_arm.ik_world(X_WT[None])
     tool_only = [q for q in Q[0][valid[0]] if _wall_body_pairs(default_scenario, q) == {("body", "wall")}]
     assert tool_only

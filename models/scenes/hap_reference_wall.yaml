@@ -31,7 +31,7 @@ scenario:
       parent: world
       child: wall::wall
       X_PC:
-        translation: [0.55, 0.0, 0.0]
+        translation: [0.45, 0.0, 0.0]
         rotation: !Rpy { deg: [0.0, 0.0, 0.0] }
   # Flange (tool0) positions in the UR5 base frame (= world), 0.1 m grid: 7 x 10 x 4 = 280 positions x
   # 5 orientations (down, and 45 degrees toward +x, +y, -x, -y) = 1,400 poses.

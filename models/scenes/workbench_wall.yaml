@@ -37,6 +37,9 @@ scenario:
       child: workbench::top
       X_PC:
         translation: [0.45, 0.0, 0.0]
+  # The wall stands across the workbench 0.45 m in front of the robot (x 0.44..0.46, y -0.2..0.2, z 0..0.3).
+  # Just behind it, low over the table, a tool pointing straight down needs a large wrist change (the
+  # natural wrist would hit the wall) while the tool tilted toward -x does not: the validation experiment.
   - add_model:
       name: wall
       file: package://glfd_drake/objects/wall.sdf
@@ -44,7 +47,7 @@ scenario:
       parent: world
       child: wall::wall
       X_PC:
-        translation: [0.55, 0.0, 0.0]
+        translation: [0.45, 0.0, 0.0]
         rotation: !Rpy { deg: [0.0, 0.0, 0.0] }
   # TCP positions over the workbench in front of the robot, 5 cm grid, 13 x 17 x 10 positions x 5 tool
   # orientations (down, and 45 degrees toward +x, +y, -x, -y) = 11,050 poses.
