@@ -6,7 +6,6 @@ analytic IK reaches within the joint limits) and the collision status of the hom
 stages (map, validation, reproduction, user study) extend it.
 """
 
-import math
 import sys
 import time
 
