@@ -105,16 +105,22 @@ def test_home_configuration_is_collision_free(default_scenario, default_checker)
     assert default_checker.CheckConfigCollisionFree(np.array(default_scenario.home_configuration))
 
 
-def _wall_body_pairs(scenario, q):
-    """Body-name pairs in contact at q, from a direct SceneGraph query (independent of the checker)."""
-    robot_diagram = make_robot_diagram(scenario)
+@pytest.fixture(scope="module")
+def contact_pairs(default_scenario):
+    """q -> body-name pairs in contact, from a direct SceneGraph query (independent of the checker)."""
+    robot_diagram = make_robot_diagram(default_scenario)
     plant, scene_graph = robot_diagram.plant(), robot_diagram.scene_graph()
     context = robot_diagram.CreateDefaultContext()
-    plant.SetPositions(plant.GetMyContextFromRoot(context), q)
-    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
-    inspector = query.inspector()
-    return {tuple(sorted(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)))
-            for p in query.ComputePointPairPenetration()}
+    plant_context = plant.GetMyContextFromRoot(context)
+    scene_graph_context = scene_graph.GetMyContextFromRoot(context)
+
+    def pairs(q):
+        plant.SetPositions(plant_context, q)
+        query = scene_graph.get_query_output_port().Eval(scene_graph_context)
+        inspector = query.inspector()
+        return {tuple(sorted(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)))
+                for p in query.ComputePointPairPenetration()}
+    return pairs
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +140,7 @@ def wall_box(default_scenario):
     return X_WG.translation() - [0.0, 0.0, size[2] / 2], size
 
 
-def test_checker_reports_the_wall_for_a_wrist_through_it(default_scenario, default_checker, default_arm, wall_box):
+def test_checker_reports_the_wall_for_a_wrist_through_it(default_checker, default_arm, wall_box, contact_pairs):
     # Tool horizontal along +x with the flange (tool0) 1 cm behind the wall's centre plane, half way up:
     # the wrist-3 housing sits in the wall.
     p_W_wall, size = wall_box
@@ -153,18 +159,18 @@ def test_checker_reports_the_wall_for_a_wrist_through_it(default_scenario, defau
             continue  # this solution collides with something else as well (table or itself)
         checked += 1
         assert not default_checker.CheckConfigCollisionFree(q)
-        pairs = _wall_body_pairs(default_scenario, q)
+        pairs = contact_pairs(q)
         assert any("wall" in pair and "wrist_3_link" in pair for pair in pairs), pairs
     assert checked >= 1
 
 
-def test_checker_counts_the_tool_as_part_of_the_robot(default_scenario, default_checker, default_arm, wall_box):
+def test_checker_counts_the_tool_as_part_of_the_robot(default_checker, default_arm, wall_box, contact_pairs):
     # Only the tool enters the wall (TCP 3 cm into its top, tool straight down): a collision of the
     # tool's model instance, not of a UR5 link, which the checker must still report.
     p_W_wall, size = wall_box
     X_WT = _pose(p_W_wall + [0.0, 0.0, size[2] - 0.03], np.diag([1.0, -1.0, -1.0]))
     Q, valid = default_arm.ik_world(X_WT[None])
-    tool_only = [q for q in Q[0][valid[0]] if _wall_body_pairs(default_scenario, q) == {("body", "wall")}]
+    tool_only = [q for q in Q[0][valid[0]] if contact_pairs(q) == {("body", "wall")}]
     assert tool_only
     for q in tool_only:
         assert not default_checker.CheckConfigCollisionFree(q)
