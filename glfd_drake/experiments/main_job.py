@@ -6,6 +6,7 @@ analytic IK reaches within the joint limits) and the collision status of the hom
 stages (map, validation, reproduction, user study) extend it.
 """
 
+import logging
 import sys
 import time
 
@@ -99,7 +100,13 @@ def run_main_job(scenario_path=None, out=None) -> int:
     emit(f"  analytic IK: {int(reachable.sum()):,} of {task_space.num_poses:,} poses reachable "
          f"({100.0 * reachable.mean():.1f}%), {int(within.sum()):,} solutions in all")
 
-    checker = make_collision_checker(scenario, parallelize=True)
+    drake_logger = logging.getLogger("drake")
+    level = drake_logger.level
+    drake_logger.setLevel(logging.WARNING)  # the checker announces its per-thread contexts at INFO
+    try:
+        checker = make_collision_checker(scenario, parallelize=True)
+    finally:
+        drake_logger.setLevel(level)
     home = np.asarray(scenario.home_configuration, dtype=float)
     home_free = bool(checker.CheckConfigCollisionFree(home))
     X_WT_home = arm.fk_world(home)
