@@ -61,9 +61,16 @@ def _project(browser, points) -> np.ndarray:
 
 
 def _reddish(rgb: np.ndarray) -> np.ndarray:
-    """The voxel colours (red, orange, purple-red, shaded): red clearly dominates green and blue."""
+    """The voxel colours (red, orange, purple-red, lit and shaded): a saturated hue in the red family,
+    from purple (290 deg) through red (0) to orange (40 deg); greys (background, grid) are unsaturated."""
+    top, bottom = rgb.max(axis=-1), rgb.min(axis=-1)
+    chroma = top - bottom
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return (r > 0.15) & (r > 1.5 * g + 0.03) & (r > 1.15 * b + 0.02)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hue = np.where(top == r, 60.0 * ((g - b) / chroma % 6.0),
+                       np.where(top == g, 60.0 * ((b - r) / chroma + 2.0), 60.0 * ((r - g) / chroma + 4.0)))
+        saturation = np.where(top > 0, chroma / top, 0.0)
+    return (top > 0.15) & (saturation > 0.45) & ((hue <= 40.0) | (hue >= 290.0))
 
 
 def _patch(image, uv, radius=1):
@@ -216,8 +223,8 @@ def test_placing_an_object_refreshes_the_voxels_in_the_browser(browser, guided):
 
 
 def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_path):
+    cached_reference_map(map_directory)  # (re)builds the map file if it is missing or stale
     map_path = Path(map_directory) / "hap_reference_wall.npz"
-    assert map_path.exists()
     t = np.linspace(0.0, 1.0, 11)
     X = np.tile(np.eye(4), (len(t), 1, 1))
     X[:, :3, :3] = Rotation.from_euler("x", np.pi).as_matrix()

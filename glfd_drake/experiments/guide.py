@@ -113,7 +113,8 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
         visualizer.StopRecording()
         visualizer.PublishRecording()
         path = write_text_atomically(html_path, static_html(meshcat))
-        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets)", file=out)
+        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets in {gui.num_recorded_meshes} meshes)",
+              file=out)
     if hasattr(source, "close"):
         source.close()
     return 0

@@ -16,8 +16,8 @@ mesh per status switched by its ``visible`` property, which a recording animates
 replay page (`StaticHtml`) shows the status of each moment too. The arrow colour repeats the status.
 
 Paths (under ``/<prefix>``, default ``/guidance``): ``voxels/<reason>/<level>`` the live voxel meshes,
-``recorded/<k>/<reason>/<level>`` the voxel sets of a recording (one per distinct set, shown in the
-recording's time span), ``tool`` the arrow, ``objects/<name>`` placed objects.
+``recorded/<k>/<reason>`` the meshes of a recording (each distinct mesh once, shown in the time spans
+it was shown), ``tool`` the arrow, ``objects/<name>`` placed objects.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from glfd_drake.visualization.meshcat_text import SetHudText
 # tones keep "red = do not go there" while telling the reasons apart).
 CLASS_RGB = {
     PoseClass.COLLISION: (0.86, 0.08, 0.08),
-    PoseClass.LARGE_CONFIGURATION_CHANGE: (1.0, 0.50, 0.0),
+    PoseClass.LARGE_CONFIGURATION_CHANGE: (1.0, 0.40, 0.0),
     PoseClass.UNREACHABLE: (0.60, 0.0, 0.35),
 }
 CLASS_COLOUR_NAMES = {
@@ -182,8 +182,9 @@ class GuidanceMeshcat(LeafSystem):
         self._sent_status: str | None = None
         self._status_paths: dict[str, str] = {}
         self._recording = False
-        self._recorded_frames: dict[bytes, int] = {}
-        self._recorded_current: int | None = None
+        self._recorded_frames: set[bytes] = set()
+        self._recorded_meshes: dict[bytes, str] = {}
+        self._recorded_shown: set[str] = set()
         self.num_mesh_sends = 0  # meshes sent since construction (the benchmark reports it)
 
         AddToolArrow(meshcat, self.tool_path, length=tool_length)
@@ -243,14 +244,20 @@ class GuidanceMeshcat(LeafSystem):
     def StopRecording(self):
         """Stops recording voxel sets; the live meshes are shown again from the next draw on."""
         self._recording = False
-        if self._recorded_current is not None:
-            self._meshcat.SetProperty(f"{self._prefix}/recorded/{self._recorded_current}", "visible", False)
-        self._recorded_current = None
+        for path in self._recorded_shown:
+            self._meshcat.SetProperty(path, "visible", False)
+        self._recorded_shown = set()
         self._meshcat.SetProperty(f"{self._prefix}/voxels", "visible", True)
 
     @property
     def num_recorded_voxel_sets(self) -> int:
+        """Distinct voxel sets shown while recording."""
         return len(self._recorded_frames)
+
+    @property
+    def num_recorded_meshes(self) -> int:
+        """Distinct meshes stored for the recording (shared between voxel sets)."""
+        return len(self._recorded_meshes)
 
     # ---- drawing -------------------------------------------------------------------------------------
     def _Publish(self, context):
@@ -342,24 +349,28 @@ class GuidanceMeshcat(LeafSystem):
             self._sent_indices[key] = indices
 
     def _DrawRecordedVoxels(self, voxels: GuidanceVoxels, groups, time: float):
-        signature = b"".join(
-            np.int64([pose_class, level, len(rows)]).tobytes() + voxels.indices[rows].tobytes()
-            for (pose_class, level), rows in sorted(groups.items()))
-        frame = self._recorded_frames.get(signature)
-        if frame is None:
-            frame = len(self._recorded_frames)
-            self._recorded_frames[signature] = frame
-            for (pose_class, level), rows in groups.items():
-                self._SendMesh(f"{self._prefix}/recorded/{frame}/{PoseClass(pose_class).reason}/{level}",
-                               voxels.positions[rows], voxels.voxel_size, pose_class, level)
-            if time > 0.0:
-                self._meshcat.SetProperty(f"{self._prefix}/recorded/{frame}", "visible", False, 0.0)
-        if frame != self._recorded_current:
-            if self._recorded_current is not None:
-                self._meshcat.SetProperty(f"{self._prefix}/recorded/{self._recorded_current}", "visible",
-                                          False, time)
-            self._meshcat.SetProperty(f"{self._prefix}/recorded/{frame}", "visible", True, time)
-            self._recorded_current = frame
+        # Each distinct mesh (class, level, voxels) is sent once and switched on and off by the animation,
+        # so a mesh shared by many moments of the recording (e.g. the faint far voxels) is stored once.
+        shown = set()
+        frame_signature = b""
+        for (pose_class, level), rows in sorted(groups.items()):
+            signature = np.int64([pose_class, level]).tobytes() + voxels.indices[rows].tobytes()
+            frame_signature += np.int64([len(rows)]).tobytes() + signature
+            path = self._recorded_meshes.get(signature)
+            if path is None:
+                path = f"{self._prefix}/recorded/{len(self._recorded_meshes)}"
+                self._recorded_meshes[signature] = path
+                self._SendMesh(f"{path}/{PoseClass(pose_class).reason}", voxels.positions[rows],
+                               voxels.voxel_size, pose_class, level)
+                if time > 0.0:
+                    self._meshcat.SetProperty(path, "visible", False, 0.0)
+            shown.add(path)
+        self._recorded_frames.add(frame_signature)
+        for path in self._recorded_shown - shown:
+            self._meshcat.SetProperty(path, "visible", False, time)
+        for path in shown - self._recorded_shown:
+            self._meshcat.SetProperty(path, "visible", True, time)
+        self._recorded_shown = shown
 
 
 # ---- placed objects --------------------------------------------------------------------------------------
