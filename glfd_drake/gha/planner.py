@@ -243,7 +243,7 @@ class CandidatePairs:
 
 
 def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root_config, lower, upper,
-                  params: PlannerParams, num_active_poses) -> _RunResult:
+                  params: PlannerParams, num_active_poses, roadmap_pairs=None) -> _RunResult:
     """Turns one root's lifted wavefront into a concrete map and its objective J (see module doc, step 3)."""
     num_poses = pairs.num_poses
     c_max = params.c_max
@@ -297,11 +297,21 @@ def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root
     kept = length < params.epsilon  # NaN (off-tree) compares False
     kept_graph = scipy.sparse.csr_matrix(
         (np.maximum(length[kept], _MIN_WEIGHT), (pose_a[kept], pose_b[kept])), shape=(num_poses, num_poses))
-    path_cost = dijkstra(kept_graph, directed=False, indices=root_pose, limit=c_max)
+    path_cost, predecessor = dijkstra(kept_graph, directed=False, indices=root_pose, limit=c_max,
+                                      return_predecessors=True)
     mapped = np.flatnonzero(path_cost < c_max)
     is_mapped = np.zeros(num_poses, dtype=bool)
     is_mapped[mapped] = True
     edge_selection = kept & is_mapped[pose_a] & is_mapped[pose_b]
+    if roadmap_pairs is not None:
+        # Store the shortest-path tree (it realises every path cost, so J is exact once it is verified)
+        # plus the kept pairs the roadmap asks for.
+        child = mapped[mapped != root_pose]
+        parent = predecessor[child]
+        tree_keys = np.minimum(child, parent) * num_poses + np.maximum(child, parent)
+        pair_keys = np.minimum(pose_a, pose_b) * num_poses + np.maximum(pose_a, pose_b)
+        is_tree = np.isin(pair_keys, tree_keys)
+        edge_selection &= is_tree | roadmap_pairs[selected]
     J = float(path_cost[mapped].sum() + c_max * (num_active_poses - len(mapped)))
     return _RunResult(J=J, root_pose=int(root_pose), root_node=int(root_node), mapped=mapped,
                       configs=config[mapped], nodes=chosen_of_pose[mapped], path_cost=path_cost[mapped],
@@ -309,7 +319,7 @@ def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root
 
 
 def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: PlannerParams,
-                   check_edges, progress=None, on_runs=None) -> PlannerResult:
+                   check_edges, progress=None, on_runs=None, roadmap_pose_pairs=None) -> PlannerResult:
     """Plans up to `max_subspaces` epsilon-GHA subspaces and picks R* (see the module doc).
 
     Args:
@@ -322,6 +332,9 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
             collision-free; called once per batch of not yet checked edges.
         progress: optional callable(str) for one-line status messages.
         on_runs: optional callable(int), told how many wavefront runs were just evaluated.
+        roadmap_pose_pairs: optional callable (pose_a (P,), pose_b (P,)) -> (P,) bool choosing which kept
+            pairs besides the shortest-path tree are verified and stored as roadmap edges. None stores
+            (and so collision-checks) every kept pair, as the reference does.
 
     Returns:
         PlannerResult.
@@ -334,6 +347,9 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
         raise ValueError("node_pose must be sorted")
     num_poses = neighbors.shape[0]
     pairs = CandidatePairs(node_pose, node_config, neighbors, params.epsilon)
+    roadmap_pairs = None
+    if roadmap_pose_pairs is not None:
+        roadmap_pairs = np.asarray(roadmap_pose_pairs(node_pose[pairs.a], node_pose[pairs.b]), dtype=bool)
     pairs_time = time.perf_counter() - start_time
     rng = np.random.default_rng(params.seed)
 
@@ -373,8 +389,8 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
             graph = pairs.lifted_graph(active_node)
             lifted = dijkstra(graph, directed=True, indices=[r[1] for r in run_roots], limit=params.c_max)
             lifted = np.atleast_2d(lifted)
-            results = [_evaluate_run(pairs, lifted[k], r[0], r[1], r[2], lower, upper, params, num_active)
-                       for k, r in enumerate(run_roots)]
+            results = [_evaluate_run(pairs, lifted[k], r[0], r[1], r[2], lower, upper, params, num_active,
+                                     roadmap_pairs) for k, r in enumerate(run_roots)]
             stats["num_runs"] += len(results)
             if on_runs is not None:
                 on_runs(len(results))

@@ -1,16 +1,19 @@
-"""A conservative sphere model of the arm, for the spatial pre-filter of map updates.
+"""A conservative capsule model of the arm, for the spatial pre-filter of map updates.
 
 Every collision geometry of every robot body (the UR5's links and whatever is welded to them, e.g. the
-tool) is enclosed in a bounding sphere fixed in one of the arm's DH frames. Sphere centres for thousands
-of configurations come from a vectorised DH chain, so "could this configuration, or this straight joint
-motion, touch an object?" is answered with array operations, and only the configurations and edges that
-pass go on to exact Drake collision checks.
+tool) is enclosed in a capsule (a segment plus a radius) fixed in one of the arm's DH frames: a cylinder
+or capsule by its own axis segment and radius, a box by its longest axis and the half-diagonal of the other
+two, a sphere by a point. Capsule segments for thousands of configurations come from a vectorised DH
+chain, so "could this configuration, or this straight joint motion, touch an object?" (the object given by
+a bounding ball) is answered with array operations, and only the configurations and edges that pass go on
+to exact Drake collision checks.
 
 Why the edge test is conservative: while the joints move along q_a + t (q_b - q_a), a point rigidly
 attached to DH frame f moves with speed at most sum_{k<=f} |dq_k| * rho_k, where rho_k is its distance
 from joint k's axis. That distance is bounded, for every configuration, by the chain lengths between the
 axis and the point (triangle inequality): rho_k <= sum_{j=k..f} sqrt(a_j^2 + d_j^2) + |c_f|, with c_f the
-point in frame f. So over the whole motion the centre stays within D/2 of one of the two end positions,
+point in frame f. Every point of a capsule segment obeys the bound with |c_f| the larger of its two
+end-point norms, so the whole segment moves at most D, and over the whole motion it stays within D/2 of one of the two end positions,
 D = sum_k |dq_k| rho_k; subdividing the motion into m pieces shrinks that to D / (2m) around m + 1 samples.
 """
 
@@ -18,25 +21,34 @@ from __future__ import annotations
 
 import numpy as np
 
-_SHAPE_RADIUS = {
-    "Sphere": lambda s: s.radius(),
-    "Cylinder": lambda s: np.hypot(s.radius(), 0.5 * s.length()),
-    "Capsule": lambda s: s.radius() + 0.5 * s.length(),
-    "Box": lambda s: 0.5 * np.linalg.norm([s.width(), s.depth(), s.height()]),
-    "Ellipsoid": lambda s: max(s.a(), s.b(), s.c()),
-}
+def bounding_capsule(shape):
+    """(half_length, radius) of a capsule along the shape frame's axis `axis` that encloses the shape.
+
+    Returns:
+        (axis, half_length, radius): axis index 0/1/2 of the segment in the shape's frame.
+
+    Raises:
+        ValueError: for shapes without a closed-form bound here (meshes); callers check those exactly.
+    """
+    name = type(shape).__name__
+    if name in ("Cylinder", "Capsule"):
+        return 2, 0.5 * shape.length(), shape.radius()
+    if name == "Sphere":
+        return 2, 0.0, shape.radius()
+    if name == "Ellipsoid":
+        return 2, 0.0, max(shape.a(), shape.b(), shape.c())
+    if name == "Box":
+        half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+        axis = int(np.argmax(half))
+        others = np.delete(half, axis)
+        return axis, float(half[axis]), float(np.linalg.norm(others))
+    raise ValueError(f"no bounding capsule for Drake shape {name}")
 
 
 def bounding_radius(shape) -> float:
-    """Radius of a sphere about the shape's frame origin that encloses the Drake shape.
-
-    Raises:
-        ValueError: for shapes without a closed-form bound here (meshes); callers treat them as always near.
-    """
-    name = type(shape).__name__
-    if name not in _SHAPE_RADIUS:
-        raise ValueError(f"no bounding sphere for Drake shape {name}")
-    return float(_SHAPE_RADIUS[name](shape))
+    """Radius of a ball about the shape's frame origin that encloses the Drake shape (ValueError: meshes)."""
+    _, half_length, radius = bounding_capsule(shape)
+    return float(np.hypot(half_length, radius)) if type(shape).__name__ != "Capsule" else half_length + radius
 
 
 def dh_frames(q, params, X_WB) -> np.ndarray:
@@ -65,8 +77,60 @@ def dh_frames(q, params, X_WB) -> np.ndarray:
     return frames
 
 
-class RobotSpheres:
-    """Bounding spheres of the arm's collision geometry, each fixed in a DH frame.
+class ObjectBound:
+    """What the pre-filter knows of an object: an enclosing ball and an enclosing box in its frame O.
+
+    Args:
+        shape: pydrake Box, Cylinder, Sphere, Capsule or Ellipsoid (ValueError for others).
+        X_WO: (4,4) pose of the object frame in the world.
+    """
+
+    def __init__(self, shape, X_WO):
+        name = type(shape).__name__
+        if name == "Box":
+            half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+        elif name in ("Cylinder", "Capsule"):
+            extra = shape.radius() if name == "Capsule" else 0.0
+            half = np.array([shape.radius(), shape.radius(), 0.5 * shape.length() + extra])
+        elif name == "Sphere":
+            half = np.full(3, shape.radius())
+        elif name == "Ellipsoid":
+            half = np.array([shape.a(), shape.b(), shape.c()])
+        else:
+            raise ValueError(f"no bounding volume for Drake shape {name}")
+        self.X_WO = np.asarray(X_WO, dtype=float)
+        self.half_extents = half
+        self.ball_radius = bounding_radius(shape)
+
+    def distance_lower_bound(self, start_W, end_W) -> np.ndarray:
+        """(...,) a lower bound on the distance from segments (...,3)-(...,3) to the object.
+
+        The larger of two valid bounds: the distance to the enclosing ball, and the largest gap between
+        the segment's and the enclosing box's projections on one of the box axes (a separating axis).
+        """
+        center = self.X_WO[:3, 3]
+        ball = _point_segment_distance(center, start_W, end_W) - self.ball_radius
+        R = self.X_WO[:3, :3]
+        start_O = (start_W - center) @ R
+        end_O = (end_W - center) @ R
+        low = np.minimum(start_O, end_O)
+        high = np.maximum(start_O, end_O)
+        gap = np.maximum(low - self.half_extents, -self.half_extents - high).max(axis=-1)
+        return np.maximum(ball, gap)
+
+
+def _point_segment_distance(point, segment_start, segment_end) -> np.ndarray:
+    """Distance (...,) from a point (3,) to segments given by their ends (...,3)."""
+    direction = segment_end - segment_start
+    length_squared = np.einsum("...i,...i->...", direction, direction)
+    t = np.einsum("...i,...i->...", point - segment_start, direction) / np.maximum(length_squared, 1e-300)
+    t = np.clip(t, 0.0, 1.0)
+    closest = segment_start + t[..., None] * direction
+    return np.linalg.norm(point - closest, axis=-1)
+
+
+class RobotCapsules:
+    """Bounding capsules of the arm's collision geometry, each fixed in a DH frame.
 
     Args:
         checker: the SceneGraphCollisionChecker of the scenario (its plant and geometry define the arm).
@@ -74,12 +138,12 @@ class RobotSpheres:
         robot_model_instance_name: the arm's model instance (its joints are the DH joints, in order).
 
     Attributes:
-        frame: (S,) DH frame index (0..6) each sphere is fixed in.
-        center: (S,3) sphere centres in their DH frame.
-        radius: (S,) sphere radii.
-        joint_reach: (S,6) rho bound of each sphere centre from each joint axis (0 for joints that do not
-            move it).
-        exact_only: True when some robot geometry had no bounding sphere (then everything counts as near).
+        frame: (S,) DH frame index (0..6) each capsule is fixed in.
+        segment: (S,2,3) capsule segment ends in their DH frame.
+        radius: (S,) capsule radii.
+        joint_reach: (S,6) bound on the distance of any capsule segment point from each joint axis (0 for
+            joints that do not move it).
+        exact_only: True when some robot geometry had no bounding capsule (then everything counts as near).
     """
 
     def __init__(self, checker, arm, robot_model_instance_name="ur5"):
@@ -95,7 +159,7 @@ class RobotSpheres:
         rng = np.random.default_rng(7)
         probes = rng.uniform(-np.pi, np.pi, size=(2, 6))
         probe_frames = dh_frames(probes, self.params, self.X_WB)
-        frames, centers, radii = [], [], []
+        frames, segments, radii = [], [], []
         self.exact_only = False
         for index in range(plant.num_bodies()):
             body = plant.get_body(BodyIndex(index))
@@ -119,65 +183,56 @@ class RobotSpheres:
             X_FBody = relative[0][k]
             for geometry in geometries:
                 try:
-                    r = bounding_radius(inspector.GetShape(geometry))
+                    axis, half_length, radius = bounding_capsule(inspector.GetShape(geometry))
                 except ValueError:
                     self.exact_only = True
                     continue
-                X_BG = inspector.GetPoseInFrame(geometry).GetAsMatrix4()
+                X_FG = X_FBody @ inspector.GetPoseInFrame(geometry).GetAsMatrix4()
+                ends = np.zeros((2, 4))
+                ends[:, 3] = 1.0
+                ends[0, axis], ends[1, axis] = -half_length, half_length
                 frames.append(k)
-                centers.append((X_FBody @ X_BG)[:3, 3])
-                radii.append(r)
+                segments.append((X_FG @ ends.T).T[:, :3])
+                radii.append(radius)
         self.frame = np.asarray(frames, dtype=np.int64)
-        self.center = np.asarray(centers, dtype=float).reshape(-1, 3)
+        self.segment = np.asarray(segments, dtype=float).reshape(-1, 2, 3)
         self.radius = np.asarray(radii, dtype=float)
         link = np.hypot(self.params.a, self.params.d)  # |o_j - o_{j-1}|, j = 1..6
         reach = np.zeros((len(self.frame), 6))
-        for s, (f, c) in enumerate(zip(self.frame, self.center)):
+        for s, (f, ends) in enumerate(zip(self.frame, self.segment)):
+            farthest = np.linalg.norm(ends, axis=1).max()
             for k in range(1, f + 1):  # joint k moves frames k..6; its axis passes through o_{k-1}
-                reach[s, k - 1] = link[k - 1:f].sum() + np.linalg.norm(c)
+                reach[s, k - 1] = link[k - 1:f].sum() + farthest
         self.joint_reach = reach
 
-    def centers(self, q) -> np.ndarray:
-        """World sphere centres (M,S,3) for configurations q (M,6)."""
-        frames = dh_frames(q, self.params, self.X_WB)
-        chosen = frames[:, self.frame]  # (M,S,4,4)
-        return np.einsum("msij,sj->msi", chosen[:, :, :3, :3], self.center) + chosen[:, :, :3, 3]
+    @property
+    def num_capsules(self) -> int:
+        return len(self.frame)
 
-    def clearance_to_sphere(self, q, center_W, radius) -> np.ndarray:
-        """(M,S) distance between each bounding sphere and the ball (center_W, radius); <= 0 may touch."""
-        distance = np.linalg.norm(self.centers(q) - np.asarray(center_W, dtype=float), axis=2)
-        return distance - self.radius - float(radius)
+    def segments_in_world(self, q) -> np.ndarray:
+        """World capsule segment ends (M,S,2,3) for configurations q (M,6)."""
+        frames = dh_frames(q, self.params, self.X_WB)[:, self.frame]  # (M,S,4,4)
+        return np.einsum("msij,skj->mski", frames[:, :, :3, :3], self.segment) + frames[:, :, None, :3, 3]
 
-    def configs_near(self, q, center_W, radius) -> np.ndarray:
-        """(M,) True where some robot geometry may touch the ball at configuration q."""
-        if self.exact_only:
-            return np.ones(len(np.atleast_2d(q)), dtype=bool)
-        return (self.clearance_to_sphere(q, center_W, radius) <= 0.0).any(axis=1)
-
-    def edges_near(self, clearance_a, clearance_b, q_a, q_b, center_W, radius, subdivisions=4) -> np.ndarray:
-        """(E,) True where some robot geometry may touch the ball during the motion q_a -> q_b.
+    def clearance(self, segments_W, bound: ObjectBound) -> np.ndarray:
+        """(M,S) lower bound on the distance between each capsule and the object; <= 0: may touch.
 
         Args:
-            clearance_a, clearance_b: (E,S) `clearance_to_sphere` at the two ends (reused from the
-                per-configuration test, so each configuration's spheres are computed once).
-            q_a, q_b: (E,6) end configurations.
-            center_W, radius: the ball enclosing the object.
-            subdivisions: for edges the two-end test cannot clear, samples at m = subdivisions pieces.
+            segments_W: (M,S,2,3) from `segments_in_world`.
+            bound: the object's ObjectBound.
         """
-        if self.exact_only:
-            return np.ones(len(q_a), dtype=bool)
-        sweep = np.abs(np.asarray(q_b) - np.asarray(q_a)) @ self.joint_reach.T  # (E,S) bound D
-        near = (np.minimum(clearance_a, clearance_b) <= 0.5 * sweep).any(axis=1)
-        candidates = np.flatnonzero(near)
-        if len(candidates) == 0 or subdivisions <= 1:
-            return near
-        m = int(subdivisions)
-        t = np.arange(m + 1) / m
-        qa, qb = np.asarray(q_a)[candidates], np.asarray(q_b)[candidates]
-        samples = qa[:, None, :] + t[None, :, None] * (qb - qa)[:, None, :]  # (C,m+1,6)
-        clearance = self.clearance_to_sphere(samples.reshape(-1, 6), center_W, radius)
-        clearance = clearance.reshape(len(candidates), m + 1, -1)
-        pieces = np.minimum(clearance[:, :-1], clearance[:, 1:])  # (C,m,S)
-        refined = (pieces <= 0.5 * sweep[candidates, None, :] / m).any(axis=(1, 2))
-        near[candidates] = refined
-        return near
+        return bound.distance_lower_bound(segments_W[:, :, 0], segments_W[:, :, 1]) - self.radius
+
+    def sweep(self, q_a, q_b) -> np.ndarray:
+        """(E,S) bound D on how far any point of each capsule moves along the motions q_a -> q_b."""
+        return np.abs(np.asarray(q_b) - np.asarray(q_a)) @ self.joint_reach.T
+
+    @staticmethod
+    def edges_clear(clearance_a, clearance_b, sweep) -> np.ndarray:
+        """(E,) True where no capsule can reach the object during the motion (see the module doc).
+
+        Args:
+            clearance_a, clearance_b: (E,S) `clearance` at the two end configurations.
+            sweep: (E,S) `sweep` of the edges.
+        """
+        return (np.minimum(clearance_a, clearance_b) > 0.5 * sweep).all(axis=1)

@@ -29,6 +29,12 @@ from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.pose_class import PoseClass
 
 MAP_FORMAT_VERSION = 1
+# Padding (m) of every robot-environment and robot-robot pair while the map is built and updated. Grid
+# poses can put the arm exactly in contact with an obstacle face (e.g. a flange resting on the wall's top);
+# the same contact evaluates as "free" or "colliding" by 1e-16 m depending on which 2pi-equivalent of a
+# configuration is checked. With 10 micrometres of padding the map only holds configurations and edges that
+# any unpadded checker (a fresh one, or the reproduction's) also finds collision-free.
+MAP_COLLISION_PADDING = 1e-5
 # nearest_mapped: metres of position distance that one radian of tool rotation counts as.
 DEFAULT_ORIENTATION_WEIGHT = 0.1
 _ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
@@ -55,6 +61,11 @@ def _scenario_label(scenario) -> str:
     return str(path) if path is not None else "<scenario>"
 
 
+def _pad(checker) -> None:
+    checker.SetPaddingAllRobotEnvironmentPairs(MAP_COLLISION_PADDING)
+    checker.SetPaddingAllRobotRobotPairs(MAP_COLLISION_PADDING)
+
+
 def _json_default(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
@@ -75,10 +86,13 @@ class ObjectUpdate:
         name: the object's name (its collision-checker geometry group).
         removed: (K,) pose indices that left R* (colliding or cut off from the rest of R*).
         removed_colliding: (K1,) mapped poses whose configuration collides with the object.
-        removed_edges: (E1,2) stored edges dropped (motion collides, or an end pose was removed).
+        removed_edges: (E1,2) stored edges dropped: their motion collides, an end pose left its subspace,
+            or the pre-filter could not clear them and they were not needed for connectivity.
         reclassified: {pose index: new class} of the poses whose class changed.
         num_near_configs: mapped configurations the spatial pre-filter passed on to exact checks.
-        num_near_edges: stored edges the pre-filter passed on to exact checks.
+        num_near_edges: stored edges (with both ends free) the pre-filter could not clear.
+        num_bridging_edges: of those, the ones joining two components of the cleared edges (checked).
+        num_unverified_edges: the others, dropped from the roadmap unchecked (connectivity needs none).
         num_config_checks, num_edge_checks: exact collision queries spent.
         seconds: wall time of the update.
     """
@@ -92,6 +106,8 @@ class ObjectUpdate:
     reclassified: dict
     num_near_configs: int
     num_near_edges: int
+    num_bridging_edges: int
+    num_unverified_edges: int
     num_config_checks: int
     num_edge_checks: int
     seconds: float
@@ -206,18 +222,25 @@ class GhaMap:
     # Building
 
     @staticmethod
-    def build(scenario=None, progress=True, seed=None) -> "GhaMap":
+    def build(scenario=None, progress=True, seed=None, roadmap="lattice") -> "GhaMap":
         """Builds the map of a scenario: task space, IK candidates, collision checks, wavefronts, R*.
 
         Args:
             scenario: a Scenario, a scenario YAML path, or None for the default scenario.
             progress: show a tqdm progress bar per stage.
             seed: overrides the scenario's `map.seed` (root draws).
+            roadmap: which kept pairs become stored (collision-checked) edges besides each subspace's
+                shortest-path tree: "lattice" (default) the pairs of poses with the same orientation or
+                the same position; "all" every kept pair, as the reference implementation. R*, the
+                configurations and J are the same either way; "all" costs about 5x the edge checks on
+                the default scene, because cross-orientation pairs are long joint motions.
 
         Returns:
             The GhaMap.
         """
         from tqdm import tqdm
+        if roadmap not in ("lattice", "all"):
+            raise GlfdInputError(f"roadmap must be 'lattice' or 'all', got {roadmap!r}")
 
         from glfd_drake.gha.candidates import RobotCollisionQueries, compute_candidates
         from glfd_drake.gha.planner import PlannerParams, plan_subspaces
@@ -236,6 +259,7 @@ class GhaMap:
         task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
         arm = make_ur_arm(scenario)
         checker = make_collision_checker(scenario, parallelize=True)
+        _pad(checker)
         collision = RobotCollisionQueries(checker, scenario.robot_model_instance, parallelize=True)
         setup_seconds = time.perf_counter() - start
         bar.update(1)
@@ -255,11 +279,20 @@ class GhaMap:
             edge_bar.update(len(q_a))
             return free
 
+        orientation = task_space.orientation_index
+        positions = task_space.positions
+
+        def lattice_pairs(pose_a, pose_b):
+            same_orientation = orientation[pose_a] == orientation[pose_b]
+            same_position = np.all(positions[pose_a] == positions[pose_b], axis=1)
+            return same_orientation | same_position
+
+        roadmap_pose_pairs = lattice_pairs if roadmap == "lattice" else None
         config_checks_before_edges = collision.num_config_checks
         result = plan_subspaces(candidates.node_pose, candidates.node_config, task_space.neighbors,
                                 arm.lower, arm.upper, params, check_edges,
                                 progress=lambda message: run_bar.set_postfix_str(message),
-                                on_runs=run_bar.update)
+                                on_runs=run_bar.update, roadmap_pose_pairs=roadmap_pose_pairs)
         run_bar.close()
         edge_bar.close()
         bar.update(2)
@@ -299,6 +332,8 @@ class GhaMap:
             map_params=map_params,
             task_space=dataclasses.asdict(scenario.task_space),
             region_subspace=int(result.region_id),
+            collision_padding=MAP_COLLISION_PADDING,
+            roadmap=roadmap,
             statistics=statistics,
         )
         gha_map = GhaMap(task_space.poses, result.configs, result.subspace, region, pose_class, result.edges,
@@ -451,12 +486,13 @@ class GhaMap:
             from glfd_drake.scenario import make_collision_checker, make_ur_arm
             if self._collision is None:
                 checker = make_collision_checker(self._scenario, parallelize=True)
+                _pad(checker)
                 self._collision = RobotCollisionQueries(checker, self._scenario.robot_model_instance)
             if self._arm is None:
                 self._arm = make_ur_arm(self._scenario)
         if self._proximity is None:
-            from glfd_drake.gha.proximity import RobotSpheres
-            self._proximity = RobotSpheres(self._collision.checker, self._arm,
+            from glfd_drake.gha.proximity import RobotCapsules
+            self._proximity = RobotCapsules(self._collision.checker, self._arm,
                                            self._scenario.robot_model_instance)
         return self._collision, self._arm, self._proximity
 
@@ -476,13 +512,18 @@ class GhaMap:
         """Adds an object to the scene and removes from the map what now collides with it.
 
         The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
-        collision checker, fixed to the world. A spatial pre-filter (`RobotSpheres`: bounding spheres of
-        the arm's geometry against the object's bounding sphere, with a sweep bound for edges) selects the
-        mapped configurations and stored edges that could touch it; only those are checked exactly. Then:
+        collision checker, fixed to the world. A spatial pre-filter (`RobotCapsules`: bounding capsules of
+        the arm's geometry against the object's bounding ball and box, with a sweep bound for edges)
+        clears most mapped configurations and stored edges without a collision query. Then:
 
-        * a mapped pose whose configuration collides leaves its subspace; it becomes class 2 (collision)
-          if every one of its IK solutions inside the limits now collides, else class 3;
-        * a stored edge whose motion collides, or that touches a removed pose, is dropped;
+        * every mapped configuration the pre-filter cannot clear is checked exactly; a pose whose
+          configuration collides leaves its subspace and becomes class 2 (collision) if every one of its
+          IK solutions inside the limits now collides, else class 3;
+        * a stored edge that touches a removed pose is dropped. Of the remaining edges the pre-filter
+          cannot clear, those joining two components of the cleared edges are checked exactly (dropped if
+          their motion collides); the others are dropped from the roadmap unchecked. The connectivity --
+          and so R* -- is exactly that of a full re-check of every edge: an uncertain edge between two
+          poses already connected by cleared edges cannot change it;
         * every subspace keeps only its largest connected component (so each stays connected by stored
           edges); the poses cut off leave it and become class 3;
         * R* becomes the largest subspace; its poses are class 0, poses that left R* are class 3 unless
@@ -501,10 +542,10 @@ class GhaMap:
         """
         from pydrake.math import RigidTransform
 
-        from glfd_drake.gha.proximity import bounding_radius
+        from glfd_drake.gha.proximity import ObjectBound
 
         start = time.perf_counter()
-        collision, arm, spheres = self._ensure_collision()
+        collision, arm, capsules = self._ensure_collision()
         X = X_WO if isinstance(X_WO, RigidTransform) else RigidTransform(np.asarray(X_WO, dtype=float))
         name = name or f"object_{len(self._objects)}"
         if any(update.name == name for update in self._objects):
@@ -515,47 +556,53 @@ class GhaMap:
         if not added:
             raise GlfdInputError(f"the collision checker refused object '{name}' ({shape})")
         previous = self._state()
-        center = X.translation()
         try:
-            radius = bounding_radius(shape)
-            prefilter = True
+            bound = None if capsules.exact_only else ObjectBound(shape, X.GetAsMatrix4())
         except ValueError:
-            radius, prefilter = np.inf, False
+            bound = None
 
-        mapped = np.flatnonzero(self.subspace >= 0)
+        mapped, segments, sweep = self._prefilter_cache(capsules)
+        edges = self.edges
         config_checks_before = collision.num_config_checks
         edge_checks_before = collision.num_edge_checks
-        # 1. Configurations near the object, checked exactly.
-        if prefilter and not spheres.exact_only:
-            clearance = spheres.clearance_to_sphere(self.configs[mapped], center, radius)  # (n,S)
+        # 1. Mapped configurations the capsules cannot clear are checked exactly.
+        if bound is not None:
+            clearance = capsules.clearance(segments, bound)  # (n,S)
             near_config = (clearance <= 0.0).any(axis=1)
         else:
-            clearance = None
             near_config = np.ones(len(mapped), dtype=bool)
         near_poses = mapped[near_config]
         colliding = near_poses[~collision.configs_free(self.configs[near_poses])]
         is_colliding = np.zeros(self.num_poses, dtype=bool)
         is_colliding[colliding] = True
-        # 2. Stored edges: those touching a colliding pose go; those near the object are checked.
-        edges = self.edges
+        # 2. Stored edges: those touching a colliding pose go; the others are either cleared by the sweep
+        #    bound, or uncertain. Uncertain edges are checked exactly only where they join two components
+        #    of the cleared edges; that gives exactly the connectivity of a full re-check (an uncertain
+        #    edge inside a component cannot change it), at a fraction of the checks.
         drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
-        if clearance is not None:
+        if bound is not None:
             row_of = np.full(self.num_poses, -1, dtype=np.int64)
             row_of[mapped] = np.arange(len(mapped))
-            remaining = np.flatnonzero(~drop)
-            a, b = edges[remaining, 0], edges[remaining, 1]
-            near_edge = spheres.edges_near(clearance[row_of[a]], clearance[row_of[b]], self.configs[a],
-                                           self.configs[b], center, radius)
-            to_check = remaining[near_edge]
+            cleared = capsules.edges_clear(clearance[row_of[edges[:, 0]]], clearance[row_of[edges[:, 1]]], sweep)
         else:
-            to_check = np.flatnonzero(~drop)
-        if len(to_check):
-            # Both ends are collision-free (checked above or certified by the pre-filter).
-            free = collision.edges_free(self.configs[edges[to_check, 0]], self.configs[edges[to_check, 1]],
+            cleared = np.zeros(len(edges), dtype=bool)
+        cleared &= ~drop
+        uncertain = np.flatnonzero(~drop & ~cleared)
+        graph = scipy.sparse.coo_matrix(
+            (np.ones(int(cleared.sum())), (edges[cleared, 0], edges[cleared, 1])),
+            shape=(self.num_poses, self.num_poses))
+        _, component = connected_components(graph, directed=False)
+        bridging = uncertain[component[edges[uncertain, 0]] != component[edges[uncertain, 1]]]
+        keep = cleared.copy()
+        if len(bridging):
+            # Both ends are collision-free (checked above, or cleared by the capsules).
+            free = collision.edges_free(self.configs[edges[bridging, 0]], self.configs[edges[bridging, 1]],
                                         endpoints_known_free=True)
-            drop[to_check[~free]] = True
-        removed_edges = edges[drop]
-        kept_edges = edges[~drop]
+            keep[bridging[free]] = True
+            drop[bridging[~free]] = True
+        unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
+        removed_edges = edges[~keep]
+        kept_edges = edges[keep]
 
         # 3. Each subspace keeps its largest connected component.
         subspace = self.subspace.copy()
@@ -603,12 +650,27 @@ class GhaMap:
             name=name, shape_description=repr(shape), X_WO=X.GetAsMatrix4(), removed=removed,
             removed_colliding=colliding, removed_edges=removed_edges,
             reclassified={int(i): int(pose_class[i]) for i in changed},
-            num_near_configs=int(len(near_poses)), num_near_edges=int(len(to_check)),
+            num_near_configs=int(len(near_poses)), num_near_edges=int(len(uncertain)),
+            num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
             num_config_checks=int(collision.num_config_checks - config_checks_before),
             num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
             seconds=time.perf_counter() - start, shape=shape, _previous=previous)
         self._objects.append(update)
         return update
+
+    def _prefilter_cache(self, capsules):
+        """(mapped poses, their capsule segments (n,S,2,3), stored edges' sweep bounds (E,S)).
+
+        Objects do not move the arm, so these are computed once per map state and reused by every update.
+        """
+        cache = getattr(self, "_capsule_cache", None)
+        if cache is not None and cache[0] is self.configs and cache[1] is self.edges:
+            return cache[2:]
+        mapped = np.flatnonzero(self.subspace >= 0)
+        segments = capsules.segments_in_world(self.configs[mapped])
+        sweep = capsules.sweep(self.configs[self.edges[:, 0]], self.configs[self.edges[:, 1]])
+        self._capsule_cache = (self.configs, self.edges, mapped, segments, sweep)
+        return mapped, segments, sweep
 
     def _region_id(self) -> int:
         ids = np.unique(self.subspace[self.region])
