@@ -27,7 +27,10 @@ candidate and collision-checks every edge it looks at, in every run. Here:
    configurations are concrete joint vectors. The kept edges are the neighbouring pairs whose *stored*
    configurations are within epsilon and are not known to collide; the map is the set of poses whose
    shortest path over kept edges to the root is below c_max. J is evaluated on this final map.
-4. No edge is collision-checked during the search. Only the edges of the best map are checked, once, in one
+4. No edge is collision-checked during the search. The *stored* edges of a map are its shortest-path tree
+   (which realises every path cost, so J is exact once the tree is verified) plus the kept pairs the caller
+   asks for (`roadmap_pose_pairs`; by default every kept pair, as in the reference). A kept pair that is
+   not stored is simply not an edge of the map. Only the stored edges of the best map are checked, once, in one
    parallel batch, and the result is cached per candidate pair (a pair's motion is the same geometric motion
    whichever 2pi-equivalents are stored, because stored edges are shorter than epsilon < pi). If some of its
    edges collide, those candidate pairs are forbidden (removed from the lifted graph and from kept edges) and
@@ -40,7 +43,8 @@ configurations and only checked-free pairs survive the acceptance test):
 * every configuration is one of its pose's candidates (a collision-free IK solution inside the limits);
 * every stored edge joins neighbouring poses of one subspace, has L-infinity length < epsilon between the
   stored configurations, and was collision-checked free (at the checker's edge step);
-* every subspace is connected by its stored edges (every pose has a path below c_max to the root);
+* every subspace is connected by its stored edges (its shortest-path tree is stored: every pose has a
+  path below c_max to the root);
 * subspaces are disjoint: later subspaces are planned on the poses not yet mapped (the paper's "penalty on
   previously mapped poses", taken to the limit, so that each pose has one configuration in the map file).
 
@@ -383,19 +387,43 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
             continue
         active_node = subspace[node_pose] < 0
         num_active = len(open_poses)
+        # Lazy evaluation: every run is scored once without collision knowledge; then the best run is
+        # verified; when its edges reveal collisions, the forbidden pairs make every score stale, and a
+        # stale run is re-scored only when it comes out best again. The accepted run is current (its J
+        # exact, all its stored edges checked) and no other run's latest score beats it.
+        knowledge = 0  # bumped whenever pairs become forbidden
+        scored_with = []
+        results = []
+        graph_knowledge = None
         while True:
-            stats["num_rounds"] += 1
-            wave_start = time.perf_counter()
-            graph = pairs.lifted_graph(active_node)
-            lifted = dijkstra(graph, directed=True, indices=[r[1] for r in run_roots], limit=params.c_max)
-            lifted = np.atleast_2d(lifted)
-            results = [_evaluate_run(pairs, lifted[k], r[0], r[1], r[2], lower, upper, params, num_active,
-                                     roadmap_pairs) for k, r in enumerate(run_roots)]
-            stats["num_runs"] += len(results)
-            if on_runs is not None:
-                on_runs(len(results))
-            stats["wavefront_seconds"] += time.perf_counter() - wave_start
-            best = min(range(len(results)), key=lambda k: (results[k].J, k))
+            if graph_knowledge != knowledge:
+                graph = pairs.lifted_graph(active_node)
+                graph_knowledge = knowledge
+            stale = [k for k in range(len(run_roots)) if k >= len(results) or scored_with[k] != knowledge]
+            if not results:
+                stale_batch = stale
+            else:
+                best = min(range(len(results)), key=lambda k: (results[k].J, k))
+                stale_batch = [best] if best in stale else []
+            if stale_batch:
+                stats["num_rounds"] += 1
+                wave_start = time.perf_counter()
+                lifted = np.atleast_2d(dijkstra(graph, directed=True, indices=[run_roots[k][1] for k in stale_batch],
+                                                limit=params.c_max))
+                for row, k in enumerate(stale_batch):
+                    r = run_roots[k]
+                    scored = _evaluate_run(pairs, lifted[row], r[0], r[1], r[2], lower, upper, params,
+                                           num_active, roadmap_pairs)
+                    if k < len(results):
+                        results[k], scored_with[k] = scored, knowledge
+                    else:
+                        results.append(scored)
+                        scored_with.append(knowledge)
+                stats["num_runs"] += len(stale_batch)
+                if on_runs is not None:
+                    on_runs(len(stale_batch))
+                stats["wavefront_seconds"] += time.perf_counter() - wave_start
+                continue
             result = results[best]
             unchecked = result.pair_index[~pairs.checked[result.pair_index]]
             if len(unchecked) == 0:
@@ -415,6 +443,7 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
                 progress(f"subspace {subspace_id}: checked {len(unchecked)} edges, {int((~free).sum())} collide")
             if free.all():
                 break
+            knowledge += 1
         configs[result.mapped] = result.configs
         chosen_node[result.mapped] = result.nodes
         subspace[result.mapped] = subspace_id

@@ -1,0 +1,227 @@
+"""GhaMap on a small real scene, checked against independent oracles.
+
+Oracles: a fresh Drake SceneGraphCollisionChecker (not the one that built the map), the plant's `tcp`
+frame for forward kinematics, brute-force re-checks of every configuration and edge, and brute-force
+nearest-neighbour search.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse
+from scipy.sparse.csgraph import connected_components
+
+from glfd_drake import cli
+from glfd_drake.gha.candidates import RobotCollisionQueries
+from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION, GhaMap, StaleMapError
+from glfd_drake.scenario import (load_scenario, make_collision_checker, make_plant, make_ur_arm,
+                                 tcp_frame)
+
+DATA = Path(__file__).parent / "data"
+SMALL_SCENE = DATA / "small_scene.yaml"
+MODELS = Path(__file__).parent.parent / "models" / "scenes"
+ARRAYS = ("poses", "configs", "subspace", "region", "pose_class", "edges")
+
+
+def fresh_queries(scenario, padded):
+    checker = make_collision_checker(scenario, parallelize=True)
+    if padded:  # the map's own padding, for tests that must agree with it at exact contacts
+        checker.SetPaddingAllRobotEnvironmentPairs(MAP_COLLISION_PADDING)
+        checker.SetPaddingAllRobotRobotPairs(MAP_COLLISION_PADDING)
+    return RobotCollisionQueries(checker, scenario.robot_model_instance)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(SMALL_SCENE)
+
+
+@pytest.fixture(scope="module")
+def gha_map(scenario):
+    return GhaMap.build(scenario, progress=False)
+
+
+@pytest.fixture(scope="module")
+def unpadded_checker(scenario):
+    return fresh_queries(scenario, padded=False)
+
+
+def assert_maps_equal(a, b):
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        assert getattr(a, name).dtype == getattr(b, name).dtype, name
+
+
+def test_every_edge_is_shorter_than_epsilon_and_collision_free_for_a_fresh_checker(gha_map, scenario,
+                                                                                    unpadded_checker):
+    edges = gha_map.edges
+    assert len(edges) > 0
+    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    assert np.isfinite(q_a).all() and np.isfinite(q_b).all()
+    np.testing.assert_array_less(np.abs(q_a - q_b).max(axis=1), scenario.map.epsilon)
+    # Both ends in the same subspace, and neighbours in the task space.
+    np.testing.assert_array_equal(gha_map.subspace[edges[:, 0]], gha_map.subspace[edges[:, 1]])
+    gap = np.linalg.norm(gha_map.positions[edges[:, 0]] - gha_map.positions[edges[:, 1]], axis=1)
+    assert gap.max() <= scenario.map.ball_radius + 1e-12
+    # Drake's own edge check (both ends and every edge_step sample), by a checker that did not build the map.
+    assert unpadded_checker.edges_free(q_a, q_b).all()
+    mapped = gha_map.subspace >= 0
+    assert unpadded_checker.configs_free(gha_map.configs[mapped]).all()
+
+
+def test_each_subspace_is_connected_by_its_edges_and_r_star_is_the_largest(gha_map):
+    N = gha_map.num_poses
+    graph = scipy.sparse.coo_matrix((np.ones(len(gha_map.edges)), tuple(gha_map.edges.T)), shape=(N, N))
+    _, component = connected_components(graph, directed=False)
+    sizes = gha_map.subspace_sizes()
+    assert len(sizes) >= 1
+    for subspace_id, size in enumerate(sizes):
+        members = np.flatnonzero(gha_map.subspace == subspace_id)
+        assert len(members) == size
+        assert len(np.unique(component[members])) == 1, f"subspace {subspace_id} is not connected"
+    np.testing.assert_array_equal(gha_map.region, gha_map.subspace == int(np.argmax(sizes)))
+    assert np.isnan(gha_map.configs[gha_map.subspace < 0]).all()
+
+
+def test_every_mapped_configuration_reproduces_its_pose_at_the_plant_tcp_frame(gha_map, scenario):
+    plant, robot = make_plant(scenario)
+    context = plant.CreateDefaultContext()
+    tcp = tcp_frame(scenario, plant)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    mapped = np.flatnonzero(gha_map.subspace >= 0)
+    worst = 0.0
+    for index in mapped:
+        q = gha_map.configs[index]
+        assert np.all(q >= lower) and np.all(q <= upper)
+        plant.SetPositions(context, robot, q)
+        X_WT = tcp.CalcPoseInWorld(context).GetAsMatrix4()
+        worst = max(worst, np.abs(X_WT - gha_map.poses[index]).max())
+    assert worst < 1e-9
+
+
+def test_classes_agree_with_a_brute_force_recount_of_candidates(gha_map, scenario):
+    arm = make_ur_arm(scenario)
+    queries = fresh_queries(scenario, padded=True)
+    Q, valid = arm.ik_world(gha_map.poses)
+    inside = valid & np.all((Q >= arm.lower) | (Q + 2 * np.pi <= arm.upper), axis=2) & \
+        np.all((Q <= arm.upper) | (Q - 2 * np.pi >= arm.lower), axis=2)
+    free = np.zeros_like(valid)
+    free[inside] = queries.configs_free(Q[inside])
+    expected = np.where(gha_map.region, PoseClass.REPRODUCIBLE, PoseClass.LARGE_CONFIGURATION_CHANGE)
+    expected[inside.sum(axis=1) == 0] = PoseClass.UNREACHABLE
+    expected[(inside.sum(axis=1) > 0) & (free.sum(axis=1) == 0)] = PoseClass.COLLISION
+    np.testing.assert_array_equal(gha_map.classes, expected.astype(np.int8))
+    assert set(np.unique(gha_map.classes).tolist()) >= {0, 1, 2}  # the scene exercises the classes
+    # Each mapped configuration is one of its pose's free IK solutions, up to 2 pi per joint.
+    for index in np.flatnonzero(gha_map.subspace >= 0):
+        difference = np.angle(np.exp(1j * (Q[index][free[index]] - gha_map.configs[index])))
+        assert np.abs(difference).max(axis=1).min() < 1e-9
+
+
+def test_same_seed_gives_an_identical_map_through_the_cli(gha_map, tmp_path, capsys):
+    output = tmp_path / "small.npz"
+    assert cli.main(["map", str(SMALL_SCENE), "-o", str(output), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "R* coverage" in printed and str(output) in printed
+    assert_maps_equal(gha_map, GhaMap.load(output))
+    assert cli.main(["inspect", str(output)]) == 0
+    assert f"R* coverage: {int(gha_map.region.sum())} / {gha_map.num_poses}" in capsys.readouterr().out
+
+
+def test_saved_map_round_trips_exactly_in_the_documented_format(gha_map, scenario, tmp_path):
+    path = gha_map.save(tmp_path / "map.npz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["map.npz"]  # no temporary file left behind
+    with np.load(path, allow_pickle=False) as data:
+        assert set(data.files) == set(ARRAYS) | {"metadata"}
+        assert data["pose_class"].dtype == np.int8 and data["region"].dtype == bool
+        metadata = json.loads(str(data["metadata"]))
+    assert metadata["format_version"] == MAP_FORMAT_VERSION
+    assert metadata["scenario_path"] == str(SMALL_SCENE.resolve()) or metadata["scenario_path"] == str(SMALL_SCENE)
+    assert metadata["map_params"]["epsilon"] == scenario.map.epsilon
+    assert "package_version" in metadata and metadata["scenario_hash"]
+    loaded = GhaMap.load(path, scenario)
+    assert_maps_equal(gha_map, loaded)
+    assert loaded.metadata["statistics"] == json.loads(json.dumps(gha_map.metadata["statistics"]))
+
+
+def test_a_map_of_one_scenario_is_refused_for_another(gha_map, tmp_path):
+    path = gha_map.save(tmp_path / "map.npz")
+    with pytest.raises(StaleMapError, match=r"stale.*small_scene\.yaml.*robot 'ur5'.*hap_reference\.yaml"):
+        GhaMap.load(path, MODELS / "hap_reference.yaml")
+    # Another format version is refused too, whatever the scenario.
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files}
+    metadata = json.loads(str(arrays["metadata"]))
+    metadata["format_version"] = MAP_FORMAT_VERSION + 1
+    arrays["metadata"] = np.array(json.dumps(metadata))
+    np.savez(tmp_path / "future.npz", **arrays)
+    with pytest.raises(StaleMapError, match="format version"):
+        GhaMap.load(tmp_path / "future.npz")
+    assert cli.main(["inspect", str(tmp_path / "future.npz")]) == 2
+
+
+def test_nearest_mapped_matches_brute_force_over_r_star(gha_map):
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(5)
+    queries = gha_map.poses[rng.choice(gha_map.num_poses, 20)].copy()
+    queries[:, :3, 3] += rng.normal(0, 0.03, (20, 3))
+    queries[:, :3, :3] = Rotation.from_rotvec(rng.normal(0, 0.2, (20, 3))).as_matrix() @ queries[:, :3, :3]
+    index, distance, configs = gha_map.nearest_mapped(queries, k=3)
+    members = np.flatnonzero(gha_map.region)
+    rho = 0.1
+    relative = Rotation.from_matrix(gha_map.poses[members, :3, :3])
+    for row in range(20):
+        angle = (relative * Rotation.from_matrix(queries[row, :3, :3]).inv()).magnitude()
+        metric = np.hypot(np.linalg.norm(gha_map.positions[members] - queries[row, :3, 3], axis=1),
+                          rho * 4 * np.sin(angle / 4))
+        order = np.argsort(metric)[:3]
+        np.testing.assert_array_equal(index[row], members[order])
+        np.testing.assert_allclose(distance[row], metric[order], atol=1e-9)
+    np.testing.assert_array_equal(configs, gha_map.configs[index])
+
+
+def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_removes(scenario):
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+    gha_map = GhaMap.build(scenario, progress=False)  # its own map: the update mutates it
+    before = {name: getattr(gha_map, name).copy() for name in ARRAYS}
+    shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.437, -0.213, 0.113])  # off-grid: no exact contacts
+    update = gha_map.update_for_object(shape, X_WO, name="box")
+
+    # Brute force: a fresh checker with the box re-checks every mapped configuration and stored edge.
+    queries = fresh_queries(scenario, padded=True)
+    queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
+    mapped = np.flatnonzero(before["subspace"] >= 0)
+    colliding = mapped[~queries.configs_free(before["configs"][mapped])]
+    assert len(colliding) > 10 and len(colliding) < int(before["region"].sum())  # part of R*, not all
+    np.testing.assert_array_equal(np.sort(update.removed_colliding), colliding)
+    edges = before["edges"]
+    ok = ~np.isin(edges, colliding).any(axis=1)
+    ok[ok] = queries.edges_free(before["configs"][edges[ok, 0]], before["configs"][edges[ok, 1]])
+    subspace = before["subspace"].copy()
+    subspace[colliding] = -1
+    N = len(subspace)
+    graph = scipy.sparse.coo_matrix((np.ones(ok.sum()), tuple(edges[ok].T)), shape=(N, N))
+    _, component = connected_components(graph, directed=False)
+    for subspace_id in np.unique(subspace[subspace >= 0]):
+        members = np.flatnonzero(subspace == subspace_id)
+        labels, counts = np.unique(component[members], return_counts=True)
+        subspace[members[component[members] != labels[np.argmax(counts)]]] = -1
+    sizes = np.bincount(subspace[subspace >= 0])
+    old_region_id = np.unique(before["subspace"][before["region"]])[0]
+    region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
+    np.testing.assert_array_equal(gha_map.region, subspace == region_id)
+    np.testing.assert_array_equal(np.sort(update.removed), np.flatnonzero(before["region"] & ~gha_map.region))
+    # What is left is collision-free with the box, and classes follow the documented rule.
+    assert queries.edges_free(gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]]).all()
+    assert (gha_map.classes[gha_map.region] == PoseClass.REPRODUCIBLE).all()
+    assert np.isin(gha_map.classes[update.removed], [PoseClass.COLLISION, PoseClass.LARGE_CONFIGURATION_CHANGE]).all()
+    assert update.num_near_configs < len(mapped)  # the pre-filter spared most exact checks
+
+    gha_map.remove_object(update)
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
+    assert gha_map.objects == []
