@@ -220,7 +220,8 @@ class ReproductionFailure:
             speed to limit (velocity_limit), the distance in m to the nearest R* pose (outside_region),
             the position error in m (tracking_error), the fraction along the motion into the sample
             where the first colliding configuration lies, 1.0 at the sample itself (collision).
-        detail: free words, e.g. the colliding bodies.
+        detail: free words, e.g. the colliding bodies (named at the first sample of each run of
+            consecutive colliding samples and quoted by the rest of the run).
     """
 
     index: int
@@ -369,7 +370,11 @@ class ReproductionReport:
                     else f"t={first:.{digits}f}-{last:.{digits}f} s ({len(run)} samples)")
             words = []
             for position in range(len(run[0])):
-                worst = max((sample[position] for sample in run), key=lambda f: abs(f.value or 0.0))
+                failures = [sample[position] for sample in run]
+                worst = max(failures, key=lambda f: abs(f.value or 0.0))
+                if worst.detail is None:  # e.g. the colliding bodies, named at the first sample of a run
+                    detail = next((f.detail for f in failures if f.detail), None)
+                    worst = dataclasses.replace(worst, detail=detail)
                 words.append(worst.words())
             lines.append(f"  {when}: " + "; ".join(words))
         if len(runs) > max_lines:
@@ -1374,9 +1379,12 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
             at = q[index] if not free_sample[index] else (
                 q[index - 1] + first_fraction[index] * (q[index] - q[index - 1]))
             described[int(index)] = robot.describe_collision(at)
+        run_start = {}
+        for index in colliding_samples:  # every sample of a run of colliding samples quotes its first
+            run_start[int(index)] = run_start.get(int(index) - 1, int(index))
         for failure in failures:
-            if failure.reason == "collision" and described.get(failure.index):
-                failure.detail = described[failure.index]
+            if failure.reason == "collision" and described.get(run_start.get(failure.index)):
+                failure.detail = described[run_start[failure.index]]
 
     # region
     if gha_map is not None and resolved["region_tolerance_m"] is not None:

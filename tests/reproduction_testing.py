@@ -39,8 +39,10 @@ def straight_demo(X_start, X_end, num_samples, duration):
     return np.linspace(0.0, duration, num_samples), interpolate_poses(X_start, X_end, s)
 
 
-def _edge_graph(gha_map):
+def _edge_graph(gha_map, max_axis_angle_deg):
     edges = gha_map.edges
+    cosine = np.einsum("ij,ij->i", gha_map.tool_axes[edges[:, 0]], gha_map.tool_axes[edges[:, 1]])
+    edges = edges[cosine >= np.cos(np.radians(max_axis_angle_deg))]
     weight = np.linalg.norm(gha_map.positions[edges[:, 0]] - gha_map.positions[edges[:, 1]], axis=1) + 1e-3
     n = gha_map.num_poses
     return scipy.sparse.coo_matrix(
@@ -48,16 +50,19 @@ def _edge_graph(gha_map):
         shape=(n, n)).tocsr()
 
 
-def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seconds_per_edge=1.0):
+def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seconds_per_edge=1.0,
+                    max_axis_angle_deg=46.0):
     """Demos that follow R* roadmap edges: shortest edge paths between random R* poses, interpolated.
 
     Every consecutive pair of path poses is a map edge (configurations within epsilon, motion
-    collision-free), so these are the demonstrations the epsilon-GHA guarantee covers.
+    collision-free), so these are the demonstrations the epsilon-GHA guarantee covers. Only edges that
+    turn the tool axis by at most `max_axis_angle_deg` are used (down <-> one 45 degree tilt), so every
+    interpolated pose stays within half a tilt of an R* orientation (inside R* as reports define it).
 
     Returns:
         list of (t, X, path) with path the pose indices.
     """
-    graph = _edge_graph(gha_map)
+    graph = _edge_graph(gha_map, max_axis_angle_deg)
     members = np.flatnonzero(gha_map.region)
     rng = np.random.default_rng(seed)
     demos = []

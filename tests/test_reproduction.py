@@ -51,7 +51,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def edge_demos(gha_map):
-    return edge_path_demos(gha_map, count=12, seed=7)
+    return edge_path_demos(gha_map, count=20, seed=7)
 
 
 def _tool_down(gha_map):
@@ -191,11 +191,11 @@ def test_naive_flips_the_wrist_where_the_map_keeps_it(gha_map, robot, edge_demos
         jumps = naive_report.failures_with_reason("large_configuration_change")
         if jumps.size:
             step = np.abs(naive_joints.q[jumps] - naive_joints.q[jumps - 1])
-            flips.append((gha_report.max_joint_step, naive_report.max_joint_step, step.argmax(axis=1)))
+            flips.append((gha_report.max_joint_step, naive_report.max_joint_step, step[:, 3:].max()))
     assert flips, "no demo along R* edges where the naive IK flips"
-    for gha_step, naive_step, joints in flips:
+    for gha_step, naive_step, _ in flips:
         assert naive_step > 1.0 > gha_step
-    assert any(np.any(joints >= 3) for _, _, joints in flips)  # among them a wrist flip
+    assert any(wrist_step > 3.0 for _, _, wrist_step in flips)  # among them a wrist flip (about pi)
 
 
 def test_optimal_ladder_graph_equals_explicit_shortest_path(gha_map, robot, edge_demos):
