@@ -227,21 +227,35 @@ class CandidatePairs:
         hit = self._sorted_keys[position] == keys
         return np.where(hit, self._sorted_index[position], -1)
 
+    def _directed_order(self):
+        """Directed candidate edges (both ways of every pair) sorted by (source, target pose, weight), once."""
+        if getattr(self, "_directed", None) is None:
+            source = np.concatenate([self.a, self.b])
+            target = np.concatenate([self.b, self.a])
+            weight = np.concatenate([self.w, self.w])
+            pair = np.concatenate([np.arange(len(self.a)), np.arange(len(self.a))])
+            target_pose = self.node_pose[target]
+            order = np.lexsort((weight, target_pose, source))
+            source, target, weight, pair, target_pose = (source[order], target[order], weight[order],
+                                                         pair[order], target_pose[order])
+            new_group = np.ones(len(source), dtype=bool)
+            new_group[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
+            self._directed = (source, target, weight, pair, np.cumsum(new_group) - 1)
+        return self._directed
+
     def lifted_graph(self, active_node) -> scipy.sparse.csr_matrix:
-        """The directed nearest-candidate graph over active nodes, without forbidden pairs (L,L)."""
-        usable = ~self.forbidden & active_node[self.a] & active_node[self.b]
-        a, b, w = self.a[usable], self.b[usable], self.w[usable]
-        source = np.concatenate([a, b])
-        target = np.concatenate([b, a])
-        weight = np.concatenate([w, w])
-        target_pose = self.node_pose[target]
-        # For each (source node, target pose), only the nearest target candidate.
-        order = np.lexsort((weight, target_pose, source))
-        source, target, weight, target_pose = source[order], target[order], weight[order], target_pose[order]
-        first = np.ones(len(source), dtype=bool)
-        first[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
+        """The directed nearest-candidate graph over active nodes, without forbidden pairs (L,L).
+
+        From each node, for each neighbouring pose, the edge to that pose's nearest usable candidate.
+        """
+        source, target, weight, pair, group = self._directed_order()
+        usable = ~self.forbidden[pair] & active_node[source] & active_node[target]
+        candidates = np.flatnonzero(usable)
+        first = np.ones(len(candidates), dtype=bool)
+        first[1:] = group[candidates[1:]] != group[candidates[:-1]]
+        chosen = candidates[first]
         graph = scipy.sparse.csr_matrix(
-            (np.maximum(weight[first], _MIN_WEIGHT), (source[first], target[first])),
+            (np.maximum(weight[chosen], _MIN_WEIGHT), (source[chosen], target[chosen])),
             shape=(self.num_nodes, self.num_nodes))
         return graph
 

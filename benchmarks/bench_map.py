@@ -1,0 +1,202 @@
+"""Benchmark of the epsilon-GHA map (issue 3): build times, R* coverage, collision checks, updates.
+
+Parts (run all, or pick with --parts):
+  a  the HAP reference example task space (1,400 poses; table + self-collision, then with the wall),
+     against the reference implementation's published figures (HAP-py fd44f25 with Drake's checker:
+     258 s, 12.2 M collision calls, R* = 1,183 poses; it is not installable here) and, in this run, a naive
+     variant of our own planner that collision-checks every edge of every wavefront run with no cache
+     (timed on a few runs and extrapolated to all runs, unless --full-peer);
+  b  the default scenario (workbench + wall, >= 10,000 poses);
+  c  a scaling series over 4 grid steps of the default scene (time against pose count);
+  d  update_for_object for a 0.2 m box on the default map against a full re-check of every mapped
+     configuration (the paper's update) and of every configuration and stored edge.
+
+Usage: python benchmarks/bench_map.py [--parts abcd] [--full-peer]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from glfd_drake.gha.candidates import RobotCollisionQueries, compute_candidates
+from glfd_drake.gha.planner import CandidatePairs, PlannerParams, _evaluate_run
+from glfd_drake.gha.region import GhaMap, _pad
+from glfd_drake.scenario import load_scenario, make_collision_checker, make_ur_arm
+from glfd_drake.taskspace import TaskSpace
+
+SCENES = Path(__file__).resolve().parent.parent / "models" / "scenes"
+REFERENCE = dict(seconds=258.0, collision_calls=12.2e6, region=1183)
+
+
+def load_note() -> str:
+    return "load average %.1f %.1f %.1f" % os.getloadavg()
+
+
+def collision_calls(gha_map) -> int:
+    stats = gha_map.metadata["statistics"]
+    return int(stats["num_config_checks"] + stats["num_edge_sample_checks"])
+
+
+def describe(label, gha_map, seconds):
+    stats = gha_map.metadata["statistics"]
+    print(f"{label}: {seconds:.2f} s, R* {int(gha_map.region.sum())} / {gha_map.num_poses}, "
+          f"subspaces {gha_map.subspace_sizes()}, edges {len(gha_map.edges)}, collision calls "
+          f"{collision_calls(gha_map):,} ({stats['num_config_checks']:,} IK solutions + "
+          f"{stats['num_edge_checks']:,} edges = {stats['num_edge_sample_checks']:,} samples), "
+          f"wavefront runs {stats['num_runs']}, stages: IK+collision "
+          f"{stats['ik_seconds'] + stats['config_check_seconds']:.2f} s, pairs "
+          f"{stats['candidate_pair_seconds']:.2f} s, wavefronts {stats['wavefront_seconds']:.2f} s, "
+          f"edge checks {stats['edge_check_seconds']:.2f} s")
+
+
+def naive_peer(scenario, num_runs_total, runs_to_time):
+    """Our planner with the reference's edge policy: every run checks all its edges, nothing cached.
+
+    Returns (seconds per run, collision calls per run) measured on `runs_to_time` runs of subspace 0.
+    """
+    from scipy.sparse.csgraph import dijkstra
+    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
+    arm = make_ur_arm(scenario)
+    checker = make_collision_checker(scenario)
+    _pad(checker)
+    queries = RobotCollisionQueries(checker, scenario.robot_model_instance)
+    candidates = compute_candidates(task_space.poses, arm, queries.configs_free)
+    params = PlannerParams(epsilon=scenario.map.epsilon, c_max=scenario.map.c_max)
+    pairs = CandidatePairs(candidates.node_pose, candidates.node_config, task_space.neighbors, params.epsilon)
+    graph = pairs.lifted_graph(np.ones(pairs.num_nodes, dtype=bool))
+    rng = np.random.default_rng(0)
+    roots = rng.choice(len(candidates.node_pose), runs_to_time, replace=False)
+    calls_before = queries.num_config_checks
+    start = time.perf_counter()
+    for root in roots:
+        lifted = dijkstra(graph, directed=True, indices=int(root), limit=params.c_max)
+        result = _evaluate_run(pairs, lifted, int(candidates.node_pose[root]), int(root),
+                               candidates.node_config[root], arm.lower, arm.upper, params,
+                               int(candidates.has_candidate.sum()))
+        q = np.full((task_space.num_poses, 6), np.nan)
+        q[result.mapped] = result.configs
+        a = candidates.node_pose[pairs.a[result.pair_index]]
+        b = candidates.node_pose[pairs.b[result.pair_index]]
+        queries.edges_free(q[a], q[b])  # Drake's full edge check, every edge, every run
+    seconds = (time.perf_counter() - start) / runs_to_time
+    calls = (queries.num_config_checks - calls_before) / runs_to_time
+    return seconds, calls
+
+
+def part_a(full_peer):
+    print("== (a) HAP reference task space (1,400 poses, eps 1 rad, r 0.16 m, 5 x 5 roots) ==")
+    for scene in ("hap_reference.yaml", "hap_reference_wall.yaml"):
+        start = time.perf_counter()
+        gha_map = GhaMap.build(SCENES / scene, progress=False)
+        seconds = time.perf_counter() - start
+        describe(scene, gha_map, seconds)
+        if scene == "hap_reference.yaml":
+            calls = collision_calls(gha_map)
+            print(f"  vs reference (published, no wall): time ratio {REFERENCE['seconds'] / seconds:.0f}x "
+                  f"faster, collision calls {REFERENCE['collision_calls'] / calls:.0f}x fewer, R* "
+                  f"{int(gha_map.region.sum())} vs {REFERENCE['region']}")
+            start = time.perf_counter()
+            full = GhaMap.build(SCENES / scene, progress=False, roadmap="all")
+            describe("  same, roadmap='all' (every kept pair checked, as the reference stores)", full,
+                     time.perf_counter() - start)
+            runs = int(gha_map.metadata["statistics"]["num_runs"])
+            runs_to_time = runs if full_peer else 3
+            per_run, calls_per_run = naive_peer(load_scenario(SCENES / scene), runs, runs_to_time)
+            total = per_run * runs
+            label = "measured" if full_peer else f"extrapolated from {runs_to_time} runs"
+            print(f"  in-run peer, naive re-check of every edge in every run (same checker): "
+                  f"{per_run:.2f} s and {calls_per_run:,.0f} collision calls per run, x {runs} runs = "
+                  f"{total:.0f} s ({label}); ratio peer / ours = {total / seconds:.0f}x")
+
+
+def part_b():
+    print("== (b) default scenario (workbench_wall.yaml) ==")
+    start = time.perf_counter()
+    gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
+    seconds = time.perf_counter() - start
+    describe("workbench_wall.yaml", gha_map, seconds)
+    print(f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()})")
+    return gha_map
+
+
+def part_c():
+    print("== (c) scaling: default scene, 4 grid steps ==")
+    base = load_scenario(SCENES / "workbench_wall.yaml")
+    rows = []
+    for step in (0.1, 0.08, 0.065, 0.05):
+        scenario = dataclasses.replace(
+            base, task_space=dataclasses.replace(base.task_space, step=step),
+            map=dataclasses.replace(base.map, ball_radius=1.6 * step))
+        scenario.path = base.path
+        start = time.perf_counter()
+        gha_map = GhaMap.build(scenario, progress=False)
+        seconds = time.perf_counter() - start
+        rows.append((gha_map.num_poses, seconds, int(gha_map.region.sum()), collision_calls(gha_map)))
+    n0, t0 = rows[0][0], rows[0][1]
+    for n, t, region, calls in rows:
+        nlogn_ratio = (t / t0) / ((n * np.log(n)) / (n0 * np.log(n0)))
+        print(f"  {n:6d} poses: {t:6.2f} s, R* {region}, collision calls {calls:,}, "
+              f"(t/t0) / (n log n / n0 log n0) = {nlogn_ratio:.2f}")
+    growth = np.polyfit(np.log([r[0] for r in rows]), np.log([r[1] for r in rows]), 1)[0]
+    print(f"  fitted exponent t ~ n^{growth:.2f} ({load_note()})")
+
+
+def part_d(gha_map=None):
+    print("== (d) update_for_object: 0.2 m box on the default map ==")
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+    if gha_map is None:
+        gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
+    shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])
+    gha_map.update_for_object(shape, X_WO, name="warm-up")  # first call creates the capsule cache
+    gha_map.remove_object("warm-up")
+    times = []
+    for _ in range(5):
+        update = gha_map.update_for_object(shape, X_WO, name="box")
+        times.append(update.seconds)
+        gha_map.remove_object(update)
+    ours = float(np.median(times))
+    collision = gha_map._collision
+    collision.checker.AddCollisionShapeToFrame("peer", collision.checker.plant().world_frame(), shape, X_WO)
+    mapped = np.flatnonzero(gha_map.subspace >= 0)
+    start = time.perf_counter()
+    collision.configs_free(gha_map.configs[mapped])
+    configs_only = time.perf_counter() - start
+    start = time.perf_counter()
+    collision.edges_free(gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]],
+                         endpoints_known_free=True)
+    edges_too = configs_only + time.perf_counter() - start
+    collision.checker.RemoveAllAddedCollisionShapes("peer")
+    print(f"  ours: {1000 * ours:.1f} ms (median of 5), removed {len(update.removed)} poses from R* "
+          f"({len(update.removed_colliding)} colliding), exact checks: {update.num_config_checks} configuration "
+          f"samples, {update.num_bridging_edges} bridging edges of {update.num_near_edges} uncertain")
+    print(f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
+          f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
+          f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()})")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--parts", default="abcd")
+    parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
+    args = parser.parse_args()
+    print(load_note())
+    default_map = None
+    if "a" in args.parts:
+        part_a(args.full_peer)
+    if "b" in args.parts:
+        default_map = part_b()
+    if "c" in args.parts:
+        part_c()
+    if "d" in args.parts:
+        part_d(default_map)
+
+
+if __name__ == "__main__":
+    main()
