@@ -222,7 +222,8 @@ class GhaMap:
     # Building
 
     @staticmethod
-    def build(scenario=None, progress=True, seed=None, roadmap="lattice") -> "GhaMap":
+    def build(scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None,
+              chunk_options=None) -> "GhaMap":
         """Builds the map of a scenario: task space, IK candidates, collision checks, wavefronts, R*.
 
         Args:
@@ -234,6 +235,12 @@ class GhaMap:
                 the same position; "all" every kept pair, as the reference implementation. R*, the
                 configurations and J are the same either way; "all" costs about 5x the edge checks on
                 the default scene, because cross-orientation pairs are long joint motions.
+            executor: where the IK + collision and edge-check chunks run (`glfd_drake.gha.executors`): a
+                MapExecutor, a number of local worker processes, a `distributed.Client` or a Dask scheduler
+                address. None (and no resume_dir) builds serially in this process, as before.
+            resume_dir: directory keeping finished chunks (`ChunkStore`); a build interrupted and started
+                again with the same directory recomputes only the missing chunks. Same map either way.
+            chunk_options: `glfd_drake.gha.map_chunks.ChunkOptions` (chunk sizes, a per-chunk hook).
 
         Returns:
             The GhaMap.
@@ -261,10 +268,20 @@ class GhaMap:
         checker = make_collision_checker(scenario, parallelize=True)
         _pad(checker)
         collision = RobotCollisionQueries(checker, scenario.robot_model_instance, parallelize=True)
+        chunked = None
+        if executor is not None or resume_dir is not None:
+            # Distributed / resumable build: the IK + collision and edge-check stages run in chunks.
+            from glfd_drake.gha.map_chunks import ChunkedMapStages
+            chunked = ChunkedMapStages(scenario, dict(map_params, roadmap=roadmap), executor, resume_dir,
+                                       chunk_options, local_arm=arm, local_collision=collision,
+                                       progress=progress)
         setup_seconds = time.perf_counter() - start
         bar.update(1)
         bar.set_postfix_str(f"IK + collision of {task_space.num_poses} poses")
-        candidates = compute_candidates(task_space.poses, arm, collision.configs_free)
+        if chunked is None:
+            candidates = compute_candidates(task_space.poses, arm, collision.configs_free)
+        else:
+            candidates = chunked.candidates(task_space.poses)
         bar.update(2)
         bar.set_postfix_str("wavefronts")
         params = PlannerParams(epsilon=map_params["epsilon"], c_max=map_params["c_max"],
@@ -275,7 +292,10 @@ class GhaMap:
 
         def check_edges(q_a, q_b):
             # Both ends are candidates, already checked collision-free: only interior samples remain.
-            free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
+            if chunked is None:
+                free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
+            else:
+                free = chunked.edges_free(q_a, q_b)
             edge_bar.update(len(q_a))
             return free
 
@@ -322,6 +342,10 @@ class GhaMap:
             subspace_costs=[float(c) for c in result.subspace_costs],
             roots=[[int(p), int(n)] for p, n in result.roots],
         )
+        if chunked is not None:
+            statistics["num_edge_sample_checks"] = int(chunked.num_edge_sample_checks)
+            statistics["distributed"] = chunked.statistics()
+            chunked.close()
         metadata = dict(
             format_version=MAP_FORMAT_VERSION,
             package_version=glfd_drake.__version__,

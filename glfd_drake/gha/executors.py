@@ -1,0 +1,328 @@
+"""Where the chunks of a map build run: in this process, in a local process pool, or on a Dask cluster.
+
+The map build's expensive stages are cut into *chunks* (a block of poses for IK + collision, a block of
+edges for the edge checks) whose sizes are build parameters, never derived from the number of workers. A
+chunk is a plain dict of numpy arrays and small values, sent to a module-level function of
+`glfd_drake.gha.map_chunks`; the function rebuilds (once per worker process, cached by scenario hash) its
+own Drake plant and collision checker from the scenario file, so no Drake object is ever pickled. Results
+are gathered back in chunk order, so the map is the same whichever executor ran it and in which order the
+chunks finished.
+
+Executors (all with one method, `map_chunks`):
+
+* `InProcessExecutor` -- the default; chunks run one after another in the calling process (with the
+  caller's own collision checker, which may use all cores through Drake's OpenMP batch queries).
+* `ProcessPoolMapExecutor(workers)` -- a `concurrent.futures.ProcessPoolExecutor` of `workers` spawned
+  processes (`glfd map --workers N`). If a worker process dies, the pool is rebuilt and only the chunks
+  that had not finished are submitted again.
+* `DaskMapExecutor(client_or_address)` -- a Dask `distributed.Client` (`glfd map --scheduler
+  tcp://HOST:PORT`). The scheduler re-runs the chunks of a lost worker on the others (Dask's
+  `distributed.scheduler.allowed-failures`); chunks raising an exception are retried `retries` times.
+
+`ChunkRunner` sits on top: it skips chunks already finished in a `ChunkStore` (a resumed build), writes
+each chunk to the store the moment it finishes (so an interrupted build loses only the chunks in flight),
+and calls an optional `on_chunk_done(stage, name)` hook (progress bars; tests use it to interrupt a build).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import time
+from typing import Callable, Sequence
+
+from glfd_drake.errors import GlfdInputError
+
+# A process-pool rebuild is retried at most this many times per map_chunks call (a worker that dies on
+# every attempt of a chunk is a bug in the chunk, not a lost machine).
+_MAX_POOL_REBUILDS = 3
+
+
+class MapExecutor:
+    """Runs chunk functions; subclasses say where.
+
+    `map_chunks(function, tasks, on_result)` calls `function(task)` for every task and calls
+    `on_result(index, result)` as each finishes (in completion order, in the calling thread); it returns
+    when all have finished, or raises the first exception a chunk (or `on_result`) raised, after
+    cancelling the chunks not yet started.
+    """
+
+    #: Whether chunk functions run in the calling process (then they may use the caller's checker).
+    in_process = False
+    #: Whether a worker's collision checker should use Drake's OpenMP parallel batch queries.
+    worker_parallelize = False
+
+    def map_chunks(self, function: Callable, tasks: Sequence, on_result: Callable) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return type(self).__name__
+
+    def close(self) -> None:
+        """Releases the executor's processes or connections (if it owns them)."""
+
+
+class InProcessExecutor(MapExecutor):
+    """Runs every chunk in the calling process, one after another (the default)."""
+
+    in_process = True
+    worker_parallelize = True
+
+    def map_chunks(self, function, tasks, on_result) -> None:
+        for index, task in enumerate(tasks):
+            on_result(index, function(task))
+
+    def describe(self) -> str:
+        return "in-process"
+
+
+def _limit_worker_threads() -> None:
+    """Process-pool initialiser: one core per worker (BLAS/OpenMP threads would oversubscribe)."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+
+
+class ProcessPoolMapExecutor(MapExecutor):
+    """A local pool of `workers` spawned processes (`concurrent.futures.ProcessPoolExecutor`).
+
+    Processes are spawned, not forked: a fork of a process that already runs Drake's OpenMP threads can
+    deadlock. Each worker builds its plant and checker on its first chunk (about a second) and keeps them.
+
+    Args:
+        workers: number of worker processes (>= 1).
+    """
+
+    def __init__(self, workers: int):
+        workers = int(workers)
+        if workers < 1:
+            raise GlfdInputError(f"--workers: must be at least 1, got {workers}")
+        self.workers = workers
+        self._pool = None
+        self.num_pool_rebuilds = 0
+
+    def _ensure_pool(self):
+        if self._pool is None:
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_limit_worker_threads)
+        return self._pool
+
+    def map_chunks(self, function, tasks, on_result) -> None:
+        remaining = set(range(len(tasks)))
+        rebuilds = 0
+        while remaining:
+            pool = self._ensure_pool()
+            futures = {pool.submit(function, tasks[index]): index for index in sorted(remaining)}
+            try:
+                for future in concurrent.futures.as_completed(futures):
+                    index = futures[future]
+                    try:
+                        result = future.result()
+                    except concurrent.futures.process.BrokenProcessPool:
+                        raise
+                    on_result(index, result)
+                    remaining.discard(index)
+            except concurrent.futures.process.BrokenProcessPool:
+                # A worker died (killed, out of memory): the pool is unusable. Keep what finished,
+                # rebuild the pool and submit only the unfinished chunks again.
+                self._discard_pool()
+                rebuilds += 1
+                self.num_pool_rebuilds += 1
+                if rebuilds > _MAX_POOL_REBUILDS:
+                    raise RuntimeError(f"map build: worker processes died {rebuilds} times in one stage; "
+                                       "giving up") from None
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+
+    def _discard_pool(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+    def describe(self) -> str:
+        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskMapExecutor(MapExecutor):
+    """Chunks as tasks on a Dask cluster (`distributed.Client`).
+
+    Every worker needs this package installed (same version and model files: a worker checks that the
+    scenario it rebuilds hashes like the driver's). Use one thread per worker process
+    (`dask worker --nthreads 1 --nworkers N`): each chunk keeps a core busy in Drake's checker.
+
+    Args:
+        client: a `distributed.Client`, or a scheduler address ("tcp://HOST:PORT") to connect to.
+        retries: re-runs of a chunk that raised an exception (a lost worker is re-run by the scheduler
+            without counting against this).
+    """
+
+    def __init__(self, client, retries: int = 1):
+        from distributed import Client
+        self._owns_client = not isinstance(client, Client)
+        if self._owns_client:
+            address = str(client)
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, TimeoutError) as error:
+                raise GlfdInputError(f"--scheduler {address}: cannot connect to a Dask scheduler ({error})") \
+                    from error
+        self.client = client
+        self.retries = int(retries)
+
+    def map_chunks(self, function, tasks, on_result) -> None:
+        from distributed import as_completed
+        # pure=False: every submission is a new task, even with equal inputs (e.g. a resubmitted build).
+        futures = [self.client.submit(function, task, pure=False, retries=self.retries) for task in tasks]
+        index_of = {future.key: index for index, future in enumerate(futures)}
+        try:
+            for future in as_completed(futures):
+                on_result(index_of[future.key], future.result())
+                future.release()
+        except BaseException:
+            self.client.cancel(futures)
+            raise
+
+    def describe(self) -> str:
+        workers = self.client.scheduler_info().get("workers", {})
+        return f"Dask scheduler {self.client.scheduler.address} ({len(workers)} workers)"
+
+    def close(self) -> None:
+        if self._owns_client:
+            self.client.close()
+
+
+def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
+    """The MapExecutor for a `GhaMap.build(executor=...)` argument or the CLI's options.
+
+    Args:
+        executor: None, a MapExecutor, a `distributed.Client`, a scheduler address string, a number of
+            local worker processes, or any `concurrent.futures.Executor` (then wrapped; a lost chunk
+            surfaces as that executor's error).
+        workers: `--workers N` (a local process pool) when `executor` is None.
+        scheduler: `--scheduler ADDR` (a Dask cluster) when `executor` is None.
+
+    Returns:
+        A MapExecutor.
+    """
+    if executor is not None and (workers is not None or scheduler is not None):
+        raise GlfdInputError("give either an executor or workers/scheduler, not both")
+    if workers is not None and scheduler is not None:
+        raise GlfdInputError("--workers and --scheduler exclude each other (Dask workers are started with "
+                             "`dask worker`)")
+    if executor is None:
+        if scheduler is not None:
+            return DaskMapExecutor(scheduler)
+        if workers is not None:
+            return ProcessPoolMapExecutor(workers)
+        return InProcessExecutor()
+    if isinstance(executor, MapExecutor):
+        return executor
+    if isinstance(executor, str):
+        return DaskMapExecutor(executor)
+    if isinstance(executor, int) and not isinstance(executor, bool):
+        return ProcessPoolMapExecutor(executor)
+    try:
+        from distributed import Client
+        if isinstance(executor, Client):
+            return DaskMapExecutor(executor)
+    except ImportError:  # pragma: no cover - dask is an optional extra
+        pass
+    if isinstance(executor, concurrent.futures.Executor):
+        return FuturesMapExecutor(executor)
+    raise TypeError(f"executor: expected a MapExecutor, distributed.Client, scheduler address or "
+                    f"concurrent.futures.Executor, got {type(executor).__name__}")
+
+
+class FuturesMapExecutor(MapExecutor):
+    """Any `concurrent.futures.Executor` the caller owns (e.g. a ProcessPoolExecutor, an MPI pool)."""
+
+    def __init__(self, executor: concurrent.futures.Executor):
+        self.executor = executor
+        self.in_process = isinstance(executor, concurrent.futures.ThreadPoolExecutor)
+
+    def map_chunks(self, function, tasks, on_result) -> None:
+        futures = {self.executor.submit(function, task): index for index, task in enumerate(tasks)}
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                on_result(futures[future], future.result())
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+    def describe(self) -> str:
+        return type(self.executor).__name__
+
+
+class ChunkRunner:
+    """Runs named chunks through an executor, skipping those already in a ChunkStore and saving new ones.
+
+    Args:
+        executor: a MapExecutor.
+        store: an optional ChunkStore (resumable builds); None keeps results in memory only.
+        on_chunk_done: optional callable(stage, name), called after each chunk is finished (and saved).
+            An exception it raises interrupts the build (after the chunks finished so far are saved).
+
+    Attributes:
+        computed: {stage: chunks computed by the executor in this build}.
+        loaded: {stage: chunks read from the store (finished by an earlier build)}.
+        seconds: {stage: wall time spent in the stage's map_chunks calls}.
+    """
+
+    def __init__(self, executor: MapExecutor, store=None, on_chunk_done=None):
+        self.executor = executor
+        self.store = store
+        self.on_chunk_done = on_chunk_done
+        self.computed = {}
+        self.loaded = {}
+        self.seconds = {}
+
+    def run(self, stage: str, function: Callable, named_tasks: Sequence) -> list:
+        """Results of `function(task)` for every (name, task), in the given order.
+
+        Args:
+            stage: label of the stage (for statistics and the hook).
+            function: a module-level function (picklable by reference), task dict -> dict of arrays.
+            named_tasks: list of (chunk name, task); names are unique within the build.
+
+        Returns:
+            list of result dicts, one per task, in order.
+        """
+        start = time.perf_counter()
+        results = [None] * len(named_tasks)
+        pending = []
+        for index, (name, _) in enumerate(named_tasks):
+            stored = self.store.load(name) if self.store is not None else None
+            if stored is not None:
+                results[index] = stored
+                self.loaded[stage] = self.loaded.get(stage, 0) + 1
+            else:
+                pending.append(index)
+
+        def on_result(position, result):
+            index = pending[position]
+            name = named_tasks[index][0]
+            if self.store is not None:
+                self.store.save(name, result)
+            results[index] = result
+            self.computed[stage] = self.computed.get(stage, 0) + 1
+            if self.on_chunk_done is not None:
+                self.on_chunk_done(stage, name)
+
+        if pending:
+            self.executor.map_chunks(function, [named_tasks[index][1] for index in pending], on_result)
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+        return results
+
+    def statistics(self) -> dict:
+        return dict(executor=self.executor.describe(), chunks_computed=dict(self.computed),
+                    chunks_loaded=dict(self.loaded), stage_seconds=dict(self.seconds),
+                    resume_directory=str(self.store.directory) if self.store is not None else None)
