@@ -16,8 +16,9 @@ Definitions (all vectorised over the N map poses, no Python loop over voxels):
 - *opacity*: `far_opacity` beyond `near_distance` from the tool position, rising linearly to
   `near_opacity` at the tool (the depth cue).
 - *hidden*: a voxel whose centre is more than `hide_height_margin` (default half a voxel, so the tool's own
-  voxel is never hidden) above the tool position and within the horizontal radius `hide_radius` of it —
-  a vertical column above the tool, the direction a standing demonstrator looks from.
+  voxel is never hidden) above the tool position and within the horizontal radius `hide_radius` of the
+  centre of the grid column the tool is in — a vertical column above the tool, the direction a standing
+  demonstrator looks from (centred on the tool's grid column so it moves in steps, like the voxels).
 - *the tool's voxel*: the voxel of the grid position nearest the tool position whose cube contains it,
   considering only similar poses. The tool is *inside red* when that voxel is shown (outside R*).
 """
@@ -173,8 +174,9 @@ def visible_voxels(
         near_distance: distance from the tool (m) within which opacity rises (depth cue).
         far_opacity: opacity of voxels at `near_distance` or farther.
         near_opacity: opacity of a voxel at the tool position.
-        hide_radius: horizontal radius (m) of the column above the tool whose voxels are hidden;
-            `np.inf` hides every voxel higher than the tool, 0 or a negative value hides none.
+        hide_radius: horizontal radius (m), around the tool's grid column, of the column above the tool
+            whose voxels are hidden (0: only the tool's own column; negative: none; `np.inf`: every
+            voxel higher than the tool).
         hide_height_margin: how far (m) above the tool a voxel centre must be to be hidden;
             default half a voxel, so the tool's own voxel stays visible.
         voxel_size: grid step (m); inferred from the positions when None (slower: pass it).
@@ -238,8 +240,14 @@ def visible_voxels(
             tool_class = int(PoseClass.REPRODUCIBLE)
 
     offsets = voxel_positions - p_WT
-    horizontal_distance = np.hypot(offsets[:, 0], offsets[:, 1])
-    hidden = (offsets[:, 2] > hide_height_margin) & (horizontal_distance <= hide_radius)
+    # The column is centred on the grid column the tool is in (not its exact position), so the hidden set
+    # changes only when the tool crosses into another column, not at every millimetre of motion.
+    if len(positions):
+        column_xy = positions[0, :2] + np.round((p_WT[:2] - positions[0, :2]) / voxel_size) * voxel_size
+    else:
+        column_xy = p_WT[:2]
+    horizontal_distance = np.hypot(*(voxel_positions[:, :2] - column_xy).T)
+    hidden = (offsets[:, 2] > hide_height_margin) & (horizontal_distance <= hide_radius + 1e-9)
     distance = np.linalg.norm(offsets, axis=1)
     nearness = np.clip(1.0 - distance / near_distance, 0.0, 1.0) if near_distance > 0 else \
         np.zeros(len(distance))

@@ -98,8 +98,9 @@ def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
                                        sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis))))
         distance = math.dist(centre, tool)
         opacity = FAR_OPACITY + (NEAR_OPACITY - FAR_OPACITY) * max(0.0, 1.0 - distance / NEAR)
-        hidden = centre[2] - tool[2] > step / 2 and math.hypot(centre[0] - tool[0],
-                                                                centre[1] - tool[1]) <= HIDE_RADIUS
+        column = [low + round((t - low) / step) * step for t, low in zip(tool[:2], lower[:2])]
+        hidden = centre[2] - tool[2] > step / 2 and math.hypot(centre[0] - column[0],
+                                                                centre[1] - column[1]) <= HIDE_RADIUS + 1e-9
         shown[key] = (best, int(pose_class[best]), opacity, hidden)
     return shown, tool_class
 

@@ -155,3 +155,16 @@ def test_positions_and_axes_input_equals_pose_input(synthetic_map):
     assert from_poses.voxel_size == pytest.approx(infer_voxel_size(synthetic_map["positions"]))
     with pytest.raises(ValueError, match="tool_axes"):
         visible_voxels(X_WT, synthetic_map["positions"], synthetic_map["pose_class"])
+
+
+def test_hidden_column_follows_the_tools_grid_column_not_every_millimetre(synthetic_map):
+    poses, pose_class = synthetic_map["poses"], synthetic_map["pose_class"]
+    X_WT = poses[0].copy()
+    centre = synthetic_map["positions"].min(axis=0) + 0.05 * np.array([3, 3, 1])
+    hidden_sets = []
+    for dx in np.linspace(-0.024, 0.024, 9):  # inside the column of one 5 cm cell
+        X_WT[:3, 3] = centre + [dx, -0.6 * dx, 0.0]
+        hidden_sets.append(visible_voxels(X_WT, poses, pose_class, voxel_size=0.05).hidden_indices.tolist())
+    assert hidden_sets[0] and all(h == hidden_sets[0] for h in hidden_sets)
+    X_WT[:3, 3] = centre + [0.026, 0.0, 0.0]  # the next column
+    assert visible_voxels(X_WT, poses, pose_class, voxel_size=0.05).hidden_indices.tolist() != hidden_sets[0]

@@ -7,7 +7,8 @@ tool pose along its forward (z) axis, coloured by status; a status line ("inside
 collision", ...) and a legend; objects placed in the scene, with R* updated through `update_for_object`.
 
 Drawing cost is what keeps a 100 Hz tracker stream responsive, so the voxels are drawn in few Meshcat
-objects: one triangle mesh per (class, opacity level), re-sent only when the set of voxels in it changes;
+objects: per class one mesh of all its shown voxels at the faintest opacity plus one small overlay per
+higher opacity level for the voxels near the tool, each re-sent only when the set of voxels in it changes;
 moving the tool inside a voxel only moves the arrow (one `SetTransform`).
 
 Meshcat has no text object, and its control panel starts collapsed; so the status line and the legend are
@@ -306,11 +307,21 @@ class GuidanceMeshcat(LeafSystem):
         self._sent_status = status
 
     def _GroupVoxels(self, voxels: GuidanceVoxels) -> dict[tuple[int, int], np.ndarray]:
-        """{(class, level): row indices into `voxels`} for the non-empty groups."""
+        """{(class, level): row indices into `voxels`} for the non-empty groups.
+
+        Level 0 of a class holds *all* its shown voxels at the lowest opacity; level k >= 1 holds the voxels
+        whose opacity is nearest `opacity_levels[k]`, drawn as a slightly larger overlay on top of level 0
+        (see `overlay_opacity`). So the big level-0 mesh changes only when the set of shown voxels changes,
+        not whenever a voxel's distance to the tool crosses an opacity step: moving the tool re-sends only
+        the small near-tool overlays.
+        """
         if len(voxels) == 0:
             return {}
+        num_levels = len(self._opacity_levels)
         levels = np.argmin(np.abs(voxels.opacity[:, None] - self._opacity_levels[None, :]), axis=1)
-        keys = voxels.classes.astype(np.int64) * len(self._opacity_levels) + levels
+        classes = voxels.classes.astype(np.int64)
+        keys = np.concatenate([classes * num_levels, (classes * num_levels + levels)[levels > 0]])
+        rows = np.concatenate([np.arange(len(voxels)), np.flatnonzero(levels > 0)])
         order = np.argsort(keys, kind="stable")
         sorted_keys = keys[order]
         starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
@@ -318,14 +329,23 @@ class GuidanceMeshcat(LeafSystem):
         groups = {}
         for start, end in zip(starts, ends):  # at most classes x levels groups
             key = int(sorted_keys[start])
-            groups[(key // len(self._opacity_levels), key % len(self._opacity_levels))] = order[start:end]
+            groups[(key // num_levels, key % num_levels)] = rows[order[start:end]]
         return groups
 
+    def overlay_opacity(self, level: int) -> float:
+        """Material opacity of a level's mesh: level 0 as given; an overlay drawn over level 0 such that the
+        two together have `opacity_levels[level]` (1 - (1 - a0)(1 - a) = a_level)."""
+        base = float(self._opacity_levels[0])
+        if level == 0 or base >= 1.0:
+            return base
+        return float(1.0 - (1.0 - self._opacity_levels[level]) / (1.0 - base))
+
     def _SendMesh(self, path: str, centres: np.ndarray, voxel_size: float, pose_class: int, level: int):
-        vertices, faces, colours = voxel_mesh_arrays(centres, self._voxel_fill * voxel_size,
+        fill = self._voxel_fill * (1.0 if level == 0 else 1.03)  # overlays enclose the base cubes
+        vertices, faces, colours = voxel_mesh_arrays(centres, fill * voxel_size,
                                                      CLASS_RGB[PoseClass(pose_class)])
         self._meshcat.SetTriangleColorMesh(path, vertices, faces, colours)
-        self._meshcat.SetProperty(path, "opacity", float(self._opacity_levels[level]))
+        self._meshcat.SetProperty(path, "opacity", self.overlay_opacity(level))
         self.num_mesh_sends += 1
 
     def _DrawLiveVoxels(self, voxels: GuidanceVoxels, groups):

@@ -1,0 +1,359 @@
+"""Guidance GUI per-update cost (filter + Meshcat publish) on the default map, and lag behind a 100 Hz stream.
+
+Three measurements, all on the default scenario's map (workbench with wall, 11,050 poses; built once and
+cached in benchmarks/out/):
+
+1. filter: `visible_voxels` (vectorised) vs the same computation as a per-voxel Python loop (the peer),
+   on the same tool poses; updates/s and the ratio.
+2. filter + publish: `visible_voxels` + `GuidanceMeshcat.Draw` per update, with a websocket client connected
+   to Meshcat and reading everything it is sent (so messages are really serialised and sent), for a tool
+   moving smoothly (0.25 m/s, tilting through the orientation layers, one update per 100 Hz sample) and for
+   a tool jumping to a random pose every update (worst case: every mesh re-sent). The peer draws the same
+   voxels the naive way, one Meshcat box object per voxel. Goal: >= 60 updates/s.
+3. lag: the full guidance diagram (UDP source -> filter -> GUI, scene visualiser) at realtime rate 1 follows a
+   100 Hz UDP tracker stream sent by a thread; for every GUI draw, lag = wall-clock time of the draw minus
+   the tracker timestamp of the sample drawn. Reported per interval so a growing lag shows. Default 30 s;
+   `--full` runs the 10 minutes of the goal.
+
+Usage:
+
+    python benchmarks/bench_guidance.py [--updates 600] [--lag-seconds 30 | --full]
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import math
+import os
+import socket
+import struct
+import sys
+import threading
+import time
+import urllib.parse
+from pathlib import Path
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import numpy as np  # noqa: E402
+from pydrake.geometry import Box, Meshcat, MeshcatParams, Rgba  # noqa: E402
+from pydrake.math import RigidTransform  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from glfd_drake.gha.region import GhaMap  # noqa: E402
+from glfd_drake.guidance import (  # noqa: E402
+    CLASS_PRIORITY, DEFAULT_AXIS_SIMILARITY_THRESHOLD, position_ids, visible_voxels)
+from glfd_drake.scenario import default_scenario_path, load_scenario  # noqa: E402
+from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out"
+
+
+class MeshcatDrain:
+    """A websocket client that connects to Meshcat and reads (and discards) everything, like a browser
+    that keeps up, so the server really serialises and sends each message."""
+
+    def __init__(self, url: str):
+        parts = urllib.parse.urlparse(url)
+        self._socket = socket.create_connection((parts.hostname, parts.port))
+        key = base64.b64encode(os.urandom(16)).decode()
+        self._socket.sendall((f"GET / HTTP/1.1\r\nHost: {parts.hostname}:{parts.port}\r\nUpgrade: websocket\r\n"
+                              f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                              f"Sec-WebSocket-Version: 13\r\n\r\n").encode())
+        self.bytes_received = 0
+        self._stop = False
+        threading.Thread(target=self._run, daemon=True).start()
+
+    def _run(self):
+        while not self._stop:
+            try:
+                chunk = self._socket.recv(1 << 20)
+            except OSError:
+                return
+            if not chunk:
+                return
+            self.bytes_received += len(chunk)
+
+    def close(self):
+        self._stop = True
+        self._socket.close()
+
+
+def load_default_map() -> GhaMap:
+    scenario = load_scenario(default_scenario_path())
+    path = OUT / "workbench_wall.npz"
+    try:
+        return GhaMap.load(path, scenario=scenario)
+    except Exception:
+        print(f"building the default map into {path} (once) ...", flush=True)
+        start = time.perf_counter()
+        gha_map = GhaMap.build(scenario, progress=False)
+        OUT.mkdir(exist_ok=True)
+        gha_map.save(path)
+        print(f"  built in {time.perf_counter() - start:.1f} s", flush=True)
+        return GhaMap.load(path, scenario=scenario)
+
+
+def smooth_tool_path(gha_map, count: int, rate: float = 100.0, speed: float = 0.25) -> np.ndarray:
+    """(count, 4, 4): a tool sweeping the task space at `speed` m/s, tilting up to 50 deg and back."""
+    lower, upper = gha_map.positions.min(axis=0), gha_map.positions.max(axis=0)
+    centre, half = 0.5 * (lower + upper), 0.45 * (upper - lower)
+    t = np.arange(count) / rate
+    # A Lissajous curve whose average speed is about `speed`.
+    omega = speed / (np.linalg.norm(half) * 1.2)
+    p = centre + half * np.stack([np.sin(omega * t), np.sin(1.7 * omega * t), np.sin(0.6 * omega * t)], 1)
+    tilt = np.radians(50.0) * np.abs(np.sin(0.25 * t))
+    azimuth = 0.4 * t
+    down = Rotation.from_euler("x", np.pi)
+    axis = np.stack([-np.sin(azimuth), np.cos(azimuth), np.zeros(count)], 1)
+    R = Rotation.from_rotvec(tilt[:, None] * axis) * down
+    X = np.tile(np.eye(4), (count, 1, 1))
+    X[:, :3, :3] = R.as_matrix()
+    X[:, :3, 3] = p
+    return X
+
+
+def random_tool_poses(gha_map, count: int, rng) -> np.ndarray:
+    chosen = gha_map.poses[rng.choice(gha_map.num_poses, count)]
+    X = chosen.copy()
+    X[:, :3, 3] += rng.uniform(-0.02, 0.02, size=(count, 3))
+    return X
+
+
+def python_loop_filter(X_WT, positions, axes, classes, ids, voxel_size):
+    """The peer: the same filter, one voxel at a time in Python."""
+    z = X_WT[:3, 2]
+    p = X_WT[:3, 3]
+    best = {}
+    for i in range(len(positions)):
+        if classes[i] == 0:
+            continue
+        similarity = axes[i, 0] * z[0] + axes[i, 1] * z[1] + axes[i, 2] * z[2]
+        if similarity <= DEFAULT_AXIS_SIMILARITY_THRESHOLD:
+            continue
+        key = (CLASS_PRIORITY[classes[i]], similarity)
+        if ids[i] not in best or key > best[ids[i]][0]:
+            best[ids[i]] = (key, i)
+    shown = []
+    for _, i in best.values():
+        d = positions[i] - p
+        if d[2] > 0.5 * voxel_size and math.hypot(d[0], d[1]) <= 0.10:
+            continue
+        shown.append((i, 0.25 + 0.65 * max(0.0, 1.0 - math.sqrt(d @ d) / 0.15)))
+    return shown
+
+
+def bench_filter(gha_map, tool_poses, peer_updates: int):
+    arrays = (gha_map.positions, gha_map.tool_axes, gha_map.pose_class)
+    ids = position_ids(gha_map.positions, gha_map.grid_resolution)
+    start = time.perf_counter()
+    for X_WT in tool_poses:
+        visible_voxels(X_WT, arrays[0], arrays[2], tool_axes=arrays[1], voxel_size=gha_map.grid_resolution,
+                       pose_position_ids=ids)
+    ours = (time.perf_counter() - start) / len(tool_poses)
+    classes = [int(c) for c in gha_map.pose_class]
+    start = time.perf_counter()
+    for X_WT in tool_poses[:peer_updates]:
+        python_loop_filter(X_WT, arrays[0], arrays[1], classes, ids, gha_map.grid_resolution)
+    peer = (time.perf_counter() - start) / peer_updates
+    return ours, peer
+
+
+def bench_publish(meshcat, gha_map, tool_poses, label: str):
+    gui = GuidanceMeshcat(meshcat, prefix=f"bench_{label}")
+    ids = position_ids(gha_map.positions, gha_map.grid_resolution)
+    filter_time = draw_time = 0.0
+    sizes = []
+    sends_before = gui.num_mesh_sends
+    for X_WT in tool_poses:
+        start = time.perf_counter()
+        voxels = visible_voxels(X_WT, gha_map.positions, gha_map.pose_class, tool_axes=gha_map.tool_axes,
+                                voxel_size=gha_map.grid_resolution, pose_position_ids=ids)
+        middle = time.perf_counter()
+        gui.Draw(voxels, RigidTransform(X_WT))
+        end = time.perf_counter()
+        filter_time += middle - start
+        draw_time += end - middle
+        sizes.append(len(voxels))
+    start = time.perf_counter()
+    meshcat.Flush()  # what was queued must also leave, or the per-update figure flatters us
+    flush_time = time.perf_counter() - start
+    n = len(tool_poses)
+    total = filter_time + draw_time + flush_time
+    meshcat.Delete(f"/bench_{label}")
+    return dict(updates_per_second=n / total, filter_ms=1e3 * filter_time / n, draw_ms=1e3 * draw_time / n,
+                flush_ms=1e3 * flush_time / n, mesh_sends_per_update=(gui.num_mesh_sends - sends_before) / n,
+                mean_voxels=float(np.mean(sizes)))
+
+
+def bench_publish_peer(meshcat, gha_map, tool_poses):
+    """One Meshcat box per voxel (the naive GUI): boxes appear/disappear as the set changes."""
+    ids = position_ids(gha_map.positions, gha_map.grid_resolution)
+    shown = set()
+    box = Box(*(0.88 * gha_map.grid_resolution,) * 3)
+    start = time.perf_counter()
+    for X_WT in tool_poses:
+        voxels = visible_voxels(X_WT, gha_map.positions, gha_map.pose_class, tool_axes=gha_map.tool_axes,
+                                voxel_size=gha_map.grid_resolution, pose_position_ids=ids)
+        now = set(voxels.indices.tolist())
+        for i in shown - now:
+            meshcat.Delete(f"/bench_peer/{i}")
+        for i, p, a in zip(voxels.indices, voxels.positions, voxels.opacity):
+            if i not in shown:
+                meshcat.SetObject(f"/bench_peer/{i}", box, Rgba(0.86, 0.08, 0.08, float(a)))
+                meshcat.SetTransform(f"/bench_peer/{i}", RigidTransform(p))
+            else:
+                meshcat.SetProperty(f"/bench_peer/{i}", "opacity", float(a))
+        shown = now
+        meshcat.SetTransform("/bench_peer_tool", RigidTransform(X_WT))
+    meshcat.Flush()
+    elapsed = time.perf_counter() - start
+    meshcat.Delete("/bench_peer")
+    return len(tool_poses) / elapsed
+
+
+def bench_lag(gha_map, meshcat, seconds: float, interval: float):
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from glfd_drake.diagrams import AddGuidanceScene
+    from glfd_drake.systems.demo_pose_source import DemoPoseSource, encode_udp_binary
+    from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+
+    draws = []  # (wall time of the draw, tracker timestamp of the sample drawn)
+
+    class TimedGuidanceMeshcat(GuidanceMeshcat):
+        """GuidanceMeshcat that also logs, at each draw, the tracker timestamp of the sample drawn."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._t_sample_port = self.DeclareVectorInputPort("t_sample", 1)
+
+        def _Publish(self, context):
+            status = super()._Publish(context)
+            draws.append((time.time(), float(self._t_sample_port.Eval(context)[0])))
+            return status
+
+    builder = DiagramBuilder()
+    source = builder.AddSystem(DemoPoseSource.udp(0, timeout=0.5))
+    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map))
+    AddGuidanceScene(builder, gha_map.scenario, meshcat)
+    gui = builder.AddSystem(TimedGuidanceMeshcat(meshcat, prefix="bench_lag"))
+    builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
+    builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
+    builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
+    builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
+    builder.Connect(source.get_t_sample_output_port(), gui.GetInputPort("t_sample"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0)
+
+    path = smooth_tool_path(gha_map, int(seconds * 100) + 200)
+    stop = threading.Event()
+    sent = [0]
+
+    def send():
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        start = time.time()
+        for k, X in enumerate(path):
+            target = start + k / 100.0
+            delay = target - time.time()
+            if delay > 0:
+                time.sleep(delay)
+            if stop.is_set():
+                break
+            q = Rotation.from_matrix(X[:3, :3]).as_quat()  # x, y, z, w
+            sender.sendto(encode_udp_binary(time.time(), X[:3, 3], [q[3], q[0], q[1], q[2]]),
+                          source.address)
+            sent[0] += 1
+        sender.close()
+
+    thread = threading.Thread(target=send, daemon=True)
+    simulator.Initialize()
+    thread.start()
+    time.sleep(0.2)
+    wall_start = time.time()
+    simulator.AdvanceTo(seconds)
+    wall = time.time() - wall_start
+    stop.set()
+    thread.join()
+    counters = source.GetPacketCounters(simulator.get_context())
+    source.close()
+    draws_array = np.array([d for d in draws if d[1] > 1e6])  # drawn real samples (epoch timestamps)
+    lag = draws_array[:, 0] - draws_array[:, 1]
+    elapsed = draws_array[:, 0] - draws_array[0, 0]
+    rows = []
+    for start in np.arange(0.0, elapsed[-1] + 1e-9, interval):
+        mask = (elapsed >= start) & (elapsed < start + interval)
+        if mask.any():
+            rows.append((start, np.median(lag[mask]) * 1e3, np.percentile(lag[mask], 95) * 1e3,
+                         lag[mask].max() * 1e3, mask.sum() / interval))
+    slope = np.polyfit(elapsed, lag, 1)[0] if len(lag) > 2 else float("nan")
+    return dict(rows=rows, slope_ms_per_min=slope * 1e3 * 60, wall=wall, simulated=seconds, sent=sent[0],
+                counters=counters, draws=len(draws_array), realtime=simulator.get_actual_realtime_rate())
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--updates", type=int, default=600, help="updates per publish measurement")
+    parser.add_argument("--peer-updates", type=int, default=30, help="updates for the slow peers")
+    parser.add_argument("--lag-seconds", type=float, default=30.0)
+    parser.add_argument("--full", action="store_true", help="the goal's 10-minute lag run")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    lag_seconds = 600.0 if args.full else args.lag_seconds
+
+    gha_map = load_default_map()
+    print(f"default map: {gha_map.num_poses} poses, grid {gha_map.grid_resolution} m, "
+          f"{int(np.sum(gha_map.pose_class != 0))} outside R*")
+    rng = np.random.default_rng(args.seed)
+    smooth = smooth_tool_path(gha_map, args.updates)
+    jumping = random_tool_poses(gha_map, args.updates, rng)
+
+    ours, peer = bench_filter(gha_map, smooth, args.peer_updates)
+    print(f"\n[1] filter only ({args.updates} tool poses; peer: per-voxel Python loop, {args.peer_updates})")
+    print(f"    visible_voxels: {1e3 * ours:.3f} ms/update = {1 / ours:,.0f} updates/s")
+    print(f"    Python loop   : {1e3 * peer:.3f} ms/update = {1 / peer:,.0f} updates/s")
+    print(f"    ratio         : {peer / ours:.0f}x")
+
+    meshcat = Meshcat(MeshcatParams(host="localhost"))
+    drain = MeshcatDrain(meshcat.web_url())
+    deadline = time.time() + 5
+    while meshcat.GetNumActiveConnections() < 1 and time.time() < deadline:
+        time.sleep(0.05)
+    print(f"\n[2] filter + publish (Meshcat with {meshcat.GetNumActiveConnections()} websocket client reading)")
+    for label, poses in (("smooth", smooth), ("jumping", jumping)):
+        bytes_before = drain.bytes_received
+        result = bench_publish(meshcat, gha_map, poses, label)
+        time.sleep(0.5)  # let the client finish reading
+        result["kb_per_update"] = (drain.bytes_received - bytes_before) / 1e3 / len(poses)
+        print(f"    {label:8s}: {result['updates_per_second']:7.0f} updates/s  (filter {result['filter_ms']:.3f} ms"
+              f" + draw {result['draw_ms']:.3f} ms + flush {result['flush_ms']:.3f} ms per update; "
+              f"{result['mesh_sends_per_update']:.2f} meshes re-sent/update, {result['kb_per_update']:.0f} kB "
+              f"sent/update, {result['mean_voxels']:.0f} voxels shown)")
+        if label == "smooth":
+            smooth_rate = result["updates_per_second"]
+        else:
+            jumping_rate = result["updates_per_second"]
+    peer_rate = bench_publish_peer(meshcat, gha_map, jumping[:args.peer_updates])
+    print(f"    peer (one Meshcat box per voxel), jumping: {peer_rate:7.1f} updates/s")
+    print(f"    ratio ours/peer, jumping: {jumping_rate / peer_rate:.0f}x; goal >= 60 updates/s: "
+          f"smooth {'met' if smooth_rate >= 60 else 'NOT met'}, jumping "
+          f"{'met' if jumping_rate >= 60 else 'NOT met'}")
+
+    print(f"\n[3] lag behind a 100 Hz UDP stream, full diagram at realtime rate 1, {lag_seconds:.0f} s")
+    lag = bench_lag(gha_map, meshcat, lag_seconds, interval=max(5.0, lag_seconds / 10))
+    print(f"    sent {lag['sent']} datagrams; accepted {lag['counters'].accepted}, stale "
+          f"{lag['counters'].stale}, malformed {lag['counters'].malformed}; {lag['draws']} draws; "
+          f"realtime rate {lag['realtime']:.3f}")
+    print("    interval [s]   median lag [ms]   p95 [ms]   max [ms]   draws/s")
+    for start, median, p95, worst, rate in lag["rows"]:
+        print(f"    {start:8.0f}       {median:10.1f}   {p95:9.1f}  {worst:9.1f}   {rate:7.1f}")
+    print(f"    lag trend (least squares): {lag['slope_ms_per_min']:+.2f} ms per minute")
+    drain.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
