@@ -32,6 +32,12 @@ def meshcat():
     return Meshcat(MeshcatParams(host="localhost"))
 
 
+def _quaternion_wxyz(R):
+    from scipy.spatial.transform import Rotation
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return [w, x, y, z]
+
+
 def _line_demo(p_start, p_end, R_WT, duration=2.0, hold=0.0, samples=41):
     """A demonstration moving in a straight line at a fixed orientation, then holding still for `hold` s."""
     t = np.linspace(0.0, duration, samples)
@@ -199,3 +205,73 @@ def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request
     simulator.AdvanceTo(0.1)  # the next publish draws the new set
     assert gui.num_mesh_sends > sends_before and gui.status == after.status_text
     assert meshcat.HasPath("/guidance/objects/box_0")
+
+
+def test_guidance_diagram_with_a_udp_stream_shows_bad_packets_as_no_valid_pose(reference_map, meshcat):
+    import socket
+
+    from glfd_drake.systems.demo_pose_source import encode_udp_ascii, encode_udp_binary
+
+    source = DemoPoseSource.udp(port=0, timeout=5.0)
+    diagram = build_guidance_diagram(reference_map.scenario, reference_map, source, meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    gui = diagram.GetSubsystemByName("guidance_meshcat")
+    red = np.flatnonzero(reference_map.pose_class != 0)[0]
+    X_red = reference_map.poses[red]
+    q_red = _quaternion_wxyz(X_red[:3, :3])
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        def send_and_draw(datagram, until):
+            sender.sendto(datagram, source.address)
+            simulator.AdvanceTo(until)
+            diagram.ForcedPublish(context)
+
+        send_and_draw(encode_udp_binary(10.0, X_red[:3, 3], q_red), 0.05)
+        assert diagram.GetOutputPort("valid").Eval(context)[0] == 1.0
+        assert diagram.GetOutputPort("tool_inside_red").Eval(context)[0] == 1.0
+        assert gui.status.startswith("outside R*")
+        send_and_draw(b"11.0,0.4,nan,0.3,1,0,0,0\n", 0.10)  # malformed
+        assert diagram.GetOutputPort("valid").Eval(context)[0] == 0.0 and gui.status == "no valid tool pose"
+        send_and_draw(encode_udp_ascii(12.0, X_red[:3, 3], q_red), 0.15)
+        assert gui.status.startswith("outside R*")
+        send_and_draw(encode_udp_ascii(11.5, X_red[:3, 3], q_red), 0.20)  # stale: older timestamp
+        assert gui.status == "no valid tool pose"
+        counters = source.GetPacketCounters(context)
+        assert (counters.accepted, counters.malformed, counters.stale) == (2, 1, 1)
+        # The held pose is still filtered (the voxels do not vanish while the tracker hiccups).
+        assert diagram.GetOutputPort("voxels").Eval(context).tool_inside_red
+    finally:
+        sender.close()
+        source.close()
+
+
+def test_guidance_diagram_with_teleop_follows_the_meshcat_sliders(reference_map, meshcat):
+    source = DemoPoseSource.teleop(meshcat, name_prefix="Guide")
+    try:
+        diagram = build_guidance_diagram(reference_map.scenario, reference_map, source, meshcat)
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        simulator.Initialize()
+        names = source.slider_names
+        for name, value in zip(names, [0.45, 0.05, 0.25, 180.0, 0.0, 0.0]):
+            meshcat.SetSliderValue(name, value)
+        simulator.AdvanceTo(0.1)
+        X_WT = diagram.GetOutputPort("X_WT").Eval(context).GetAsMatrix4()
+        np.testing.assert_allclose(X_WT[:3, 3], [0.45, 0.05, 0.25], atol=1e-9)
+        np.testing.assert_allclose(X_WT[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)
+        expected = visible_voxels(X_WT, reference_map.poses, reference_map.pose_class, voxel_size=0.1)
+        assert diagram.GetOutputPort("voxels").Eval(context).same_voxels_as(expected)
+    finally:
+        source.DeleteControls()
+
+
+def test_cli_guide_rejects_bad_input_with_exit_code_2(tmp_path, capsys):
+    from glfd_drake.cli import main
+
+    assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop"]) == 2
+    assert "no such map file" in capsys.readouterr().err
+    assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop",
+                 "--object", "box:1,2@0,0,0"]) == 2
+    assert "--object 'box:1,2@0,0,0': a box needs 3 size(s)" in capsys.readouterr().err
