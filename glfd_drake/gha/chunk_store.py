@@ -18,6 +18,7 @@ import json
 import os
 import re
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +117,7 @@ class ChunkStore:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError, EOFError):
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
             # A file that is not a valid npz (e.g. a disk error) is treated as missing and replaced.
             return None
         self.num_loaded += 1
