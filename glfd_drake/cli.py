@@ -33,14 +33,35 @@ def _add_map_parser(subparsers):
     parser.add_argument("-o", "--output", required=True, help="map file to write (.npz)")
     parser.add_argument("--seed", type=int, default=None, help="root-draw seed (default: the scenario's map.seed)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="run the IK + collision and edge-check chunks in N local worker processes")
+    where.add_argument("--scheduler", default=None, metavar="ADDR",
+                       help="run the chunks on a Dask cluster (scheduler address, e.g. tcp://HOST:8786)")
+    parser.add_argument("--resume", default=None, metavar="DIR",
+                        help="keep finished chunks in DIR; running the same command again after an "
+                             "interruption recomputes only the missing chunks")
     return parser
 
 
 def _run_map(args) -> int:
     from glfd_drake.gha.region import GhaMap
-    gha_map = GhaMap.build(args.scenario, progress=not args.quiet, seed=args.seed)
+    executor = None
+    if args.workers is not None or args.scheduler is not None:
+        from glfd_drake.gha.executors import as_map_executor
+        executor = as_map_executor(workers=args.workers, scheduler=args.scheduler)
+    try:
+        gha_map = GhaMap.build(args.scenario, progress=not args.quiet, seed=args.seed, executor=executor,
+                               resume_dir=args.resume)
+    finally:
+        if executor is not None:
+            executor.close()
     path = gha_map.save(args.output)
     print(gha_map.summary())
+    distributed = gha_map.metadata["statistics"].get("distributed")
+    if distributed:
+        print(f"chunks: {distributed['executor']}; computed {distributed['chunks_computed']}, "
+              f"resumed {distributed['chunks_loaded']}")
     print(f"wrote {path}")
     return 0
 
