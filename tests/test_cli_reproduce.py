@@ -99,3 +99,10 @@ def test_console_script_exit_code(files):
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 3, result.stderr
     assert "collision" in result.stdout
+
+
+def test_meshcat_option_publishes_the_reproduction(files, capsys):
+    code = cli.main(["reproduce", files["map"], files["inside"], "--meshcat"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "Meshcat: http://" in out

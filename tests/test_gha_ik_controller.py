@@ -134,3 +134,20 @@ def test_reproduction_diagram_run_matches_reproduce_on_the_same_rollout_samples(
     # and the rollout is the DMP's motion (Simulator integration vs the model's own rollout)
     reference = model.rollout(dt=0.01)
     np.testing.assert_allclose(recorded["X_WT"][:, :3, 3], reference.p, atol=1e-3)
+
+
+def test_reproduction_is_drawn_in_meshcat(gha_map, robot):
+    from pydrake.geometry import Meshcat
+
+    from glfd_drake.diagrams import play_joint_trajectory
+
+    meshcat = Meshcat()
+    t, X, _ = edge_path_demos(gha_map, count=1, seed=5, samples_per_edge=20)[0]
+    demo = Demonstration.from_poses(np.linspace(0.0, 0.5, len(t)), X)
+    model = CartesianDmp(n_kernels=20).fit(demo)
+    diagram = build_reproduction_diagram(gha_map.scenario, gha_map, model, meshcat, period=0.05, robot=robot)
+    recorded = simulate_reproduction(diagram)
+    assert meshcat.HasPath("/drake/reproduction/ur5/wrist_3_link")
+    meshcat.Delete()
+    play_joint_trajectory(gha_map.scenario, recorded["joints"], meshcat, prefix="playback")
+    assert meshcat.HasPath("/drake/playback/ur5/wrist_3_link")

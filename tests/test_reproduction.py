@@ -3,7 +3,6 @@ collision checker, ur_analytic_ik, an explicit shortest path on the ladder graph
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
