@@ -223,9 +223,41 @@ class RobotCapsules:
         """
         return bound.distance_lower_bound(segments_W[:, :, 0], segments_W[:, :, 1]) - self.radius
 
-    def sweep(self, q_a, q_b) -> np.ndarray:
-        """(E,S) bound D on how far any point of each capsule moves along the motions q_a -> q_b."""
-        return np.abs(np.asarray(q_b) - np.asarray(q_a)) @ self.joint_reach.T
+    def lever_arms(self, q, segments_W=None) -> np.ndarray:
+        """(M,S,6) distance of each capsule segment from the origin o_{k-1} on joint k's axis (0 if unmoved).
+
+        The larger of the two segment ends' distances, so it bounds every point of the segment.
+        """
+        frames = dh_frames(q, self.params, self.X_WB)
+        if segments_W is None:
+            segments_W = self.segments_in_world(q)
+        origins = frames[:, :6, :3, 3]  # o_0..o_5: joint k's axis passes through o_{k-1}
+        distance = np.linalg.norm(segments_W[:, :, :, None, :] - origins[:, None, None, :, :], axis=-1)
+        lever = distance.max(axis=2)  # (M,S,6)
+        moved = np.arange(6)[None, :] < self.frame[:, None]  # joint k+1 moves frame f iff k < f
+        return np.where(moved[None], lever, 0.0)
+
+    def sweep(self, q_a, q_b, lever_a=None, lever_b=None) -> np.ndarray:
+        """(E,S) bound D on how far any point of each capsule moves along the motions q_a -> q_b.
+
+        Without lever arms: D = sum_k |dq_k| rho_k with the configuration-free chain bound rho_k. With
+        the lever arms r_k = |p - o_{k-1}| at an end: r_k changes only through joints k+1.. (joints up to
+        k move p and o_{k-1} rigidly or rotate p about an axis through o_{k-1}), so over the motion
+        R_k <= r_k + sum_{j>k} |dq_j| R_j (computed from the wrist down), and D <= sum_k |dq_k| R_k.
+        Both ends give a bound; the smaller one is used.
+        """
+        dq = np.abs(np.asarray(q_b) - np.asarray(q_a))  # (E,6)
+        if lever_a is None:
+            return dq @ self.joint_reach.T
+        bounds = []
+        for lever in (lever_a, lever_b):
+            R = np.zeros_like(lever)
+            outer = np.zeros(lever.shape[:2])  # sum_{j>k} |dq_j| R_j
+            for k in range(5, -1, -1):
+                R[:, :, k] = np.where(lever[:, :, k] > 0.0, lever[:, :, k] + outer, 0.0)
+                outer = outer + dq[:, None, k] * R[:, :, k]
+            bounds.append(outer)  # after the loop: sum_k |dq_k| R_k
+        return np.minimum(bounds[0], bounds[1])
 
     @staticmethod
     def edges_clear(clearance_a, clearance_b, sweep) -> np.ndarray:

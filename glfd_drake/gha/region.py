@@ -113,6 +113,7 @@ class ObjectUpdate:
     seconds: float
     shape: object = dataclasses.field(default=None, repr=False)
     _previous: dict = dataclasses.field(default=None, repr=False)
+    edge_policy: str = "bridging"
 
 
 class GhaMap:
@@ -521,18 +522,20 @@ class GhaMap:
         return self._collision, self._arm, self._proximity
 
     def _state(self) -> dict:
-        return dict(configs=self.configs.copy(), subspace=self.subspace.copy(), region=self.region.copy(),
-                    pose_class=self.pose_class.copy(), edges=self.edges.copy())
+        # Updates replace these arrays rather than writing into them, so a snapshot can share them (and
+        # restoring the very same arrays keeps the capsule cache of that state valid).
+        return dict(configs=self.configs, subspace=self.subspace, region=self.region,
+                    pose_class=self.pose_class, edges=self.edges)
 
     def _restore(self, state: dict) -> None:
-        self.configs = state["configs"].copy()
-        self.subspace = state["subspace"].copy()
-        self.region = state["region"].copy()
-        self.pose_class = state["pose_class"].copy()
-        self.edges = state["edges"].copy()
+        self.configs = state["configs"]
+        self.subspace = state["subspace"]
+        self.region = state["region"]
+        self.pose_class = state["pose_class"]
+        self.edges = state["edges"]
         self._nearest_tree = None
 
-    def update_for_object(self, shape, X_WO, name=None) -> ObjectUpdate:
+    def update_for_object(self, shape, X_WO, name=None, edge_policy="bridging") -> ObjectUpdate:
         """Adds an object to the scene and removes from the map what now collides with it.
 
         The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
@@ -560,6 +563,10 @@ class GhaMap:
                 three have closed-form bounding spheres for the pre-filter, others are checked everywhere).
             X_WO: pose of the object's frame in the world (RigidTransform or (4,4)).
             name: name of the object (default object_<k>); also its collision-checker geometry group.
+            edge_policy: "bridging" (default) checks the uncertain edges that join components, so R* is
+                exactly that of a full re-check; "conservative" checks no edge and drops every edge the
+                pre-filter cannot clear: faster (configurations only are checked), every guarantee still
+                holds, but R* may lose poses a full re-check would keep (they stay class 3).
 
         Returns:
             ObjectUpdate with what changed.
@@ -612,18 +619,12 @@ class GhaMap:
             cleared = np.zeros(len(edges), dtype=bool)
         cleared &= ~drop
         uncertain = np.flatnonzero(~drop & ~cleared)
-        graph = scipy.sparse.coo_matrix(
-            (np.ones(int(cleared.sum())), (edges[cleared, 0], edges[cleared, 1])),
-            shape=(self.num_poses, self.num_poses))
-        _, component = connected_components(graph, directed=False)
-        bridging = uncertain[component[edges[uncertain, 0]] != component[edges[uncertain, 1]]]
         keep = cleared.copy()
-        if len(bridging):
-            # Both ends are collision-free (checked above, or cleared by the capsules).
-            free = collision.edges_free(self.configs[edges[bridging, 0]], self.configs[edges[bridging, 1]],
-                                        endpoints_known_free=True)
-            keep[bridging[free]] = True
-            drop[bridging[~free]] = True
+        bridging = np.zeros(0, dtype=np.int64)
+        if edge_policy == "bridging":
+            bridging = self._check_bridging_edges(edges, keep, drop, uncertain, collision)
+        elif edge_policy != "conservative":
+            raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
         unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
         removed_edges = edges[~keep]
         kept_edges = edges[keep]
@@ -660,7 +661,7 @@ class GhaMap:
         left_subspace = (self.subspace >= 0) & ~in_subspace
         pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
         if len(colliding):
-            pose_class[colliding[self._all_candidates_collide(colliding)]] = PoseClass.COLLISION
+            pose_class[colliding[self._all_candidates_collide(colliding, bound)]] = PoseClass.COLLISION
         pose_class[region] = PoseClass.REPRODUCIBLE
         configs = self.configs.copy()
         configs[~in_subspace] = np.nan
@@ -682,30 +683,99 @@ class GhaMap:
         self._objects.append(update)
         return update
 
+    def _check_bridging_edges(self, edges, keep, drop, uncertain, collision) -> np.ndarray:
+        """Checks uncertain edges until none joins two components of the kept edges (updates keep/drop).
+
+        Each round checks, in one batch, a spanning forest of the graph whose nodes are the current
+        components and whose edges are the uncertain edges between them (one edge per component pair);
+        free edges join their components, colliding ones are dropped. When no uncertain edge joins two
+        components, the kept edges connect exactly what all free edges would connect.
+
+        Returns:
+            The indices of the edges checked.
+        """
+        from scipy.sparse.csgraph import minimum_spanning_tree
+        N = self.num_poses
+        remaining = uncertain
+        checked = []
+        while len(remaining):
+            graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])),
+                                            shape=(N, N))
+            _, component = connected_components(graph, directed=False)
+            ca, cb = component[edges[remaining, 0]], component[edges[remaining, 1]]
+            remaining = remaining[ca != cb]
+            if len(remaining) == 0:
+                break
+            low = np.minimum(ca[ca != cb], cb[ca != cb])
+            high = np.maximum(ca[ca != cb], cb[ca != cb])
+            _, first = np.unique(low * N + high, return_index=True)
+            forest = minimum_spanning_tree(scipy.sparse.coo_matrix(
+                (first + 1.0, (low[first], high[first])), shape=(N, N)))
+            batch = remaining[forest.tocoo().data.astype(np.int64) - 1]
+            # Both ends are collision-free (checked above, or cleared by the capsules).
+            free = collision.edges_free(self.configs[edges[batch, 0]], self.configs[edges[batch, 1]],
+                                        endpoints_known_free=True)
+            keep[batch[free]] = True
+            drop[batch[~free]] = True
+            checked.append(batch)
+            remaining = np.setdiff1d(remaining, batch, assume_unique=True)
+        return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
+
     def _prefilter_cache(self, capsules):
         """(mapped poses, their capsule segments (n,S,2,3), stored edges' sweep bounds (E,S)).
 
         Objects do not move the arm, so these are computed once per map state and reused by every update.
         """
-        cache = getattr(self, "_capsule_cache", None)
-        if cache is not None and cache[0] is self.configs and cache[1] is self.edges:
-            return cache[2:]
+        caches = self.__dict__.setdefault("_capsule_caches", [])
+        for cache in caches:
+            if cache[0] is self.configs and cache[1] is self.edges:
+                return cache[2:]
         mapped = np.flatnonzero(self.subspace >= 0)
         segments = capsules.segments_in_world(self.configs[mapped])
-        sweep = capsules.sweep(self.configs[self.edges[:, 0]], self.configs[self.edges[:, 1]])
-        self._capsule_cache = (self.configs, self.edges, mapped, segments, sweep)
+        lever = capsules.lever_arms(self.configs[mapped], segments)
+        row_of = np.full(self.num_poses, -1, dtype=np.int64)
+        row_of[mapped] = np.arange(len(mapped))
+        a, b = row_of[self.edges[:, 0]], row_of[self.edges[:, 1]]
+        sweep = capsules.sweep(self.configs[self.edges[:, 0]], self.configs[self.edges[:, 1]], lever[a], lever[b])
+        caches.insert(0, (self.configs, self.edges, mapped, segments, sweep))
+        del caches[4:]
         return mapped, segments, sweep
 
     def _region_id(self) -> int:
         ids = np.unique(self.subspace[self.region])
         return int(ids[0]) if len(ids) else -1
 
-    def _all_candidates_collide(self, poses) -> np.ndarray:
-        """(len(poses),) True where every IK solution inside the limits collides (objects included)."""
-        from glfd_drake.gha.candidates import compute_candidates
-        collision, arm, _ = self._ensure_collision()
-        candidates = compute_candidates(self.poses[poses], arm, collision.configs_free)
-        return candidates.num_collision_free == 0
+    def _all_candidates_collide(self, poses, bound=None) -> np.ndarray:
+        """(len(poses),) True where every IK solution inside the limits collides (objects included).
+
+        Checked in two batches: first, per pose, the solution whose capsules are farthest from the new
+        object (most likely free); then all other solutions of the poses still without a free one.
+        """
+        from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
+        collision, arm, capsules = self._ensure_collision()
+        Q, valid = arm.ik_world(self.poses[poses])
+        Q = wrap_to_pi(np.asarray(Q, dtype=float))
+        inside = nearest_equivalent(Q, Q, arm.lower, arm.upper)
+        valid = np.asarray(valid, dtype=bool) & ~np.isnan(inside).any(axis=2)
+        pose_of, slot_of = np.nonzero(valid)
+        if len(pose_of) == 0:
+            return np.ones(len(poses), dtype=bool)
+        solutions = inside[pose_of, slot_of]
+        if bound is not None and not capsules.exact_only:
+            score = capsules.clearance(capsules.segments_in_world(solutions), bound).min(axis=1)
+        else:
+            score = np.zeros(len(solutions))
+        order = np.lexsort((-score, pose_of))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = pose_of[order[1:]] != pose_of[order[:-1]]
+        has_free = np.zeros(len(poses), dtype=bool)
+        batch = order[first]
+        has_free[pose_of[batch[collision.configs_free(solutions[batch])]]] = True
+        rest = order[~first]
+        rest = rest[~has_free[pose_of[rest]]]
+        if len(rest):
+            has_free[pose_of[rest[collision.configs_free(solutions[rest])]]] = True
+        return ~has_free
 
     def remove_object(self, update_or_name) -> None:
         """Removes an object added by `update_for_object` and restores the map as it was without it.
@@ -728,4 +798,4 @@ class GhaMap:
         self._restore(self._objects[position]._previous)
         del self._objects[position:]
         for update in later:
-            self.update_for_object(update.shape, update.X_WO, name=update.name)
+            self.update_for_object(update.shape, update.X_WO, name=update.name, edge_policy=update.edge_policy)
