@@ -136,12 +136,13 @@ def main(argv=None):
     steps = []
     for path in edge_paths(gha_map, args.paths, args.seed + 1):
         t, X = path_trajectory(gha_map, path, 50 * (len(path) - 1) + 1)
-        _, g = reproduce(gha_map, (t, X), robot=robot)
+        gha_joints, g = reproduce(gha_map, (t, X), robot=robot)
         _, n = reproduce_naive(None, (t, X), robot=robot)
-        _, o = reproduce_optimal(None, (t, X), robot=robot)
+        optimal_joints, o = reproduce_optimal(None, (t, X), robot=robot)
+        branch_gap = np.abs(np.mod(gha_joints.q - optimal_joints.q + np.pi, 2 * np.pi) - np.pi).max()
         steps.append((g.max_joint_step, n.max_joint_step, o.max_joint_step,
                       "large_configuration_change" in g.reason_counts,
-                      "large_configuration_change" in n.reason_counts))
+                      "large_configuration_change" in n.reason_counts, branch_gap < 0.5))
     steps = np.array(steps, dtype=float)
     gha, naive, optimal = steps[:, 0], steps[:, 1], steps[:, 2]
     print(f"  max joint step, median [max] rad: gha {np.median(gha):.4f} [{gha.max():.4f}], "
@@ -153,6 +154,11 @@ def main(argv=None):
           f"max {np.max(gha / naive):.2f})")
     print(f"  gha <= 1.1 x optimal on {int(np.sum(gha <= 1.1 * optimal + 1e-12))} / {len(steps)} paths "
           f"(ratio gha/optimal median {np.median(gha / optimal):.2f}, max {np.max(gha / optimal):.2f})")
+    same = steps[:, 5] > 0.5
+    if same.any():
+        print(f"  gha and optimal on the same IK branch (all joints within 0.5 rad mod 2 pi) on {int(same.sum())} / "
+              f"{len(steps)} paths; there gha/optimal max step ratio is at most {np.max(gha[same] / optimal[same]):.4f}"
+              f"; the other paths differ only by the branch R* assigns")
 
 
 if __name__ == "__main__":

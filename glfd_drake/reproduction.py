@@ -631,28 +631,34 @@ def select_solutions(candidates: np.ndarray, admissible: np.ndarray, map_distanc
         candidates: (B, S, 6) IK solutions (wrapped angles; inadmissible rows may hold anything finite).
         admissible: (B, S) bool, solutions that exist and have an equivalent inside the joint limits.
         map_distance: (B, S) from `map_distances`, or None.
-        previous: (B, 6) the previous configuration of each row, or None.
+        previous: (B, 6) the previous configuration of each row, or (B, P, 6) P alternative previous
+            configurations per row (answered at once, as `reproduce` does for every solution the
+            previous sample might have taken), or None.
         continuity_weight: weight of the continuity term.
         collision_free: (B, S) bool or None (= all free). `reproduce` passes "not known to collide"
             and checks the winners lazily, which gives the same choice as checking every solution.
 
     Returns:
-        (B,) index of the chosen solution of each row, -1 where no solution is admissible.
+        (B,) index of the chosen solution of each row ((B, P) for (B, P, 6) `previous`), -1 where no
+        solution is admissible.
     """
-    cost = np.zeros(admissible.shape, dtype=float)
+    alternatives = previous is not None and np.ndim(previous) == 3
+    shape = (admissible.shape[0], previous.shape[1] if alternatives else 1, admissible.shape[1])
+    cost = np.zeros(shape, dtype=float)
     if map_distance is not None:
-        cost = cost + map_distance
+        cost = cost + map_distance[:, None, :]
     if previous is not None:
-        step = wrapped_difference(candidates, previous[:, None, :])
-        cost = cost + continuity_weight * np.sqrt(np.einsum("bsj,bsj->bs", step, step))
+        before = previous if alternatives else previous[:, None, :]
+        step = wrapped_difference(candidates[:, None, :, :], before[:, :, None, :])
+        cost = cost + continuity_weight * np.sqrt(np.einsum("bpsj,bpsj->bps", step, step))
     usable = admissible
     if collision_free is not None:
         usable = admissible & collision_free
         usable = np.where(usable.any(axis=1, keepdims=True), usable, admissible)
-    cost = np.where(usable, cost, np.inf)
-    index = np.argmin(cost, axis=1)
+    cost = np.where(usable[:, None, :], cost, np.inf)
+    index = np.argmin(cost, axis=2)
     index[~admissible.any(axis=1)] = -1
-    return index
+    return index if alternatives else index[:, 0]
 
 
 def _turns_near(theta, reference, lower, upper):
@@ -734,7 +740,7 @@ def _follow_choices(candidates, admissible, map_distance, continuity_weight, sta
     Returns:
         (N,) chosen solution per sample, -1 where none is admissible.
     """
-    num_samples, num_solutions, _ = candidates.shape
+    num_samples = candidates.shape[0]
     chosen = np.full(num_samples, -1, dtype=int)
     reachable = np.flatnonzero(admissible.any(axis=1))
     if reachable.size == 0:
@@ -752,11 +758,10 @@ def _follow_choices(candidates, admissible, map_distance, continuity_weight, sta
         return chosen
     before, after = reachable[:-1], reachable[1:]
     num_steps = after.size
-    rows = np.repeat(after, num_solutions)  # each later sample once per possible previous solution
-    previous = candidates[before].reshape(num_steps * num_solutions, 6)
+    # each later sample against every solution the sample before it might have taken
     table = select_solutions(
-        candidates[rows], admissible[rows], rows_of(map_distance, rows), previous, continuity_weight,
-        rows_of(collision_free, rows)).reshape(num_steps, num_solutions)
+        candidates[after], admissible[after], rows_of(map_distance, after), candidates[before],
+        continuity_weight, rows_of(collision_free, after))
     walk = table.tolist()
     solution = int(chosen[first[0]])
     path = []
