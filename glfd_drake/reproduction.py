@@ -57,6 +57,9 @@ JOINT_NAMES = ("shoulder pan", "shoulder lift", "elbow", "wrist 1", "wrist 2", "
 #: to the map it keeps the one it is on.
 DEFAULT_CONTINUITY_WEIGHT = 0.5
 
+#: Map distance used for a solution with no mapped neighbour (finite, so admissibility still decides).
+_NO_MAP_DISTANCE = 1.0e6
+
 #: Smallest batch of configurations checked with the collision checker's threads.
 _PARALLEL_BATCH = 64
 
@@ -646,7 +649,8 @@ def select_solutions(candidates: np.ndarray, admissible: np.ndarray, map_distanc
     shape = (admissible.shape[0], previous.shape[1] if alternatives else 1, admissible.shape[1])
     cost = np.zeros(shape, dtype=float)
     if map_distance is not None:
-        cost = cost + map_distance[:, None, :]
+        # no mapped neighbour at all (an empty R*): the map cannot decide, continuity still can
+        cost = cost + np.where(np.isfinite(map_distance), map_distance, _NO_MAP_DISTANCE)[:, None, :]
     if previous is not None:
         before = previous if alternatives else previous[:, None, :]
         step = wrapped_difference(candidates[:, None, :, :], before[:, :, None, :])

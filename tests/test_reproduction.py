@@ -308,3 +308,16 @@ def test_all_methods_share_one_verification(gha_map, robot, edge_demos):
         assert report.num_samples == len(t) and report.collisions == 0
         step = np.abs(np.diff(joints.q, axis=0)).max()
         assert report.max_joint_step == pytest.approx(step, abs=0)
+
+
+def test_a_map_without_region_still_gives_admissible_configurations_all_outside_region(gha_map, robot,
+                                                                                        edge_demos):
+    from glfd_drake.gha.region import GhaMap
+
+    empty = GhaMap(gha_map.poses, gha_map.configs, gha_map.subspace, np.zeros_like(gha_map.region),
+                   gha_map.pose_class, gha_map.edges, gha_map.metadata, scenario=gha_map.scenario)
+    t, X, _ = edge_demos[2]
+    joints, report = reproduce(empty, (t, X), robot=robot)
+    assert "unreachable" not in report.reason_counts
+    assert report.max_tracking_error_m < 1e-9
+    np.testing.assert_array_equal(report.failures_with_reason("outside_region"), np.arange(len(t)))
