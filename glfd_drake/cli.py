@@ -15,15 +15,55 @@ from glfd_drake.errors import GlfdInputError
 
 def _add_demo_parser(subparsers):
     parser = subparsers.add_parser(
-        "demo", help="run the main job on the embedded default scene")
+        "demo", help="run the main job on the embedded default scene",
+        description="Map (cached per scenario hash under the user cache dir) -> validation (a)/(b) around the "
+                    "wall -> CDMP fit and UR5 reproduction -> a short simulated user study -> voxel-classes "
+                    "figure; prints a summary table and the paths of the figures and replay pages. Exit code "
+                    "0, or 3 when the validation effect does not hold.")
     parser.add_argument("--scenario", default=None,
                         help="scenario YAML (default: the embedded workbench_wall scene)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="output directory (default ./glfd_demo_output)")
+    parser.add_argument("--cache-dir", default=None, metavar="DIR",
+                        help="map cache (default $GLFD_CACHE_DIR, $XDG_CACHE_HOME/glfd_drake or ~/.cache/glfd_drake)")
+    parser.add_argument("--participants", type=int, default=None, metavar="N",
+                        help="synthetic participants of the short study run (default 6; 0 skips it)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the study run (default 0)")
+    parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser
 
 
 def _run_demo(args) -> int:
-    from glfd_drake.experiments.main_job import run_main_job
-    return run_main_job(scenario_path=args.scenario)
+    from glfd_drake.experiments.main_job import DEFAULT_STUDY_PARTICIPANTS, run_main_job
+    participants = DEFAULT_STUDY_PARTICIPANTS if args.participants is None else args.participants
+    if participants < 0:
+        raise GlfdInputError(f"--participants must be >= 0, got {participants}")
+    return run_main_job(scenario_path=args.scenario, out_dir=args.out, cache_dir=args.cache_dir,
+                        progress=not args.quiet, study_participants=participants, study_seed=args.seed,
+                        html=not args.no_html)
+
+
+def _add_validate_parser(subparsers):
+    parser = subparsers.add_parser(
+        "validate", help="the validation experiment alone: around the wall, tool down vs pitched back",
+        description="Sawyer demonstrations (Drake IK) around the wall with the tool down (a) and pitched back "
+                    "(b); guidance along each; reproduction on the UR5. Writes validation.json, figures and "
+                    "replay pages. Exit code 0 when (a) fails with a large configuration change and (b) "
+                    "reproduces, 3 when not.")
+    parser.add_argument("--out", default=None, metavar="DIR", help="output directory (default ./glfd_demo_output)")
+    parser.add_argument("--scenario", default=None, help="scenario YAML (default: the embedded default scene)")
+    parser.add_argument("--map", default=None, help="map .npz to use (default: the cached map of the scenario)")
+    parser.add_argument("--cache-dir", default=None, metavar="DIR", help="map cache directory")
+    parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def _run_validate(args) -> int:
+    from glfd_drake.experiments.main_job import run_validate
+    return run_validate(scenario_path=args.scenario, map_path=args.map, out_dir=args.out,
+                        cache_dir=args.cache_dir, progress=not args.quiet, html=not args.no_html)
 
 
 def _add_map_parser(subparsers):
@@ -306,6 +346,7 @@ def _run_reproduce(args) -> int:
 
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
+    (_add_validate_parser, _run_validate),
     (_add_map_parser, _run_map),
     (_add_inspect_parser, _run_inspect),
     (_add_guide_parser, _run_guide),
