@@ -3,13 +3,16 @@
 The paper's motion generator (Sec. III-D) maps each tool pose of a task-model rollout to an arm
 configuration "close to the epsilon-GHA mapping": compute every IK solution of the pose and keep the one
 nearest (Euclidean, in joint space) to any of the k mapped configurations of the k nearest R* poses.
-`reproduce` implements that, plus a small continuity term so that when two IK branches are equally
-close to the map (near a singularity, or outside R*) the arm stays on the branch it is already on.
+`reproduce` implements that among the collision-free solutions, plus a small continuity term so that
+when two IK branches are equally close to the map (near a singularity, or outside R*) the arm stays on
+the branch it is already on (see `select_solutions`). Collision checks are lazy: the winners of all
+samples are checked in one parallel batch and only samples whose winner collides are decided again,
+about one check per sample instead of eight.
 
 Two baselines answer the same question without the map, for the comparisons and unguided experiments:
 
 - `reproduce_naive`: what a user does without a map. Start from the IK solution nearest the home
-  configuration, then always take the solution nearest the previous configuration.
+  configuration, then always take the (collision-free) solution nearest the previous configuration.
 - `reproduce_optimal`: a Descartes-style ladder graph. Every admissible IK solution of every sample and
   every one of its 2pi equivalents inside the joint limits is a node; consecutive samples are fully
   connected; the path minimising the *summed L-infinity joint motion* is found with a vectorised
