@@ -141,7 +141,7 @@ def python_loop_filter(X_WT, positions, axes, classes, ids, voxel_size):
         d = positions[i] - p
         if d[2] > 0.5 * voxel_size and math.hypot(d[0], d[1]) <= 0.10:
             continue
-        shown.append((i, 0.25 + 0.65 * max(0.0, 1.0 - math.sqrt(d @ d) / 0.15)))
+        shown.append((i, 0.15 + 0.75 * max(0.0, 1.0 - math.sqrt(d @ d) / 0.15)))
     return shown
 
 

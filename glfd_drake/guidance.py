@@ -156,7 +156,7 @@ def visible_voxels(
     tool_axes=None,
     axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
     near_distance: float = 0.15,
-    far_opacity: float = 0.25,
+    far_opacity: float = 0.15,
     near_opacity: float = 0.9,
     hide_radius: float = 0.10,
     hide_height_margin: float | None = None,

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 from glfd_drake.gha.pose_class import PoseClass
 
 # The filter options the oracle reproduces (the filter's defaults).
-NEAR, FAR_OPACITY, NEAR_OPACITY, HIDE_RADIUS = 0.15, 0.25, 0.9, 0.10
+NEAR, FAR_OPACITY, NEAR_OPACITY, HIDE_RADIUS = 0.15, 0.15, 0.9, 0.10
 # The documented priority, written out independently: collision > large configuration change > unreachable.
 PRIORITY = {int(PoseClass.COLLISION): 3, int(PoseClass.LARGE_CONFIGURATION_CHANGE): 2,
             int(PoseClass.UNREACHABLE): 1}

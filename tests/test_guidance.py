@@ -113,7 +113,7 @@ def test_tool_in_a_region_voxel_reports_inside_and_outside_grid_reports_no_voxel
     voxels = visible_voxels(X_WT, poses, pose_class, voxel_size=0.05)
     assert voxels.tool_class == NO_VOXEL and voxels.tool_voxel_index == NO_VOXEL
     assert voxels.indices.tolist() == [0]  # the red voxel is still shown, far and faint
-    assert voxels.opacity[0] == pytest.approx(0.25)
+    assert voxels.opacity[0] == pytest.approx(FAR_OPACITY)
 
 
 def test_voxels_in_the_column_above_the_tool_are_hidden_and_the_tools_own_voxel_is_not():
@@ -143,7 +143,7 @@ def test_opacity_rises_toward_the_tool():
     distance = np.linalg.norm(voxels.positions - X_WT[:3, 3], axis=1)
     order = np.argsort(distance)
     assert np.all(np.diff(voxels.opacity[order]) <= 1e-12)
-    assert voxels.opacity.max() > 0.7 and voxels.opacity.min() == pytest.approx(0.25)
+    assert voxels.opacity.max() > 0.7 and voxels.opacity.min() == pytest.approx(FAR_OPACITY)
 
 
 def test_positions_and_axes_input_equals_pose_input(synthetic_map):

@@ -7,6 +7,7 @@ colour is unambiguous; the scene (with its red wall) is hidden so only guidance 
 
 import json
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from glfd_drake.demo import Demonstration
 from glfd_drake.diagrams import build_guidance_diagram
 from glfd_drake.guidance import visible_voxels
 from glfd_drake.systems.demo_pose_source import DemoPoseSource
-from glfd_drake.visualization.guidance_meshcat import parse_object_spec, place_object
+from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat, parse_object_spec, place_object
 
 from chromium_cdp import CHROMIUM, HeadlessChromium
 from guidance_testing import cached_reference_map
@@ -244,9 +245,35 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
     count = browser.wait_for(
         f"(() => {{ const n = {_node_js('/guidance/recorded')}; return n ? Object.keys(n.children).length : 0; }})()")
     assert count >= 2  # the line crosses several voxel sets
-    browser.wait_for(f"{_node_js('/guidance/recorded/0')} !== null && "
-                     f"Object.keys({_node_js('/guidance/recorded/0')}.children).length > 0")
+    # Paused at a moment of the replay, the page shows exactly the voxels the filter gave at that moment.
+    gha_map = cached_reference_map(map_directory)
+    ids_of = lambda X_WT: visible_voxels(X_WT, gha_map.poses, gha_map.pose_class,  # noqa: E731
+                                         voxel_size=gha_map.grid_resolution)
+    grouping = GuidanceMeshcat(Meshcat(MeshcatParams(host="localhost")), show_hud=False)
+
+    def pose_at(moment):  # the demo is a straight line at a constant orientation
+        pose = X[0].copy()
+        pose[:3, 3] = [np.interp(moment, t, X[:, k, 3]) for k in range(3)]
+        return pose
+
+    checked = 0
+    for moment in (0.27, 0.52, 0.77):
+        around = [ids_of(pose_at(moment + dt)) for dt in (-0.04, 0.0, 0.04)]
+        if not all(v.same_voxels_as(around[1]) for v in around):
+            continue  # a switch happens near this moment; the frame quantisation could show either
+        expected_vertices = 24 * sum(len(rows) for rows in grouping.GroupVoxels(around[1]).values())
+        browser.evaluate(f"viewer.animator.pause(); viewer.animator.seek({moment}); true")
+        visible_vertices = browser.wait_for(
+            "(() => { const root = " + _node_js("/guidance/recorded") + "; let total = 0;"
+            " for (const k in root.children) { const group = root.children[k]; if (!group.object.visible) continue;"
+            " for (const c in group.children) { const o = group.children[c].children['<object>'];"
+            " if (o && o.object.geometry) total += o.object.geometry.attributes.position.count; } }"
+            f" return total === {expected_vertices} ? total : 0; }})()", timeout=10)
+        assert visible_vertices == expected_vertices
+        checked += 1
+    assert checked >= 1
     browser.call("Runtime.evaluate", expression="viewer.set_property(['Cameras','default','rotated','<object>'],"
                  "'position', [1.9, 1.45, 1.5])")  # three.js y-up camera coordinates
+    time.sleep(0.5)
     image = browser.screenshot()
     assert np.mean(_reddish(image)) > 0.002, "no voxel colour in the rendered replay page"

@@ -278,13 +278,21 @@ class GhaMap:
                                        progress=progress)
         setup_seconds = time.perf_counter() - start
         bar.update(1)
-        bar.set_postfix_str(f"IK + collision of {task_space.num_poses} poses")
+        bar.set_postfix_str(f"IK of {task_space.num_poses} poses")
+        stages_done = [1]
+
+        def candidate_progress(message):  # called after IK, then after the collision checks
+            bar.update(1)
+            stages_done[0] += 1
+            bar.set_postfix_str(message)
+
         if chunked is None:
-            candidates = compute_candidates(task_space.poses, arm, collision.configs_free)
+            candidates = compute_candidates(task_space.poses, arm, collision.configs_free,
+                                            progress=candidate_progress)
         else:
             candidates = chunked.candidates(task_space.poses)
-        bar.update(2)
-        bar.set_postfix_str("wavefronts")
+        bar.update(3 - stages_done[0])
+        bar.set_postfix_str("wavefronts and edge checks")
         params = PlannerParams(epsilon=map_params["epsilon"], c_max=map_params["c_max"],
                                zeta=map_params["zeta"], num_roots=map_params["num_roots"],
                                max_subspaces=map_params["max_subspaces"], seed=map_params["seed"])

@@ -70,7 +70,7 @@ class GuidanceVoxelFilter(LeafSystem):
     """
 
     def __init__(self, gha_map, axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
-                 near_distance: float = 0.15, far_opacity: float = 0.25, near_opacity: float = 0.9,
+                 near_distance: float = 0.15, far_opacity: float = 0.15, near_opacity: float = 0.9,
                  hide_radius: float = 0.10, hide_height_margin: float | None = None):
         """
         Args:

@@ -54,7 +54,7 @@ TOOL_RGBA_INSIDE_RED = (0.95, 0.05, 0.05, 1.0)
 TOOL_RGBA_NO_VOXEL = (0.45, 0.45, 0.50, 1.0)
 TOOL_RGBA_INVALID = (0.80, 0.80, 0.80, 0.5)
 
-DEFAULT_OPACITY_LEVELS = (0.25, 0.45, 0.65, 0.9)
+DEFAULT_OPACITY_LEVELS = (0.15, 0.4, 0.65, 0.9)  # the filter's far..near opacities, in 4 steps
 
 # A unit cube as 6 faces x 4 vertices (flat normals per face), 12 outward counter-clockwise triangles.
 _CUBE_FACE_CORNERS = np.array([
@@ -279,9 +279,12 @@ class GuidanceMeshcat(LeafSystem):
             self._sent_X_WT = X
         rgba = tool_rgba(voxels, valid)
         if rgba != self._sent_tool_rgba:
-            meshcat.SetProperty(self.tool_path, "color", list(rgba), time_in_recording)
+            # On the parts, not the group: a browser that connects later (or a saved page) receives a
+            # node's properties before its children's objects, so a group's colour would be lost.
+            for part in ("shaft", "head"):
+                meshcat.SetProperty(f"{self.tool_path}/{part}", "color", list(rgba), time_in_recording)
             self._sent_tool_rgba = rgba
-        groups = self._GroupVoxels(voxels)
+        groups = self.GroupVoxels(voxels)
         if self._recording:
             self._DrawRecordedVoxels(voxels, groups, time_in_recording or 0.0)
         else:
@@ -306,7 +309,7 @@ class GuidanceMeshcat(LeafSystem):
             self._meshcat.SetProperty(path, "visible", True, time_in_recording)
         self._sent_status = status
 
-    def _GroupVoxels(self, voxels: GuidanceVoxels) -> dict[tuple[int, int], np.ndarray]:
+    def GroupVoxels(self, voxels: GuidanceVoxels) -> dict[tuple[int, int], np.ndarray]:
         """{(class, level): row indices into `voxels`} for the non-empty groups.
 
         Level 0 of a class holds *all* its shown voxels at the lowest opacity; level k >= 1 holds the voxels
