@@ -29,7 +29,7 @@ def write_text_atomically(path, text: str) -> Path:
 
 def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, object_specs=(),
               html_path=None, realtime_rate: float = 1.0, duration: float | None = None, meshcat=None,
-              out=sys.stdout) -> int:
+              out=None) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
     Args:
@@ -42,7 +42,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
         realtime_rate: the simulator's target realtime rate (0 = as fast as possible).
         duration: simulated seconds to run; default the source's end (replay/sawyer) or until Ctrl-C.
         meshcat: an existing Meshcat to draw in (default: a new one on localhost).
-        out: where progress lines go.
+        out: where progress lines go (default: sys.stdout at call time).
 
     Returns:
         The exit code (0).
@@ -57,6 +57,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     from glfd_drake.visualization.guidance_meshcat import (
         parse_object_spec, place_object, static_html)
 
+    out = sys.stdout if out is None else out
     placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
     if not Path(map_path).is_file():
         raise GlfdInputError(f"{map_path}: no such map file")
