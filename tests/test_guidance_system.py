@@ -145,6 +145,20 @@ def test_sawyer_source_draws_the_sawyer_and_ghost_follows_ghost_q(reference_map,
     simulator.AdvanceTo(1.0)
     assert meshcat.HasPath("/drake/scene/sawyer") and meshcat.HasPath("/drake/ghost/ur5")
     assert not meshcat.HasPath("/drake/ghost/wall")  # the ghost is the robot and its tool only
+    # The Sawyer drawn is the one whose FK gives the demonstrated pose: its hand is where the source's plant
+    # puts it for the same joint angles.
+    scene_graph = diagram.GetSubsystemByName("scene_graph")
+    scene_query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    scene_inspector = scene_query.inspector()
+    hand = [f for f in scene_inspector.GetAllFrameIds()
+            if scene_inspector.GetName(f).endswith("sawyer::right_hand")]
+    assert len(hand) == 1
+    sawyer_plant = source.plant
+    sawyer_context = sawyer_plant.CreateDefaultContext()
+    sawyer_plant.SetPositions(sawyer_context, [0.2, 0, 0, 0.1, 0, 0, 0])  # the CSV's sample at t = 1
+    X_W_hand = sawyer_plant.GetBodyByName("right_hand").EvalPoseInWorld(sawyer_context)
+    np.testing.assert_allclose(scene_query.GetPoseInWorld(hand[0]).GetAsMatrix4(), X_W_hand.GetAsMatrix4(),
+                               atol=1e-9)
     # The ghost's tool0 is where the analytic FK puts it for ghost_q (base_link at the world origin).
     ghost_scene_graph = diagram.GetSubsystemByName("ghost_scene_graph")
     query = ghost_scene_graph.get_query_output_port().Eval(ghost_scene_graph.GetMyContextFromRoot(context))

@@ -154,7 +154,8 @@ class GuidanceMeshcat(LeafSystem):
             prefix: the Meshcat path everything is drawn under.
             publish_period: seconds between draws (the GUI's frame rate).
             opacity_levels: the opacities voxels are drawn with; each voxel uses the level nearest its
-                filter opacity (one mesh per class and level).
+                filter opacity (per class a base mesh at the lowest level plus one overlay per higher level,
+                see `GroupVoxels`). One level (e.g. ``(1.0,)``) draws every voxel the same.
             voxel_fill: drawn cube side as a fraction of the grid step (small gaps separate the voxels).
             tool_length: arrow length (m).
             show_hud: draw the status line and the legend in the view (head-up text).
@@ -230,10 +231,11 @@ class GuidanceMeshcat(LeafSystem):
 
     # ---- recording -----------------------------------------------------------------------------------
     def StartRecording(self):
-        """Records voxel sets for a replay page: call together with `Meshcat.StartRecording` (or
-        `MeshcatVisualizer.StartRecording`). Each distinct voxel set becomes a group of meshes whose
-        ``visible`` property the animation switches at the times it was shown; the live meshes are hidden
-        meanwhile (the recorded groups are drawn live too)."""
+        """Records what is drawn for a replay page: call together with `MeshcatVisualizer.StartRecording`
+        (or `Meshcat.StartRecording`). Each distinct voxel mesh is sent once, under ``recorded/``, and the
+        animation switches its ``visible`` property at the times it was shown; the arrow's pose and colour
+        and the status line are animated too. The live meshes are hidden meanwhile (the recorded ones are
+        drawn live as well)."""
         self._recording = True
         self._sent_X_WT = None  # key the arrow's pose and colour at the recording's first draw
         self._sent_tool_rgba = None
