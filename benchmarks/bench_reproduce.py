@@ -116,11 +116,13 @@ def main(argv=None):
     full_optimal, (_, optimal_report) = best_time(lambda: reproduce_optimal(None, (t, X), robot=robot),
                                                   max(1, args.repeat // 2))
     rows.append(("optimal", float("nan"), full_optimal, optimal_report.max_joint_step, optimal_report.reproducible))
-    print(f"  {'method':8s} {'pick ms':>9s} {'pick+collisions ms':>19s} {'max step rad':>13s}  reproducible")
+    print("  columns: reproduce() without any collision check (picking + the rest of the verification),"
+          " and with the collision-aware pick + the interpolated collision re-check of the result")
+    print(f"  {'method':8s} {'no collisions ms':>17s} {'with collisions ms':>19s} {'max step rad':>13s}  reproducible")
     for name, pick, full, step, ok in rows:
-        print(f"  {name:8s} {pick * 1e3:9.1f} {full * 1e3:19.1f} {step:13.4f}  {ok}")
-    print(f"  goals: gha pick {pick_gha * 1e3:.1f} ms (<= 50), with collisions {full_gha * 1e3:.1f} ms (<= 250); "
-          f"optimal / gha time = {full_optimal / full_gha:.1f}x")
+        print(f"  {name:8s} {pick * 1e3:17.1f} {full * 1e3:19.1f} {step:13.4f}  {ok}")
+    print(f"  goals: gha {pick_gha * 1e3:.1f} ms (<= 50; its picking alone {report.timing_s['pick'] * 1e3:.1f} ms), "
+          f"with collisions {full_gha * 1e3:.1f} ms (<= 250); optimal / gha time = {full_optimal / full_gha:.1f}x")
 
     # where gha's picking time goes
     candidates, admissible = _ik_candidates(robot, X)
