@@ -56,6 +56,10 @@ class MapExecutor:
     def map_chunks(self, function: Callable, tasks: Sequence, on_result: Callable) -> None:
         raise NotImplementedError
 
+    def prepare(self, function: Callable, argument) -> None:
+        """Lets every worker run `function(argument)` ahead of the first chunk (building its checker
+        while the driver sets up); executors that cannot address their workers do nothing."""
+
     def describe(self) -> str:
         return type(self).__name__
 
@@ -77,10 +81,16 @@ class InProcessExecutor(MapExecutor):
         return "in-process"
 
 
-def _limit_worker_threads() -> None:
-    """Process-pool initialiser: one core per worker (BLAS/OpenMP threads would oversubscribe)."""
+def _initialize_worker(function=None, argument=None) -> None:
+    """Process-pool initialiser: one core per worker (BLAS/OpenMP threads would oversubscribe), then the
+    optional warm-up (e.g. building the worker's plant and checker)."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    if function is not None:
+        try:
+            function(argument)
+        except Exception:  # noqa: BLE001 - the first chunk repeats the warm-up and reports its error
+            pass
 
 
 class ProcessPoolMapExecutor(MapExecutor):
@@ -105,8 +115,21 @@ class ProcessPoolMapExecutor(MapExecutor):
         if self._pool is None:
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_limit_worker_threads)
+                initializer=_initialize_worker, initargs=self._warm_up)
         return self._pool
+
+    _warm_up = ()
+
+    def prepare(self, function, argument) -> None:
+        """Starts the worker processes now, each running `function(argument)` as it starts (so the
+        workers build their checkers in parallel with the driver's own set-up). Also used when the
+        pool is rebuilt after a lost process."""
+        self._warm_up = (function, argument)
+        if self._pool is None:
+            pool = self._ensure_pool()
+            # Spawned pools start processes on demand: one no-op per worker starts them all.
+            for _ in range(self.workers):
+                pool.submit(os.getpid)
 
     def map_chunks(self, function, tasks, on_result) -> None:
         remaining = set(range(len(tasks)))
@@ -176,6 +199,10 @@ class DaskMapExecutor(MapExecutor):
                     from error
         self.client = client
         self.retries = int(retries)
+
+    def prepare(self, function, argument) -> None:
+        """Runs `function(argument)` on every current worker (in parallel; errors surface here)."""
+        self.client.run(function, argument)
 
     def map_chunks(self, function, tasks, on_result) -> None:
         from distributed import as_completed

@@ -146,6 +146,12 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
     return context
 
 
+def prepare_worker(spec_and_parallelize) -> None:
+    """Builds this worker's context ahead of its first chunk (`MapExecutor.prepare`)."""
+    spec, parallelize = spec_and_parallelize
+    worker_context(spec, parallelize)
+
+
 def _maybe_crash_once() -> None:
     path = os.environ.get(CRASH_ONCE_ENVIRONMENT_VARIABLE)
     if not path:
@@ -234,6 +240,8 @@ class ChunkedMapStages:
         if self.executor.in_process and local_arm is not None and local_collision is not None:
             register_worker_context(self.spec.content_hash, local_arm, local_collision)
             self._registered = True
+        elif not self.executor.in_process:
+            self.executor.prepare(prepare_worker, (self.spec, self.executor.worker_parallelize))
         self.progress = progress
         self._bar = None
         self.num_edge_sample_checks = 0
