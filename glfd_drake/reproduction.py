@@ -483,6 +483,7 @@ class ReproductionRobot:
     collision_checker: object | None = None
     robot_position_indices: np.ndarray | None = None
     default_positions: np.ndarray | None = None
+    _objects: dict = field(default_factory=dict, repr=False)  # map objects mirrored in the checker: X_WO
 
     @classmethod
     def from_scenario(cls, scenario, collision_checker=None, with_collision_checker=True,
@@ -533,6 +534,29 @@ class ReproductionRobot:
         self.robot_position_indices = np.asarray(indices, dtype=int)
         self.default_positions = np.asarray(plant.GetPositions(plant.CreateDefaultContext()), dtype=float)
 
+    def sync_objects(self, gha_map) -> None:
+        """Gives the collision checker the objects added to `gha_map` (`GhaMap.update_for_object`).
+
+        The map's own checker knows them; reproduction keeps its own checker, so it mirrors the map's
+        current object list (adding new ones, removing those the map no longer has) before it checks.
+        """
+        if self.collision_checker is None or gha_map is None:
+            return
+        from pydrake.math import RigidTransform
+
+        wanted = {update.name: update for update in getattr(gha_map, "objects", [])}
+        added = self._objects
+        for name in [name for name in added if name not in wanted
+                     or not np.array_equal(added[name], wanted[name].X_WO)]:
+            self.collision_checker.RemoveAllAddedCollisionShapes(name)
+            del added[name]
+        plant = self.collision_checker.plant()
+        for name, update in wanted.items():
+            if name not in added and update.shape is not None:
+                self.collision_checker.AddCollisionShapeToFrame(
+                    name, plant.world_frame(), update.shape, RigidTransform(np.asarray(update.X_WO)))
+                added[name] = np.array(update.X_WO)
+
     def full_positions(self, q: np.ndarray) -> np.ndarray:
         """(M, 6) UR5 configurations -> (M, nq) positions of the checker's plant."""
         q = np.atleast_2d(q)
@@ -569,7 +593,12 @@ class ReproductionRobot:
         for row in order:
             if distances[row] > 0.0:
                 continue
-            pair = f"{_body_label(plant, robot_bodies[row])} with {_body_label(plant, other_bodies[row])}"
+            other = _body_label(plant, other_bodies[row])
+            if other_bodies[row] == plant.world_body().index() and self._objects:
+                # the scenes weld every model to the world; geometry on the world body itself is an object
+                # added to the map (`sync_objects`)
+                other = "object " + " or ".join(sorted(self._objects))
+            pair = f"{_body_label(plant, robot_bodies[row])} with {other}"
             if pair not in pairs:
                 pairs.append(pair)
         return "; ".join(pairs) if pairs else None
@@ -931,6 +960,7 @@ def reproduce(gha_map, trajectory, k: int = 5, thresholds: ReproductionThreshold
     """
     thresholds = thresholds or ReproductionThresholds()
     robot = _robot_for(gha_map, scenario, robot, thresholds.check_collisions)
+    robot.sync_objects(gha_map)
     start_time = time.perf_counter()
     t, X_WT = _timed_poses(trajectory)
     candidates, admissible = _ik_candidates(robot, X_WT)
@@ -971,7 +1001,8 @@ def reproduce_naive(scenario, trajectory, thresholds: ReproductionThresholds | N
             None when `robot` is given.
         trajectory: as for `reproduce`.
         thresholds: as for `reproduce` (the step bound still defaults to the map's epsilon).
-        gha_map: optional; when given, the report also says which poses lie outside R*.
+        gha_map: optional; when given, the report also says which poses lie outside R*, and objects
+            added to the map are collision-checked too.
         k: neighbours used for the outside-region test.
         robot: a prebuilt `ReproductionRobot`.
         home_configuration: start here instead of the scenario's home configuration.
@@ -984,6 +1015,7 @@ def reproduce_naive(scenario, trajectory, thresholds: ReproductionThresholds | N
     if robot is None:
         robot = ReproductionRobot.from_scenario(scenario, with_collision_checker=thresholds.check_collisions)
     home = robot.home_configuration if home_configuration is None else np.asarray(home_configuration, float)
+    robot.sync_objects(gha_map)
     start_time = time.perf_counter()
     t, X_WT = _timed_poses(trajectory)
     candidates, admissible = _ik_candidates(robot, X_WT)
@@ -1067,6 +1099,7 @@ def reproduce_optimal(scenario, trajectory, thresholds: ReproductionThresholds |
         robot = ReproductionRobot.from_scenario(scenario, with_collision_checker=True)
     if robot.collision_checker is None:
         raise ValueError("reproduce_optimal needs a collision checker (its nodes are collision-free)")
+    robot.sync_objects(gha_map)
     start_time = time.perf_counter()
     t, X_WT = _timed_poses(trajectory)
     candidates, admissible = _ik_candidates(robot, X_WT)
@@ -1141,6 +1174,7 @@ def choose_configuration(robot: ReproductionRobot, gha_map, X_WT: np.ndarray, pr
          neighbour_index (k,) the R* neighbours of the pose).
     """
     X = np.asarray(X_WT, dtype=float).reshape(1, 4, 4)
+    robot.sync_objects(gha_map)
     candidates, admissible = _ik_candidates(robot, X)
     neighbour_index, _, neighbour_configs = gha_map.nearest_mapped(X, k)
     neighbour_configs = np.asarray(neighbour_configs, dtype=float)

@@ -321,3 +321,27 @@ def test_a_map_without_region_still_gives_admissible_configurations_all_outside_
     assert "unreachable" not in report.reason_counts
     assert report.max_tracking_error_m < 1e-9
     np.testing.assert_array_equal(report.failures_with_reason("outside_region"), np.arange(len(t)))
+
+
+def test_an_object_added_to_the_map_is_checked_and_removing_it_restores_the_verdict(gha_map, robot, edge_demos):
+    from pydrake.geometry import Box
+
+    t, X, _ = edge_demos[3]
+    _, before = reproduce(gha_map, (t, X), robot=robot)
+    assert "collision" not in before.reason_counts
+    middle = len(t) // 2
+    X_WO = make_pose(X[middle, :3, 3], np.eye(3))
+    update = gha_map.update_for_object(Box(0.06, 0.06, 0.06), X_WO, name="test_box")
+    try:
+        joints, during = reproduce(gha_map, (t, X), robot=robot)
+        colliding = during.failures_with_reason("collision")
+        assert middle in colliding
+        # the tool tip is inside the box exactly where the demo passes through it
+        inside_box = np.all(np.abs(X[:, :3, 3] - X_WO[:3, 3]) < 0.03, axis=1)
+        assert set(np.flatnonzero(inside_box)) <= set(colliding)
+        assert "test_box" in during.describe()
+        assert np.isin(update.removed, np.flatnonzero(gha_map.region), invert=True).all()
+    finally:
+        gha_map.remove_object("test_box")
+    _, after = reproduce(gha_map, (t, X), robot=robot)
+    assert after.failures == before.failures
