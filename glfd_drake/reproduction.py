@@ -171,7 +171,7 @@ class JointTrajectory:
 
     @classmethod
     def from_csv(cls, path) -> "JointTrajectory":
-        """Reads a `t,q0,...,q5` CSV.
+        """Reads a `t,q0,...,q5` CSV (blank lines and `#` comment lines after the header are skipped).
 
         Raises:
             GlfdInputError: naming the file and line for a missing file, a wrong header, a wrong number
@@ -191,7 +191,7 @@ class JointTrajectory:
                 f"{path} line 1: header {','.join(header)!r}, expected '{cls.CSV_HEADER}'")
         rows = []
         for line_number, line in enumerate(lines[1:], start=2):
-            if not line.strip():
+            if not line.strip() or line.lstrip().startswith("#"):
                 continue
             cells = line.split(",")
             if len(cells) != 7:
