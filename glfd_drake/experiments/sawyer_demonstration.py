@@ -26,6 +26,14 @@ POSITION_TOLERANCE_M = 1.0e-6
 ORIENTATION_TOLERANCE_RAD = 1.0e-5
 #: Where the first IK solve starts: the Sawyer's zero configuration (the arm stretched along its base x).
 SAWYER_SEED_CONFIGURATION = np.zeros(7)
+#: Further starting points for a sample whose solve from the previous configuration fails (e.g. the first
+#: sample, when the arm must reach around an obstacle): elbow and wrist bent either way.
+_EXTRA_SEEDS = (
+    np.array([0.0, -0.5, 0.0, 1.5, 0.0, 0.6, 0.0]),
+    np.array([0.5, -0.7, -0.8, 1.8, 0.9, 0.8, -0.6]),
+    np.array([-0.9, -1.0, 1.4, 2.0, -0.6, 1.1, 0.9]),
+    np.array([0.0, -1.0, 0.0, 2.0, 0.0, -0.5, 0.0]),
+)
 
 
 @dataclasses.dataclass
@@ -163,7 +171,7 @@ class SawyerDemonstrator:
                      if (pair.id_A in self._arm_geometries) != (pair.id_B in self._arm_geometries)]
         return float(min(distances)) if distances else 0.5
 
-    def _solve(self, X_WT, q_previous, with_clearance: bool):
+    def _solve(self, X_WT, q_previous, with_clearance: bool, initial_guess=None):
         from pydrake.math import RotationMatrix
         from pydrake.multibody.inverse_kinematics import InverseKinematics
         from pydrake.solvers import Solve
@@ -179,7 +187,7 @@ class SawyerDemonstrator:
         program = ik.get_mutable_prog()
         q = ik.q()
         program.AddQuadraticErrorCost(np.eye(7), q_previous, q)
-        program.SetInitialGuess(q, q_previous)
+        program.SetInitialGuess(q, q_previous if initial_guess is None else initial_guess)
         result = Solve(program)
         return result.is_success(), result.GetSolution(q)
 
@@ -209,8 +217,15 @@ class SawyerDemonstrator:
             distance = self.clearance(q) if success else -np.inf
             if not success or distance < self._clearance:
                 constrained += 1
-                success, q = self._solve(target, q_previous, with_clearance=True)
-                distance = self.clearance(q) if success else -np.inf
+                # The nonlinear solve is local: start it from the previous configuration, then from the
+                # unconstrained solution, then from a few bent postures; the cost keeps it near q_previous.
+                starts = [q_previous] + ([q] if success else []) + list(_EXTRA_SEEDS)
+                success = False
+                for start in starts:
+                    success, q = self._solve(target, q_previous, with_clearance=True, initial_guess=start)
+                    distance = self.clearance(q) if success else -np.inf
+                    if success and distance >= self._clearance - 1e-6:
+                        break
             if not success or distance < self._clearance - 1e-6:
                 raise GlfdInputError(
                     f"Sawyer demonstration: sample {index} (t = {t[index]:.3f} s, p = "

@@ -9,11 +9,13 @@ table -- twice:
     the wall red for that orientation and the path ends inside one; reproduction on the UR5 fails with a
     `large_configuration_change`: the wrist that reaches behind the wall from the natural branch would
     hit the wall, so the arm must flip its wrist;
-(b) with the tool pitched back (its axis tilted 45 degrees toward the robot, the map's `-x` tilt)
-    throughout. No red voxel is crossed and the UR5 reproduces the motion.
+(b) with the tool pitched back as it goes over the wall (its axis tilted 45 degrees toward the robot, the
+    map's `-x` tilt, from the wall's top on). No red voxel is crossed and the UR5 reproduces the motion.
 
-The path is defined relative to the wall's pose and size as read from the scenario's plant, and both
-demonstrations use exactly the orientations of the map's task space. `run_validation` checks the effect
+The path is defined relative to the wall's pose and size as read from the scenario's plant; the tool
+orientations are the map's own where the tool is down or fully pitched back. The start and end are
+chosen so that the tool-down motion needs a wrist flip for any reproduction (the ladder-graph optimum
+too), not only for the map-following one. `run_validation` checks the effect
 and raises `ValidationEffectError` when the scene (wall, map parameters) no longer shows it.
 """
 
@@ -30,26 +32,36 @@ import numpy as np
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.pose_class import PoseClass
 
-#: Duration of each demonstration (s) and the rate the Sawyer's joints are sampled at (Hz).
-DEMONSTRATION_DURATION_S = 4.0
+#: Duration of each demonstration (s) and the rate the Sawyer's joints are sampled at (Hz). At 6 s the
+#: UR5's fastest joint in (b) moves at about 0.7 of its speed limit.
+DEMONSTRATION_DURATION_S = 6.0
 DEMONSTRATION_RATE_HZ = 50.0
-#: Tilt of the "pitched back" tool: 45 degrees toward -x, i.e. toward the robot (a task-space orientation).
+#: Tilt of the "pitched back" tool: 45 degrees toward the robot (the map's tilt toward -x).
 PITCH_BACK_DEG = 45.0
 
-#: The path of the tool centre point, as (dx, dz) offsets from the wall: dx along world x from the wall's
-#: centre plane (negative = the robot's side), z above the table for the first and last points and above
-#: the wall's top (dz_top) in between. Start 15 cm in front at 30 cm height; over the wall 6-7 cm above its
-#: top; down to 10 cm behind it and 5 cm over the table, where the tool pointing down needs a wrist flip.
-#: Each entry: (dx, z reference, dz) with reference "table" or "top".
+#: The path of the tool centre point relative to the wall, as (dx, z reference, dz): dx along the wall's
+#: normal from its centre plane (negative = the robot's side), z = dz above the table ("table") or above the
+#: wall's top ("top"). It starts 10 cm in front of the wall and 5 cm over the table, rises, passes 7 cm over
+#: the wall and ends 10 cm behind it, 5 cm over the table.
+#:
+#: Both ends are chosen so that the UR5 must hold a different wrist at each with the tool down: at the start
+#: the flipped wrist (wrist 1 on the wall's side of the tool) would lie on the wall's top, at the end the
+#: natural wrist (wrist 1 on the robot's side) would; so with the tool down no joint trajectory -- not even the
+#: ladder-graph optimum -- avoids a large configuration change, while pitched back the natural wrist stays
+#: clear of the wall behind it.
 PATH_WAYPOINTS = (
-    (-0.15, "table", 0.30),
-    (-0.07, "top", 0.06),
+    (-0.10, "table", 0.05),
+    (-0.10, "table", 0.18),
+    (-0.06, "top", 0.03),
     (0.00, "top", 0.07),
     (0.05, "top", 0.01),
     (0.08, "top", -0.08),
     (0.10, "table", 0.12),
     (0.10, "table", 0.05),
 )
+#: In (b) the tool pitches back between these two waypoints (smoothly, by arc length), once the TCP is over
+#: the wall's top: pitched earlier, the tool would reach over the wall's top edge while the TCP is in front.
+PITCH_RAMP_WAYPOINTS = (2, 4)
 
 WRIST_JOINTS = (3, 4, 5)
 
@@ -114,22 +126,21 @@ def wall_box(scenario, body_name: str = "wall") -> WallBox:
     return WallBox(p_W_bottom=p_bottom, size=size, yaw=float(rpy[2]))
 
 
-def path_positions(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S,
-                   rate_hz: float = DEMONSTRATION_RATE_HZ):
+def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S,
+                    rate_hz: float = DEMONSTRATION_RATE_HZ):
     """The TCP path around the wall: a C2 spline through `PATH_WAYPOINTS` timed with a minimum-jerk
-    profile (at rest at both ends, as a hand moving the arm would be).
+    profile (at rest at both ends, as a hand moving the arm would be), and the pitch-back schedule.
 
     Returns:
-        (t (N,), p_WT (N,3)).
+        (t (N,), p_WT (N,3), pitch_fraction (N,) in [0, 1]: 0 = tool down, 1 = fully pitched back).
     """
     from scipy.interpolate import CubicSpline
 
-    c, s = math.cos(wall.yaw), math.sin(wall.yaw)
-    direction = np.array([c, s, 0.0])
+    normal = np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
     waypoints = []
     for dx, reference, dz in PATH_WAYPOINTS:
         z = (wall.p_W_bottom[2] if reference == "table" else wall.top) + dz
-        point = wall.p_W_bottom + dx * direction
+        point = wall.p_W_bottom + dx * normal
         waypoints.append([point[0], point[1], z])
     waypoints = np.array(waypoints)
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))]
@@ -137,7 +148,10 @@ def path_positions(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S,
     num_samples = int(round(duration * rate_hz)) + 1
     t = np.linspace(0.0, duration, num_samples)
     tau = t / duration
-    return t, spline(arc[-1] * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5))
+    s = arc[-1] * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    first, last = (arc[index] for index in PITCH_RAMP_WAYPOINTS)
+    u = np.clip((s - first) / (last - first), 0.0, 1.0)
+    return t, spline(s), u * u * (3.0 - 2.0 * u)
 
 
 def task_space_orientation(gha_map, axis) -> np.ndarray:
@@ -150,14 +164,26 @@ def task_space_orientation(gha_map, axis) -> np.ndarray:
     return gha_map.poses[best, :3, :3].copy()
 
 
-def validation_orientations(gha_map, wall: WallBox) -> dict:
-    """{"a": tool down, "b": pitched back toward the robot by PITCH_BACK_DEG}, as map orientations."""
-    toward_robot = -np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
-    tilt = math.radians(PITCH_BACK_DEG)
-    return {
-        "a": task_space_orientation(gha_map, [0.0, 0.0, -1.0]),
-        "b": task_space_orientation(gha_map, math.sin(tilt) * toward_robot + [0.0, 0.0, -math.cos(tilt)]),
-    }
+def tool_orientations(gha_map, wall: WallBox, pitch_fraction) -> dict:
+    """{"a": (N,3,3) tool down throughout, "b": (N,3,3) pitched back by PITCH_BACK_DEG * pitch_fraction}.
+
+    Down is the map's nominal orientation; (b) turns it about the horizontal axis along the wall toward the
+    robot, and where fully pitched it is exactly the map's tilted orientation (checked).
+    """
+    from scipy.spatial.transform import Rotation
+
+    R_down = task_space_orientation(gha_map, [0.0, 0.0, -1.0])
+    normal = np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
+    along_wall = np.cross([0.0, 0.0, 1.0], normal)
+    angles = math.radians(PITCH_BACK_DEG) * np.asarray(pitch_fraction, dtype=float)
+    R_pitched = Rotation.from_rotvec(angles[:, None] * along_wall).as_matrix() @ R_down
+    R_full = Rotation.from_rotvec(math.radians(PITCH_BACK_DEG) * along_wall).as_matrix() @ R_down
+    R_layer = task_space_orientation(gha_map, R_full[:, 2])
+    if not np.allclose(R_layer, R_full, atol=1e-6):
+        raise GlfdInputError("the map's tilted orientation toward the robot is not the down orientation "
+                             f"pitched by {PITCH_BACK_DEG} deg about the wall's axis")
+    R_pitched[np.asarray(pitch_fraction) >= 1.0] = R_layer
+    return {"a": np.repeat(R_down[None], len(angles), axis=0), "b": R_pitched}
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -221,6 +247,8 @@ class ValidationCase:
         guidance: the `GuidanceTrace` along it.
         joints: the UR5 `JointTrajectory` of `reproduce` on the map.
         report: its `ReproductionReport`.
+        optimal_report: the `ReproductionReport` of the ladder-graph optimum (`reproduce_optimal`), which
+            sees the whole motion at once: whether any joint trajectory avoids the failure, or None.
     """
 
     name: str
@@ -229,6 +257,7 @@ class ValidationCase:
     guidance: GuidanceTrace
     joints: object
     report: object
+    optimal_report: object = None
 
     @property
     def demonstration(self):
@@ -249,7 +278,8 @@ class ValidationCase:
         first = self.guidance.first_red_index
         return {
             "title": self.title,
-            "tool_axis": self.sawyer.X_WT[0, :3, 2].round(6).tolist(),
+            "tool_axis_start": self.sawyer.X_WT[0, :3, 2].round(6).tolist(),
+            "tool_axis_end": self.sawyer.X_WT[-1, :3, 2].round(6).tolist(),
             "num_samples": int(len(self.sawyer.t)),
             "duration_s": float(self.sawyer.t[-1] - self.sawyer.t[0]),
             "sawyer": {
@@ -267,6 +297,10 @@ class ValidationCase:
                 "samples_inside_red": int(self.guidance.inside_red.sum()),
             },
             "reproduction": self.report.to_dict(),
+            "optimal_baseline": None if self.optimal_report is None else {
+                "reproducible": bool(self.optimal_report.reproducible),
+                "max_joint_step": float(self.optimal_report.max_joint_step),
+                "failure_reasons": sorted(self.optimal_report.reason_counts)},
             "reproducible": bool(self.report.reproducible),
             "failure_reasons": sorted(self.report.reason_counts),
             "jump": None if jump is None else {"index": int(jump[0]), "t": float(self.joints.t[jump[0]]),
@@ -317,6 +351,9 @@ class ValidationResult:
             if jump is not None and jump["joint"] is not None:
                 from glfd_drake.reproduction import JOINT_NAMES
                 text += f"; jump at t = {jump['t']:.2f} s: {JOINT_NAMES[jump['joint']]} {jump['step_rad']:.2f} rad"
+            if case.optimal_report is not None:
+                text += ("; ladder-graph optimum: " + ("reproducible" if case.optimal_report.reproducible else
+                         "fails too (" + ", ".join(sorted(case.optimal_report.reason_counts)) + ")"))
             lines.append(text)
         lines.append("effect " + ("holds" if self.effect_holds else "DOES NOT HOLD: " + ", ".join(
             name for name, ok in self.checks.items() if not ok)))
@@ -339,7 +376,7 @@ def effect_checks(cases: dict, gha_map, wall: WallBox) -> dict:
 
 
 def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, html: bool = True,
-                   check: bool = True, progress: bool = False) -> ValidationResult:
+                   check: bool = True, progress: bool = False, compare_optimal: bool = True) -> ValidationResult:
     """Runs the validation on a map of the default (workbench with wall) scene.
 
     Args:
@@ -351,6 +388,8 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
         html: write the Meshcat replay pages (needs out_dir).
         check: raise `ValidationEffectError` when the effect does not hold (after writing the outputs).
         progress: show a tqdm bar over the steps.
+        compare_optimal: also run the ladder-graph optimum on both (about 1 s each), to tell a failure of
+            the demonstration (no joint trajectory avoids it) from one of the map-following choice.
 
     Returns:
         The `ValidationResult`.
@@ -375,14 +414,14 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
     start = time.perf_counter()
     step("scene")
     wall = wall_box(scenario)
-    orientations = validation_orientations(gha_map, wall)
-    t, p_WT = path_positions(wall)
+    t, p_WT, pitch_fraction = validation_path(wall)
+    orientations = tool_orientations(gha_map, wall, pitch_fraction)
     demonstrator = SawyerDemonstrator(scenario)
     robot = robot if robot is not None else reproduction.ReproductionRobot.from_scenario(scenario)
     seconds["setup"] = time.perf_counter() - start
     bar.update(1)
 
-    titles = {"a": "tool normal to the workbench", "b": f"tool pitched back {PITCH_BACK_DEG:g} deg"}
+    titles = {"a": "tool normal to the workbench", "b": f"tool pitched back {PITCH_BACK_DEG:g} deg over the wall"}
     sawyer = {}
     for name in ("a", "b"):
         step(f"sawyer ({name})")
@@ -403,7 +442,13 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
         begin = time.perf_counter()
         joints, report = reproduction.reproduce(gha_map, sawyer[name].demonstration(), robot=robot)
         seconds[f"reproduce_{name}"] = time.perf_counter() - begin
-        cases[name] = ValidationCase(name, titles[name], sawyer[name], trace, joints, report)
+        optimal = None
+        if compare_optimal:
+            begin = time.perf_counter()
+            _, optimal = reproduction.reproduce_optimal(scenario, sawyer[name].demonstration(), gha_map=gha_map,
+                                                        robot=robot)
+            seconds[f"optimal_{name}"] = time.perf_counter() - begin
+        cases[name] = ValidationCase(name, titles[name], sawyer[name], trace, joints, report, optimal)
     bar.update(1)
 
     result = ValidationResult(cases=cases, wall=wall, checks=effect_checks(cases, gha_map, wall), files={},

@@ -118,7 +118,7 @@ def plot_tool_paths(result, path) -> Path:
     figure, panels = plt.subplots(1, len(result.cases), figsize=(6.2 * len(result.cases), 4.6), squeeze=False)
     for axes, (name, case) in zip(panels[0], result.cases.items()):
         X_WT = case.sawyer.X_WT
-        R_WT = X_WT[0, :3, :3]
+        R_WT = X_WT[-1, :3, :3]  # the orientation behind the wall, where the two cases differ
         layer = orientation_layer(gha_map, R_WT)
         y_row = draw_class_slice(axes, gha_map, layer, float(np.median(X_WT[:, 1, 3])), legend=(name == "a"))
         draw_wall_and_table(axes, wall, x_range)
@@ -150,7 +150,10 @@ def plot_tool_paths(result, path) -> Path:
         axes.set_aspect("equal")
         axes.set_xlabel("x (m)")
         axes.set_ylabel("z (m)")
-        axes.text(0.01, 0.01, f"map slice y = {y_row:.2f} m, tool axis {np.round(R_WT[:, 2], 2).tolist()}",
+        pitched = not np.allclose(X_WT[0, :3, 2], X_WT[-1, :3, 2], atol=1e-6)
+        axes.text(0.01, 0.01, f"classes at y = {y_row:.2f} m for the final tool axis "
+                  f"{np.round(R_WT[:, 2], 2).tolist()}" + ("\n(the tool is still down before the wall's top: "
+                                                          "classes as in (a) there)" if pitched else ""),
                   transform=axes.transAxes, fontsize=7, color="0.25")
         if name == "b":
             axes.legend(loc="upper right", fontsize=7, framealpha=0.9)
