@@ -135,7 +135,8 @@ def test_saved_map_round_trips_exactly_in_the_documented_format(gha_map, scenari
     path = gha_map.save(tmp_path / "map.npz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.npz"]  # no temporary file left behind
     with np.load(path, allow_pickle=False) as data:
-        assert set(data.files) == set(ARRAYS) | {"metadata"}
+        # The DESIGN.md arrays, plus the optional IK candidate mask that object updates use.
+        assert set(data.files) == set(ARRAYS) | {"metadata", "ik_free_mask"}
         assert data["pose_class"].dtype == np.int8 and data["region"].dtype == bool
         metadata = json.loads(str(data["metadata"]))
     assert metadata["format_version"] == MAP_FORMAT_VERSION
@@ -144,6 +145,7 @@ def test_saved_map_round_trips_exactly_in_the_documented_format(gha_map, scenari
     assert "package_version" in metadata and metadata["scenario_hash"]
     loaded = GhaMap.load(path, scenario)
     assert_maps_equal(gha_map, loaded)
+    np.testing.assert_array_equal(loaded.ik_free_mask, gha_map.ik_free_mask)
     assert loaded.metadata["statistics"] == json.loads(json.dumps(gha_map.metadata["statistics"]))
 
 
@@ -219,9 +221,40 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     assert queries.edges_free(gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]]).all()
     assert (gha_map.classes[gha_map.region] == PoseClass.REPRODUCIBLE).all()
     assert np.isin(gha_map.classes[update.removed], [PoseClass.COLLISION, PoseClass.LARGE_CONFIGURATION_CHANGE]).all()
+    # Class 2 exactly where every IK solution inside the limits now collides (brute force, with the box).
+    # Here the box swallows the tool at those poses, so each of them is class 2.
+    np.testing.assert_array_equal(gha_map.classes[colliding] == PoseClass.COLLISION,
+                                  ~any_solution_free(scenario, queries, gha_map.poses[colliding]))
     assert update.num_near_configs < len(mapped)  # the pre-filter spared most exact checks
 
     gha_map.remove_object(update)
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
     assert gha_map.objects == []
+
+    # A box up where only the arm's links go: colliding poses can keep a free IK solution (class 3).
+    high_box, X_high = Box(0.3, 0.3, 0.2), RigidTransform([0.15, 0.0, 0.62])
+    update = gha_map.update_for_object(high_box, X_high, name="high")
+    queries.checker.RemoveAllAddedCollisionShapes("box")
+    queries.checker.AddCollisionShapeToFrame("high", queries.checker.plant().world_frame(), high_box, X_high)
+    mapped = np.flatnonzero(before["subspace"] >= 0)
+    colliding = mapped[~queries.configs_free(before["configs"][mapped])]
+    np.testing.assert_array_equal(np.sort(update.removed_colliding), colliding)
+    any_free = any_solution_free(scenario, queries, gha_map.poses[colliding])
+    assert any_free.any()
+    np.testing.assert_array_equal(gha_map.classes[colliding] == PoseClass.COLLISION, ~any_free)
+    gha_map.remove_object("high")
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
+
+
+def any_solution_free(scenario, queries, poses):
+    """(M,) brute force: does some IK solution inside the joint limits pass `queries`?"""
+    arm = make_ur_arm(scenario)
+    Q, valid = arm.ik_world(poses)
+    result = np.zeros(len(poses), dtype=bool)
+    for row in range(len(poses)):
+        solutions = Q[row][valid[row]]
+        solutions = solutions[np.all((solutions >= arm.lower) & (solutions <= arm.upper), axis=1)]
+        result[row] = bool(len(solutions)) and bool(queries.configs_free(solutions).any())
+    return result

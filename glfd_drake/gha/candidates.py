@@ -121,6 +121,9 @@ class Candidates:
         num_collision_free: (N,) of those, the collision-free ones (= candidates).
         num_config_checks: collision checks spent (one per IK solution inside the limits).
         seconds: dict of stage times ("ik", "collision").
+        free_slot_mask: (N,) uint8, bit k set where IK solution slot k of `UrArm.ik_world` is a
+            candidate (inside the limits and collision-free); None when not recorded. Map updates use it
+            to reclassify poses without re-checking solutions that an object cannot reach.
     """
 
     node_pose: np.ndarray
@@ -130,6 +133,7 @@ class Candidates:
     num_collision_free: np.ndarray
     num_config_checks: int
     seconds: dict
+    free_slot_mask: np.ndarray = None
 
     @property
     def num_poses(self) -> int:
@@ -178,7 +182,7 @@ def compute_candidates(X_WT, ur_arm, configs_free, progress=None) -> Candidates:
     solutions = wrap_to_pi(Q[pose_of, slot_of])
     in_limits = nearest_equivalent(solutions, solutions, ur_arm.lower, ur_arm.upper)
     within = ~np.isnan(in_limits).any(axis=1)
-    pose_of, solutions = pose_of[within], in_limits[within]
+    pose_of, slot_of, solutions = pose_of[within], slot_of[within], in_limits[within]
     ik_seconds = time.perf_counter() - start
     if progress is not None:
         progress(f"IK: {int(num_ik.sum())} solutions, {len(solutions)} inside the joint limits")
@@ -190,7 +194,9 @@ def compute_candidates(X_WT, ur_arm, configs_free, progress=None) -> Candidates:
     num_free = np.bincount(pose_of[free], minlength=num_poses)
     if progress is not None:
         progress(f"collision: {int(free.sum())} of {len(solutions)} solutions collision-free")
+    mask = np.zeros(num_poses, dtype=np.uint8)
+    np.bitwise_or.at(mask, pose_of[free], (1 << slot_of[free]).astype(np.uint8))
     return Candidates(node_pose=pose_of[free].astype(np.int64), node_config=solutions[free],
                       num_ik_solutions=num_ik, num_within_limits=num_within, num_collision_free=num_free,
                       num_config_checks=len(solutions),
-                      seconds={"ik": ik_seconds, "collision": collision_seconds})
+                      seconds={"ik": ik_seconds, "collision": collision_seconds}, free_slot_mask=mask)

@@ -114,6 +114,7 @@ class ObjectUpdate:
     shape: object = dataclasses.field(default=None, repr=False)
     _previous: dict = dataclasses.field(default=None, repr=False)
     edge_policy: str = "bridging"
+    bound: object = dataclasses.field(default=None, repr=False)
 
 
 class GhaMap:
@@ -143,6 +144,8 @@ class GhaMap:
         self._arm = None
         self._objects = []  # ObjectUpdate stack, oldest first
         self._nearest_tree = None
+        # (N,) uint8: bit k = IK slot k is a candidate (see Candidates.free_slot_mask); None if unknown.
+        self.ik_free_mask = None
 
     # ------------------------------------------------------------------------------------------------
     # Properties used by the GUI, reproduction and reports
@@ -373,6 +376,8 @@ class GhaMap:
                          metadata, scenario=scenario)
         gha_map._collision = collision
         gha_map._arm = arm
+        if candidates.free_slot_mask is not None:
+            gha_map.ik_free_mask = candidates.free_slot_mask
         return gha_map
 
     # ------------------------------------------------------------------------------------------------
@@ -386,6 +391,8 @@ class GhaMap:
         metadata = dict(self.metadata)
         metadata["objects"] = [update.name for update in self._objects]
         arrays = {name: getattr(self, name) for name in _ARRAY_NAMES}
+        if self.ik_free_mask is not None:
+            arrays["ik_free_mask"] = self.ik_free_mask
         arrays["metadata"] = np.array(json.dumps(metadata, default=_json_default, sort_keys=True))
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
@@ -420,6 +427,7 @@ class GhaMap:
                 if missing:
                     raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
                 arrays = {name: data[name] for name in _ARRAY_NAMES}
+                ik_free_mask = data["ik_free_mask"] if "ik_free_mask" in data.files else None
                 metadata = json.loads(str(data["metadata"]))
         except (OSError, ValueError) as error:
             if isinstance(error, GlfdInputError):
@@ -444,6 +452,7 @@ class GhaMap:
                         f"{_scenario_label(loaded_scenario)} (robot '{loaded_scenario.robot_model_instance}') "
                         f"hashes to {actual[:12]}; rebuild it with `glfd map`")
         gha_map = GhaMap(metadata=metadata, scenario=loaded_scenario, **arrays)
+        gha_map.ik_free_mask = ik_free_mask
         if metadata.get("objects"):
             gha_map.metadata["objects_when_saved"] = metadata["objects"]
         return gha_map
@@ -669,7 +678,8 @@ class GhaMap:
         left_subspace = (self.subspace >= 0) & ~in_subspace
         pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
         if len(colliding):
-            pose_class[colliding[self._all_candidates_collide(colliding, bound)]] = PoseClass.COLLISION
+            bounds = [u.bound for u in self._objects] + [bound]
+            pose_class[colliding[self._all_candidates_collide(colliding, bounds)]] = PoseClass.COLLISION
         pose_class[region] = PoseClass.REPRODUCIBLE
         configs = self.configs.copy()
         configs[~in_subspace] = np.nan
@@ -716,10 +726,18 @@ class GhaMap:
                 break
             low = np.minimum(ca[ca != cb], cb[ca != cb])
             high = np.maximum(ca[ca != cb], cb[ca != cb])
-            _, first = np.unique(low * N + high, return_index=True)
-            forest = minimum_spanning_tree(scipy.sparse.coo_matrix(
-                (first + 1.0, (low[first], high[first])), shape=(N, N)))
-            batch = remaining[forest.tocoo().data.astype(np.int64) - 1]
+            # The cheapest spanning forest: per component pair its edge with fewest samples, then a
+            # minimum spanning tree over the components weighted by those sample counts.
+            cost = collision.num_edge_samples(self.configs[edges[remaining, 0]], self.configs[edges[remaining, 1]])
+            key = low * N + high
+            order = np.lexsort((cost, key))
+            first = order[np.r_[True, key[order[1:]] != key[order[:-1]]]]
+            weight = cost[first] + np.arange(1, len(first) + 1) / (len(first) + 1.0)  # unique, > 0
+            forest = minimum_spanning_tree(scipy.sparse.coo_matrix((weight, (low[first], high[first])),
+                                                                   shape=(N, N))).tocoo()
+            lookup = np.argsort(key[first])
+            chosen = first[lookup[np.searchsorted(key[first][lookup], forest.row * N + forest.col)]]
+            batch = remaining[chosen]
             # Both ends are collision-free (checked above, or cleared by the capsules).
             free = collision.edges_free(self.configs[edges[batch, 0]], self.configs[edges[batch, 1]],
                                         endpoints_known_free=True)
@@ -753,7 +771,7 @@ class GhaMap:
         ids = np.unique(self.subspace[self.region])
         return int(ids[0]) if len(ids) else -1
 
-    def _all_candidates_collide(self, poses, bound=None) -> np.ndarray:
+    def _all_candidates_collide(self, poses, bounds=()) -> np.ndarray:
         """(len(poses),) True where every IK solution inside the limits collides (objects included).
 
         Checked in two batches: first, per pose, the solution whose capsules are farthest from the new
@@ -769,14 +787,23 @@ class GhaMap:
         if len(pose_of) == 0:
             return np.ones(len(poses), dtype=bool)
         solutions = inside[pose_of, slot_of]
-        if bound is not None and not capsules.exact_only:
-            score = capsules.clearance(capsules.segments_in_world(solutions), bound).min(axis=1)
+        if bounds and all(b is not None for b in bounds) and not capsules.exact_only:
+            segments = capsules.segments_in_world(solutions)
+            score = np.min([capsules.clearance(segments, b).min(axis=1) for b in bounds], axis=0)
         else:
-            score = np.zeros(len(solutions))
+            score = np.full(len(solutions), -np.inf)
+        has_free = np.zeros(len(poses), dtype=bool)
+        if self.ik_free_mask is not None:
+            # A solution that was a candidate before, and that no object can reach, is still free.
+            was_free = (self.ik_free_mask[poses][pose_of] >> slot_of.astype(np.uint8)) & 1 == 1
+            has_free[pose_of[was_free & (score > 0.0)]] = True
+            keep = was_free & ~has_free[pose_of]
+            pose_of, solutions, score = pose_of[keep], solutions[keep], score[keep]
+            if len(pose_of) == 0:
+                return ~has_free
         order = np.lexsort((-score, pose_of))
         first = np.ones(len(order), dtype=bool)
         first[1:] = pose_of[order[1:]] != pose_of[order[:-1]]
-        has_free = np.zeros(len(poses), dtype=bool)
         batch = order[first]
         has_free[pose_of[batch[collision.configs_free(solutions[batch])]]] = True
         rest = order[~first]
