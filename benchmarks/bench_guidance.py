@@ -27,7 +27,6 @@ import base64
 import math
 import os
 import socket
-import struct
 import sys
 import threading
 import time

@@ -277,3 +277,51 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
     time.sleep(0.5)
     image = browser.screenshot()
     assert np.mean(_reddish(image)) > 0.002, "no voxel colour in the rendered replay page"
+
+
+def _click_meshcat_button(browser, name: str):
+    """Clicks a Meshcat control-panel button the way a user does (dat.gui's click handler)."""
+    script = ("(() => { const names = [...document.querySelectorAll('.dg li.function .property-name')];"
+              f" const label = names.find(e => e.textContent === {json.dumps(name)});"
+              " if (!label) return false;"
+              " label.click(); return true; })()")
+    assert browser.wait_for(script, timeout=10)
+
+
+def test_object_placement_buttons_update_r_star_from_the_browser(browser, guided):
+    from glfd_drake.visualization.guidance_meshcat import ObjectPlacementControls
+
+    gha_map, meshcat = guided["gha_map"], guided["meshcat"]
+    simulator, diagram = guided["simulator"], guided["diagram"]
+    root_context = simulator.get_mutable_context()
+    guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
+    controls = ObjectPlacementControls(meshcat, gha_map.positions.min(axis=0), gha_map.positions.max(axis=0))
+    browser.navigate(meshcat.web_url())  # (another test may have opened a replay file)
+    browser.wait_for("typeof viewer !== 'undefined' && viewer.scene_tree !== undefined")
+    try:
+        X_WT = diagram.GetOutputPort("X_WT").Eval(root_context).GetAsMatrix4()
+        layer = np.flatnonzero((gha_map.tool_axes @ X_WT[:3, 2] > 0.99) & (gha_map.pose_class == 0))
+        target = layer[np.argmin(np.linalg.norm(gha_map.positions[layer] - [0.35, 0.3, 0.25], axis=1))]
+        x, y, z = gha_map.positions[target]
+        for name, value in (("Box x [m]", x), ("Box y [m]", y), ("Box height [m]", z + 0.02)):
+            meshcat.SetSliderValue(name, value)
+        before = diagram.GetOutputPort("voxels").Eval(root_context)
+        _click_meshcat_button(browser, "Place box (update R*)")
+        deadline = time.monotonic() + 10
+        messages = []
+        while not messages and time.monotonic() < deadline:
+            time.sleep(0.1)
+            messages = controls.Poll(gha_map, guidance_filter, root_context)
+        assert messages and messages[0].startswith("placed placed_box_0")
+        placed = diagram.GetOutputPort("voxels").Eval(root_context)
+        assert target in placed.indices and not placed.same_voxels_as(before)
+        _click_meshcat_button(browser, "Remove last object")
+        messages = []
+        deadline = time.monotonic() + 10
+        while not messages and time.monotonic() < deadline:
+            time.sleep(0.1)
+            messages = controls.Poll(gha_map, guidance_filter, root_context)
+        assert messages == ["removed placed_box_0_1"]
+        assert diagram.GetOutputPort("voxels").Eval(root_context).same_voxels_as(before)
+    finally:
+        controls.Delete()

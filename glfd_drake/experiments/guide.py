@@ -55,7 +55,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     from glfd_drake.scenario import load_scenario
     from glfd_drake.systems.demo_pose_source import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import (
-        parse_object_spec, place_object, static_html)
+        ObjectPlacementControls, parse_object_spec, place_object, static_html)
 
     out = sys.stdout if out is None else out
     placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
@@ -90,13 +90,16 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     live = end_time is None
     simulator.set_target_realtime_rate(realtime_rate if not live else max(realtime_rate, 1.0))
     simulator.Initialize()
+    controls = ObjectPlacementControls(meshcat, gha_map.positions.min(axis=0), gha_map.positions.max(axis=0))
     try:
         if live:
             print("running until Ctrl-C", file=out, flush=True)
-            while True:
-                simulator.AdvanceTo(root_context.get_time() + 1.0)
-        else:
-            simulator.AdvanceTo(end_time)
+        # Advance in short steps so the object-placement buttons are answered between steps.
+        while live or root_context.get_time() < end_time:
+            step_end = root_context.get_time() + 0.1
+            simulator.AdvanceTo(step_end if live else min(step_end, end_time))
+            for message in controls.Poll(gha_map, guidance_filter, root_context):
+                print(message, file=out, flush=True)
     except KeyboardInterrupt:
         print("interrupted", file=out, flush=True)
     diagram.ForcedPublish(root_context)

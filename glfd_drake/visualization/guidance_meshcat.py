@@ -494,6 +494,73 @@ def place_object(gha_map, guidance_filter, root_context, meshcat, placed: Placed
     return update
 
 
+class ObjectPlacementControls:
+    """Meshcat controls to place a box in the scene and update R* live, as the study's users did.
+
+    Sliders set the box's size and its position on the table (x, y, yaw); the button ``Place box (update
+    R*)`` adds it through `place_object` (R* updated by `GhaMap.update_for_object`, the filter's map
+    swapped, the voxels redrawn at the next publish); ``Remove last object`` undoes the latest one with
+    `GhaMap.remove_object`. The buttons are read with `Poll`, between simulation steps (a map update changes
+    the context's parameters, which a system event may not do).
+    """
+
+    _PLACE = "Place box (update R*)"
+    _REMOVE = "Remove last object"
+
+    def __init__(self, meshcat, position_lower, position_upper, prefix: str = "guidance"):
+        self._meshcat = meshcat
+        self._prefix = prefix
+        lower, upper = np.asarray(position_lower, float), np.asarray(position_upper, float)
+        centre = 0.5 * (lower + upper)
+        self._sliders = (
+            ("Box x [m]", lower[0], upper[0], 0.01, centre[0]),
+            ("Box y [m]", lower[1], upper[1], 0.01, centre[1]),
+            ("Box yaw [deg]", -180.0, 180.0, 1.0, 0.0),
+            ("Box size x [m]", 0.02, 0.5, 0.01, 0.1),
+            ("Box size y [m]", 0.02, 0.5, 0.01, 0.1),
+            ("Box height [m]", 0.02, 0.6, 0.01, 0.2),
+        )
+        for name, low, high, step, value in self._sliders:
+            meshcat.AddSlider(name, low, high, step, value)
+        meshcat.AddButton(self._PLACE)
+        meshcat.AddButton(self._REMOVE)
+        self._clicks = {self._PLACE: 0, self._REMOVE: 0}
+        self._placed: list[PlacedObject] = []
+
+    def Poll(self, gha_map, guidance_filter, root_context) -> list[str]:
+        """Applies the clicks since the last poll; returns one message per change made."""
+        messages = []
+        for _ in range(self._NewClicks(self._PLACE)):
+            x, y, yaw, size_x, size_y, height = (self._meshcat.GetSliderValue(s[0]) for s in self._sliders)
+            placed = PlacedObject(name=f"placed_box_{len(self._placed)}_{len(gha_map.objects)}",
+                                  shape=Box(size_x, size_y, height),
+                                  X_WO=RigidTransform(RotationMatrix.MakeZRotation(np.radians(yaw)), [x, y, 0.0]))
+            update = place_object(gha_map, guidance_filter, root_context, self._meshcat, placed, self._prefix)
+            self._placed.append(placed)
+            messages.append(f"placed {placed.name}: {len(update.removed)} poses left R*")
+        for _ in range(self._NewClicks(self._REMOVE)):
+            if not self._placed:
+                continue
+            placed = self._placed.pop()
+            gha_map.remove_object(placed.name)
+            guidance_filter.SetGhaMap(root_context, gha_map)
+            self._meshcat.Delete(f"/{self._prefix.strip('/')}/objects/{placed.name}")
+            messages.append(f"removed {placed.name}")
+        return messages
+
+    def _NewClicks(self, button: str) -> int:
+        clicks = self._meshcat.GetButtonClicks(button)
+        new = clicks - self._clicks[button]
+        self._clicks[button] = clicks
+        return max(new, 0)
+
+    def Delete(self):
+        """Removes the controls from Meshcat."""
+        for name, *_ in self._sliders:
+            self._meshcat.DeleteSlider(name)
+        self._meshcat.DeleteButton(self._PLACE)
+        self._meshcat.DeleteButton(self._REMOVE)
+
 def static_html(meshcat, title: str = "glfd guidance replay") -> str:
     """Meshcat's self-contained page (`StaticHtml`) with the legend added as a fixed overlay.
 
