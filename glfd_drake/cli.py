@@ -344,6 +344,103 @@ def _run_reproduce(args) -> int:
     return 0 if report.reproducible else 3
 
 
+def _load_map_for_experiment(map_path, scenario_path, progress=True):
+    """The map of `map_path`, or (None) the scenario's map from the user cache (built on first use)."""
+    from pathlib import Path
+
+    from glfd_drake.gha.region import GhaMap
+    if map_path is not None:
+        if not Path(map_path).is_file():
+            raise GlfdInputError(f"{map_path}: no such map file")
+        gha_map = GhaMap.load(map_path, scenario=scenario_path)
+        if gha_map.scenario is None:
+            raise GlfdInputError(f"{map_path}: its scenario file {gha_map.metadata.get('scenario_path')!r} is "
+                                 f"gone; pass --scenario")
+        return gha_map
+    from glfd_drake.experiments.map_cache import cached_map
+    from glfd_drake.scenario import load_scenario
+    cached = cached_map(load_scenario(scenario_path), progress=progress)
+    print(f"map: {cached.path} ({'built' if cached.built else 'loaded'} in {cached.seconds:.1f} s)")
+    return cached.gha_map
+
+
+def _add_study_parser(subparsers):
+    parser = subparsers.add_parser(
+        "study", help="simulated user study: synthetic demonstrators weld with and without guidance",
+        description="Runs the paper's mock-weld study with seeded synthetic participants (three attempts "
+                    "each, unguided then guided; every attempt is fitted with a CDMP and reproduced on the "
+                    "UR5 with the weld object in the scene) and writes DIR/study.json and the plots.")
+    parser.add_argument("--participants", type=int, default=9, help="synthetic participants (default 9)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the participants (default 0)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="directory for study.json and the plots")
+    parser.add_argument("--map", default=None, help="map .npz (default: the scenario's map from the user cache)")
+    parser.add_argument("--scenario", default=None, help="scenario YAML (default: the map's, or the default scene)")
+    parser.add_argument("--attempts", type=int, default=3, help="attempts per condition (default 3)")
+    return parser
+
+
+def _run_study(args) -> int:
+    from glfd_drake.experiments.user_study import run_user_study
+    gha_map = _load_map_for_experiment(args.map, args.scenario)
+    result = run_user_study(gha_map, participants=args.participants, seed=args.seed, out_dir=args.out,
+                            attempts=args.attempts, progress=True)
+    print(result.summary_table())
+    print(f"{result.participants} participants in {result.seconds:.1f} s "
+          f"({result.object_updates} object placements updated R*)")
+    for name, path in result.files.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def _add_suggest_parser(subparsers):
+    parser = subparsers.add_parser(
+        "suggest", help="suggest where to place a weld object so that its seam lies inside R*",
+        description="Ranks placements (x, y, yaw) of a box on the workbench by the fraction of its seam "
+                    "inside R* with margin, R* updated for the box itself. The seam's endpoints are in the "
+                    "object frame: origin at the centre of the box's bottom face, z up, x along LX (the "
+                    "frame of --object). The tool is expected to point at the seam along the bisector of "
+                    "the box faces the seam lies on.")
+    parser.add_argument("map", help="map .npz written by `glfd map`")
+    parser.add_argument("--object", required=True, metavar="box:LX,LY,LZ[@X,Y,Z,YAW]",
+                        help="the box (sizes in m); a pose, if given, is ignored (placements are searched)")
+    parser.add_argument("--seam", required=True, metavar="x,y,z:x,y,z",
+                        help="seam endpoints in the object frame (m); write --seam=... when it starts with a minus, e.g. --seam=-0.15,-0.075,0.1:0.15,-0.075,0.1")
+    parser.add_argument("--count", type=int, default=5, help="how many placements to list (default 5)")
+    parser.add_argument("--yaw-step", type=float, default=90.0, metavar="DEG",
+                        help="candidate yaws every DEG degrees (default 90)")
+    parser.add_argument("--step", type=float, default=None, metavar="M",
+                        help="x/y grid step of the candidates (default half the map's grid step)")
+    parser.add_argument("--margin", type=float, default=None, metavar="M",
+                        help="clearance a seam sample needs (default a quarter of the map's grid step)")
+    parser.add_argument("--standoff", type=float, default=0.015, metavar="M",
+                        help="TCP distance from the seam along the tool axis (default 0.015)")
+    parser.add_argument("--scenario", default=None, help="scenario YAML (default: the one recorded in the map)")
+    return parser
+
+
+def _run_suggest(args) -> int:
+    import numpy as np
+
+    from glfd_drake.experiments.placement import parse_seam_spec, suggest_placements
+    from glfd_drake.visualization.guidance_meshcat import parse_object_spec
+    spec = args.object if "@" in args.object else args.object + "@0,0,0"
+    placed = parse_object_spec(spec)
+    seam = parse_seam_spec(args.seam)
+    if args.count < 1:
+        raise GlfdInputError(f"--count must be at least 1, got {args.count}")
+    if not 0 < args.yaw_step <= 360:
+        raise GlfdInputError(f"--yaw-step must be in (0, 360], got {args.yaw_step}")
+    gha_map = _load_map_for_experiment(args.map, args.scenario)
+    yaws = np.arange(0.0, 360.0 - 1e-9, args.yaw_step)
+    result = suggest_placements(gha_map, placed.shape, seam, count=args.count, yaws_deg=yaws, step=args.step,
+                                required_margin=args.margin, standoff=args.standoff)
+    print(result.describe())
+    size = [placed.shape.width(), placed.shape.depth(), placed.shape.height()]
+    for rank, suggestion in enumerate(result.suggestions, start=1):
+        print(f"  {rank}. --object {suggestion.object_spec(size)}")
+    return 0 if result.suggestions and result.suggestions[0].score > 0 else 3
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
     (_add_validate_parser, _run_validate),
@@ -353,6 +450,8 @@ _SUBCOMMANDS = [
     (_add_learn_parser, _run_learn),
     (_add_rollout_parser, _run_rollout),
     (_add_reproduce_parser, _run_reproduce),
+    (_add_study_parser, _run_study),
+    (_add_suggest_parser, _run_suggest),
 ]
 
 
