@@ -504,12 +504,19 @@ class GhaMap:
             found_distance, found = tree.query(query, k=count)
             found_distance = np.asarray(found_distance).reshape(M, count)
             found = np.asarray(found).reshape(M, count)
-            for row in range(M):  # drop the second sign of the same pose (at most k duplicates per row)
-                pose_ids = owners[found[row]]
-                _, first = np.unique(pose_ids, return_index=True)
-                first = np.sort(first)[:k]
-                index[row, :len(first)] = pose_ids[first]
-                distance[row, :len(first)] = found_distance[row, first]
+            # Each pose is in the tree twice (q and -q): keep the nearer copy, in distance order.
+            ids = owners[found]
+            order = np.argsort(ids, axis=1, kind="stable")
+            sorted_ids = np.take_along_axis(ids, order, axis=1)
+            repeated = np.zeros_like(sorted_ids, dtype=bool)
+            repeated[:, 1:] = sorted_ids[:, 1:] == sorted_ids[:, :-1]
+            is_repeat = np.empty_like(repeated)
+            np.put_along_axis(is_repeat, order, repeated, axis=1)
+            rank = np.where(is_repeat, count, np.arange(count)[None, :])
+            pick = np.argsort(rank, axis=1, kind="stable")[:, :k]
+            ok = np.take_along_axis(rank, pick, axis=1) < count
+            index[:, :pick.shape[1]] = np.where(ok, np.take_along_axis(ids, pick, axis=1), -1)
+            distance[:, :pick.shape[1]] = np.where(ok, np.take_along_axis(found_distance, pick, axis=1), np.inf)
         configs = np.where(index[..., None] >= 0, self.configs[np.maximum(index, 0)], np.nan)
         if single:
             return index[0], distance[0], configs[0]
