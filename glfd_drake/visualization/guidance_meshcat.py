@@ -179,6 +179,7 @@ class GuidanceMeshcat(LeafSystem):
 
         # What the browser shows (see the class docstring).
         self._sent_indices: dict[tuple[int, int], np.ndarray] = {}
+        self._sent_centres: dict[tuple[int, int], tuple[np.ndarray, float]] = {}
         self._sent_X_WT: np.ndarray | None = None
         self._sent_tool_rgba = None
         self._sent_status: str | None = None
@@ -354,7 +355,8 @@ class GuidanceMeshcat(LeafSystem):
         self.num_mesh_sends += 1
 
     def _DrawLiveVoxels(self, voxels: GuidanceVoxels, groups):
-        # A mesh is re-sent only when its voxels (map indices; a map swap resets them) change.
+        # A mesh is re-sent only when its voxels change: the same map indices at the same centres (a map
+        # swapped in with other poses under the same indices is caught by the centres).
         for key in set(self._sent_indices) | set(groups):
             pose_class, level = key
             path = self.voxel_path(pose_class, level)
@@ -366,9 +368,13 @@ class GuidanceMeshcat(LeafSystem):
                     self._sent_indices[key] = previous[:0]
                 continue
             indices = voxels.indices[rows]
-            if previous is not None and np.array_equal(indices, previous):
+            centres = voxels.positions[rows]
+            sent_centres, sent_size = self._sent_centres.get(key, (None, None))
+            if (previous is not None and np.array_equal(indices, previous)
+                    and np.array_equal(centres, sent_centres) and voxels.voxel_size == sent_size):
                 continue
-            self._SendMesh(path, voxels.positions[rows], voxels.voxel_size, pose_class, level)
+            self._SendMesh(path, centres, voxels.voxel_size, pose_class, level)
+            self._sent_centres[key] = (centres, voxels.voxel_size)
             if previous is not None and len(previous) == 0:
                 self._meshcat.SetProperty(path, "visible", True)
             self._sent_indices[key] = indices
