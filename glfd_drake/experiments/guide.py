@@ -71,6 +71,9 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
         meshcat = Meshcat(MeshcatParams(host="localhost"))
     print(f"Meshcat: {meshcat.web_url()}", file=out, flush=True)
     source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat)
+    if hasattr(source, "address"):  # the UDP source: say where to send (udp:0 binds an ephemeral port)
+        host, port = source.address
+        print(f"listening for tracker datagrams on {host}:{port}", file=out, flush=True)
     diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, record=record_path is not None)
     simulator = Simulator(diagram)
     root_context = simulator.get_mutable_context()
