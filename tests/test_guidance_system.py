@@ -289,3 +289,20 @@ def test_cli_guide_rejects_bad_input_with_exit_code_2(tmp_path, capsys):
     assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop",
                  "--object", "box:1,2@0,0,0"]) == 2
     assert "--object 'box:1,2@0,0,0': a box needs 3 size(s)" in capsys.readouterr().err
+
+
+def test_hud_text_mesh_has_one_square_per_lit_font_pixel():
+    from glfd_drake.visualization.meshcat_text import ADVANCE, GLYPHS, text_mesh_arrays, text_pixels
+
+    pixels = text_pixels("inside R*")
+    assert len(pixels) == sum(len(GLYPHS[c]) for c in "INSIDE R*")
+    assert pixels[:, 0].max() < ADVANCE * len("inside R*") and pixels[:, 1].max() <= 6
+    assert len(text_pixels("~")) == len(GLYPHS["?"])  # unknown characters are drawn as '?'
+    vertices, faces, colours = text_mesh_arrays("R*", pixel_size=0.001, rgb=(1, 0, 0), origin=(0.1, 0.2, -0.3))
+    lit = len(GLYPHS["R"]) + len(GLYPHS["*"])
+    assert vertices.shape == (3, 4 * lit) and faces.shape == (3, 2 * lit) and colours.shape == (3, 4 * lit)
+    np.testing.assert_allclose(vertices[2], -0.3)
+    assert vertices[0].min() == pytest.approx(0.1) and vertices[1].max() == pytest.approx(0.2)
+    # Every triangle faces the camera (+z), so the text is never back-face culled.
+    a, b, c = (vertices[:, faces[k]] for k in range(3))
+    assert np.all(np.cross((b - a).T, (c - a).T)[:, 2] > 0)
