@@ -480,7 +480,8 @@ def _demonstrate(rng, t, p, R, participant: Participant):
 
 
 class _Study:
-    def __init__(self, gha_map, shape, seam, attempts, kernels, require_inside_region, progress):
+    def __init__(self, gha_map, shape, seam, attempts, kernels, require_inside_region, progress,
+                 reproduction_dt):
         from glfd_drake.guidance import position_ids
         from glfd_drake.reproduction import ReproductionRobot, ReproductionThresholds
         from glfd_drake.scenario import make_collision_checker
@@ -493,6 +494,7 @@ class _Study:
         self.tool_axis_O = seam_tool_axis_O(shape, seam)
         self.attempts = attempts
         self.kernels = kernels
+        self.reproduction_dt = float(reproduction_dt)
         self.progress = progress
         self.workbench = Workbench.from_scenario(self.scenario)
         self.maps = _PlacedObjectMaps(gha_map, shape, self.workbench.surface_z)
@@ -550,7 +552,7 @@ class _Study:
                                   self.workbench.surface_z, rng)
         demo = _demonstrate(rng, t, p, R, participant)
         model = CartesianDmp(self.kernels).fit(demo)
-        rollout = model.rollout(dt=1.0 / TRACKER_RATE_HZ)
+        rollout = model.rollout(dt=self.reproduction_dt)
         self.checker.AddCollisionShapeToFrame(_OBJECT_NAME, self.checker.plant().world_frame(), self.shape, X_WC)
         try:
             _, report = reproduce(view, rollout, robot=self.robot, thresholds=self.thresholds)
@@ -740,7 +742,7 @@ def _resolve_map(gha_map_or_scenario, progress):
 def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, out_dir=None, *,
                    attempts: int = 3, object_size=DEFAULT_OBJECT_SIZE, seam: Seam = DEFAULT_SEAM,
                    kernels: int = 50, require_inside_region: bool = False,
-                   progress: bool = False) -> StudyResult:
+                   reproduction_dt: float = 0.02, progress: bool = False) -> StudyResult:
     """Runs the simulated mock-weld study, unguided then guided, for `participants` synthetic people.
 
     Args:
@@ -754,6 +756,8 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
         seam: the marked edge in the object frame.
         kernels: CDMP kernels per channel.
         require_inside_region: count samples outside R* as failures (default False: judge the motion).
+        reproduction_dt: sample period (s) of the CDMP rollout that is reproduced (50 Hz: a weld moves
+            at most 6 cm/s, so samples stay about 1 mm apart).
         progress: print a line per participant.
 
     Returns:
@@ -770,7 +774,7 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
     if gha_map.scenario is None:
         raise GlfdInputError("the user study needs the map's scenario (load the map with its scenario)")
     shape = Box(*[float(v) for v in object_size])
-    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, progress)
+    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, progress, reproduction_dt)
     study.seed = int(seed)
     people, unguided, guided = [], [], []
     for index in range(participants):
@@ -788,6 +792,7 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
                   f"{study.maps.num_updates} object updates)", flush=True)
     settings = dict(attempts=attempts, object_size=[float(v) for v in object_size],
                     seam=[seam.p_OS_start.tolist(), seam.p_OS_end.tolist()], kernels=kernels,
+                    reproduction_dt=float(reproduction_dt),
                     require_inside_region=require_inside_region, tracker_rate_hz=TRACKER_RATE_HZ,
                     map_scenario=gha_map.metadata.get("scenario_path"),
                     map_scenario_hash=gha_map.metadata.get("scenario_hash"),
