@@ -38,6 +38,26 @@ def load_note() -> str:
     return "load average %.1f %.1f %.1f" % os.getloadavg()
 
 
+def checker_throughput(scenario_path=SCENES / "workbench_wall.yaml", count=6000) -> float:
+    """Collision checks per second of a fresh parallel checker right now (the machine is shared)."""
+    scenario = load_scenario(scenario_path)
+    queries = RobotCollisionQueries(make_collision_checker(scenario), scenario.robot_model_instance)
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (count, 6))
+    queries.configs_free(q[:500])
+    start = time.perf_counter()
+    queries.configs_free(q)
+    return count / (time.perf_counter() - start)
+
+
+def projection(gha_map, seconds, rate, nominal=31_000.0) -> str:
+    """The build time with the collision work at the nominal 31 k checks/s of DESIGN.md instead of `rate`."""
+    stats = gha_map.metadata["statistics"]
+    collision_seconds = stats["config_check_seconds"] + stats["edge_check_seconds"]
+    other = max(seconds - collision_seconds, 0.0)
+    return (f"checker throughput now {rate:,.0f} checks/s; with the same calls at {nominal:,.0f}/s: "
+            f"{other + collision_calls(gha_map) / nominal:.1f} s")
+
+
 def collision_calls(gha_map) -> int:
     stats = gha_map.metadata["statistics"]
     return int(stats["num_config_checks"] + stats["num_edge_sample_checks"])
@@ -96,6 +116,7 @@ def part_a(full_peer):
         gha_map = GhaMap.build(SCENES / scene, progress=False)
         seconds = time.perf_counter() - start
         describe(scene, gha_map, seconds)
+        print(f"  {projection(gha_map, seconds, checker_throughput(SCENES / scene))}")
         if scene == "hap_reference.yaml":
             calls = collision_calls(gha_map)
             print(f"  vs reference (published, no wall): time ratio {REFERENCE['seconds'] / seconds:.0f}x "
@@ -121,7 +142,8 @@ def part_b():
     gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
     seconds = time.perf_counter() - start
     describe("workbench_wall.yaml", gha_map, seconds)
-    print(f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()})")
+    print(f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()}); "
+          f"{projection(gha_map, seconds, checker_throughput())}")
     return gha_map
 
 
@@ -178,7 +200,8 @@ def part_d(gha_map=None):
           f"samples, {update.num_bridging_edges} bridging edges of {update.num_near_edges} uncertain")
     print(f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
           f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
-          f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()})")
+          f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
+          f"{checker_throughput():,.0f} checks/s)")
 
 
 def main():
