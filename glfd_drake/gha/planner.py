@@ -8,7 +8,7 @@ them is collision-free. The path cost of a mapped pose is its shortest path leng
 lengths) to the root over kept edges; poses whose path cost is not below c_max, and poses not reached, cost
 c_max. The objective J of a map is the sum over all candidate poses. For each subspace, `num_roots` random
 roots (not yet mapped) times every candidate of each root (for later subspaces only candidates within zeta
-of the first subspace's mean configuration) are tried, the map with the least J is kept. R* is the largest
+of the first subspace's mean configuration, in the Euclidean joint norm as in HAP-py) are tried, the map with the least J is kept. R* is the largest
 subspace.
 
 How it is computed, and why it is fast. The reference implementation runs a Python Dijkstra per root and
@@ -20,7 +20,7 @@ candidate and collision-checks every edge it looks at, in every run. Here:
    pose v, one directed edge: to the candidate of v nearest to a (if within epsilon), weighted by the
    distance. This is the wavefront's assignment rule ("a reached neighbour gets the candidate nearest to the
    parent's configuration"). One `scipy.sparse.csgraph.dijkstra` call (C code) runs the wavefronts of all
-   candidates of a root, cut off at c_max.
+   roots x candidates of a subspace, cut off at c_max.
 3. Each pose is then assigned its candidate with the least lifted path cost (assigned poses keep this one
    configuration). 2pi-equivalents are chosen along a spanning tree of the chosen candidates grown from the
    root (per joint, the equivalent nearest to the parent's configuration, inside the limits), so stored
@@ -33,9 +33,10 @@ candidate and collision-checks every edge it looks at, in every run. Here:
    not stored is simply not an edge of the map. Only the stored edges of the best map are checked, once, in one
    parallel batch, and the result is cached per candidate pair (a pair's motion is the same geometric motion
    whichever 2pi-equivalents are stored, because stored edges are shorter than epsilon < pi). If some of its
-   edges collide, those candidate pairs are forbidden (removed from the lifted graph and from kept edges) and
-   all runs of the subspace are evaluated again; this repeats until the best map has no unchecked edge. Each
-   round forbids at least one new pair, so it terminates.
+   edges collide, those candidate pairs are forbidden (removed from the lifted graph and from kept edges),
+   every run's score becomes stale, and stale runs are re-scored lazily, as in lazy PRM: only a stale run
+   that is the best is re-scored; this repeats until the best run is current and has no unchecked stored
+   edge. Each verification that finds a collision forbids at least one new pair, so it terminates.
 
 Guarantees of the result (each holds by construction, because the final map is computed from the stored
 configurations and only checked-free pairs survive the acceptance test):
