@@ -602,7 +602,9 @@ class GhaMap:
         start = time.perf_counter()
         collision, arm, capsules = self._ensure_collision()
         X = X_WO if isinstance(X_WO, RigidTransform) else RigidTransform(np.asarray(X_WO, dtype=float))
-        name = name or f"object_{len(self._objects)}"
+        if name is None:
+            used = {update.name for update in self._objects}
+            name = next(f"object_{k}" for k in range(len(used) + 1) if f"object_{k}" not in used)
         if any(update.name == name for update in self._objects):
             raise GlfdInputError(f"an object named '{name}' is already in the map; remove it first")
         checker = collision.checker
