@@ -156,6 +156,8 @@ def _add_guide_parser(subparsers):
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many seconds of simulated time (default: the source's end, "
                              "or Ctrl-C for teleop/udp)")
+    parser.add_argument("--ghost", action="store_true",
+                        help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)")
     return parser
 
 
@@ -163,7 +165,7 @@ def _run_guide(args) -> int:
     from glfd_drake.experiments.guide import run_guide
     return run_guide(map_path=args.map, source_spec=args.source, scenario_path=args.scenario,
                      record_path=args.record, object_specs=args.object, html_path=args.html,
-                     realtime_rate=args.realtime, duration=args.duration)
+                     realtime_rate=args.realtime, duration=args.duration, ghost=args.ghost)
 
 
 def _parse_pose_argument(text: str, option: str):

@@ -174,16 +174,20 @@ def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str
                 q_input=selector.get_input_port())
 
 
-def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = False, record: bool = False,
-                           record_period: float = 0.01, filter_options: dict | None = None,
-                           gui_options: dict | None = None):
+def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = False,
+                           ghost_follows_controller: bool = False, controller_period: float = 0.02,
+                           record: bool = False, record_period: float = 0.01,
+                           filter_options: dict | None = None, gui_options: dict | None = None):
     """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
     the scene (UR5, tool, workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
 
     Named systems: ``demo_pose_source*`` (the source), ``guidance_voxel_filter``, ``guidance_meshcat``,
-    ``meshcat_visualizer``, and when asked ``demo_recorder`` and the ``ghost_*`` systems.
-    Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class``;
-    input ``ghost_q`` (6-vector) when `ghost` is true — connect the GHA controller, or fix it.
+    ``meshcat_visualizer``, and when asked ``demo_recorder``, the ``ghost_*`` systems and
+    ``gha_ik_controller``.
+    Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class``; with
+    `ghost`, the input ``ghost_q`` (6-vector: connect a controller, or fix it), or, with
+    `ghost_follows_controller`, the outputs ``ghost_q`` and ``ghost_status`` of a `GhaIkController`
+    that follows the demonstrated pose live (what the UR5 would do, as the study's users asked).
 
     Args:
         scenario: the `Scenario` the map was built for.
@@ -191,6 +195,9 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
         source: a `DemoPoseSource` (not yet in any diagram).
         meshcat: a `pydrake.geometry.Meshcat`, or None for a diagram without drawing (tests, batch runs).
         ghost: add the semi-transparent ghost UR5 and export its ``ghost_q`` input.
+        ghost_follows_controller: drive the ghost by a `GhaIkController` on the source's pose instead
+            (implies `ghost`).
+        controller_period: the controller's period (s).
         record: add a `DemoRecorder` (``diagram.GetSubsystemByName("demo_recorder").Save(path)``).
         record_period: the recorder's sampling period (s).
         filter_options: keyword arguments of `GuidanceVoxelFilter` (threshold, distances, opacities).
@@ -217,9 +224,21 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
         builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
         builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
         builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
-        if ghost:
+        if ghost or ghost_follows_controller:
             ghost_parts = AddGhostRobot(builder, scenario, meshcat)
-            builder.ExportInput(ghost_parts["q_input"], "ghost_q")
+            if ghost_follows_controller:
+                from glfd_drake.reproduction import ReproductionRobot
+                from glfd_drake.systems.gha_ik_controller import GhaIkController
+
+                controller = builder.AddNamedSystem("gha_ik_controller", GhaIkController(
+                    gha_map, ReproductionRobot.from_scenario(scenario), controller_period,
+                    scenario.home_configuration))
+                builder.Connect(source.get_X_WT_output_port(), controller.get_X_WT_input_port())
+                builder.Connect(controller.get_q_desired_output_port(), ghost_parts["q_input"])
+                builder.ExportOutput(controller.get_q_desired_output_port(), "ghost_q")
+                builder.ExportOutput(controller.get_status_output_port(), "ghost_status")
+            else:
+                builder.ExportInput(ghost_parts["q_input"], "ghost_q")
     if record:
         AddDemoRecorder(builder, source, period=record_period)
     builder.ExportOutput(source.get_X_WT_output_port(), "X_WT")

@@ -306,3 +306,27 @@ def test_hud_text_mesh_has_one_square_per_lit_font_pixel():
     # Every triangle faces the camera (+z), so the text is never back-face culled.
     a, b, c = (vertices[:, faces[k]] for k in range(3))
     assert np.all(np.cross((b - a).T, (c - a).T)[:, 2] > 0)
+
+
+def test_ghost_follows_the_gha_controller_to_the_demonstrated_pose(reference_map, meshcat):
+    from glfd_drake.scenario import make_ur_arm
+
+    in_region = np.flatnonzero(reference_map.pose_class == 0)
+    X_WT = reference_map.poses[in_region[len(in_region) // 2]]
+    demo = Demonstration.from_poses(np.linspace(0.0, 0.5, 5), np.stack([X_WT] * 5))
+    diagram = build_guidance_diagram(reference_map.scenario, reference_map, DemoPoseSource.replay(demo),
+                                     meshcat, ghost_follows_controller=True)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    simulator.AdvanceTo(0.1)
+    q = diagram.GetOutputPort("ghost_q").Eval(context)
+    assert diagram.GetOutputPort("ghost_status").Eval(context)[0] == 0.0
+    # The ghost reaches the demonstrated pose (independent FK of the UR arm).
+    np.testing.assert_allclose(make_ur_arm(reference_map.scenario).fk_world(q[None])[0], X_WT, atol=1e-6)
+    # ... and is drawn there: the ghost scene graph's tool0 is at the FK of the commanded q.
+    ghost_scene_graph = diagram.GetSubsystemByName("ghost_scene_graph")
+    query = ghost_scene_graph.get_query_output_port().Eval(ghost_scene_graph.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    (tool0,) = [f for f in inspector.GetAllFrameIds() if inspector.GetName(f).endswith("ur5::tool0")]
+    np.testing.assert_allclose(query.GetPoseInWorld(tool0).GetAsMatrix4(), fk(q[None], UR5)[0], atol=1e-9)

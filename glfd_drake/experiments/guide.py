@@ -29,7 +29,7 @@ def write_text_atomically(path, text: str) -> Path:
 
 def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, object_specs=(),
               html_path=None, realtime_rate: float = 1.0, duration: float | None = None, meshcat=None,
-              out=None) -> int:
+              out=None, ghost: bool = False) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
     Args:
@@ -43,6 +43,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
         duration: simulated seconds to run; default the source's end (replay/sawyer) or until Ctrl-C.
         meshcat: an existing Meshcat to draw in (default: a new one on localhost).
         out: where progress lines go (default: sys.stdout at call time).
+        ghost: show the ghost UR5 following the demonstrated pose through a `GhaIkController`.
 
     Returns:
         The exit code (0).
@@ -74,7 +75,8 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     if hasattr(source, "address"):  # the UDP source: say where to send (udp:0 binds an ephemeral port)
         host, port = source.address
         print(f"listening for tracker datagrams on {host}:{port}", file=out, flush=True)
-    diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, record=record_path is not None)
+    diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, record=record_path is not None,
+                                     ghost_follows_controller=ghost)
     simulator = Simulator(diagram)
     root_context = simulator.get_mutable_context()
     guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
