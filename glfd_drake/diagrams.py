@@ -148,8 +148,9 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
 def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str = "ghost"):
     """Adds a semi-transparent UR5 (with its tool) posed by a 6-vector input, e.g. the GHA controller's q.
 
-    It has its own SceneGraph and `MeshcatVisualizer` (prefix ``/ghost``, with Meshcat's alpha slider set
-    to `opacity`), so it never mixes with the scene's geometry or collision queries.
+    It has its own SceneGraph and `MeshcatVisualizer` (prefix ``ghost``, drawn under ``/drake/ghost``, with
+    Meshcat's alpha slider set to `opacity`; ``ghost_2``, ... when that Meshcat already has a ghost), so it
+    never mixes with the scene's geometry or collision queries.
 
     Returns:
         dict(scene_graph, plant, visualizer, q_input) where `q_input` is the input port to connect or export.
@@ -159,6 +160,11 @@ def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str
 
     from glfd_drake.scenario import robot_model_instance_index
 
+    # Meshcat's alpha slider is named after the prefix; a second ghost in the same Meshcat gets its own.
+    base_prefix, number = prefix, 1
+    while f"{prefix} α" in meshcat.GetSliderNames():
+        number += 1
+        prefix = f"{base_prefix}_{number}"
     scene_graph = builder.AddNamedSystem("ghost_scene_graph", SceneGraph())
     plant, to_pose, _ = _add_display_plant(builder, scene_graph, _robot_and_carried_directives(scenario),
                                            "ghost_plant")
