@@ -101,6 +101,27 @@ class ObjectBound:
         self.X_WO = np.asarray(X_WO, dtype=float)
         self.half_extents = half
         self.ball_radius = bounding_radius(shape)
+        self.kind = name
+        self.shape = shape
+
+    def contains(self, points_W, margin=1e-6) -> np.ndarray:
+        """(...,) True where a point lies inside the object, at least `margin` from its surface.
+
+        A robot geometry with an interior point strictly inside the object certainly collides with it, so
+        such configurations need no collision query.
+        """
+        p = (np.asarray(points_W, dtype=float) - self.X_WO[:3, 3]) @ self.X_WO[:3, :3]
+        if self.kind == "Box":
+            return np.all(np.abs(p) < self.half_extents - margin, axis=-1)
+        if self.kind == "Sphere":
+            return np.linalg.norm(p, axis=-1) < self.shape.radius() - margin
+        if self.kind == "Cylinder":
+            return ((np.hypot(p[..., 0], p[..., 1]) < self.shape.radius() - margin)
+                    & (np.abs(p[..., 2]) < 0.5 * self.shape.length() - margin))
+        if self.kind == "Capsule":
+            z = np.clip(p[..., 2], -0.5 * self.shape.length(), 0.5 * self.shape.length())
+            return np.linalg.norm(p - np.stack([0 * z, 0 * z, z], axis=-1), axis=-1) < self.shape.radius() - margin
+        return np.zeros(p.shape[:-1], dtype=bool)  # ellipsoids: no certificate, always queried
 
     def distance_lower_bound(self, start_W, end_W) -> np.ndarray:
         """(...,) a lower bound on the distance from segments (...,3)-(...,3) to the object.
@@ -213,6 +234,18 @@ class RobotCapsules:
         """World capsule segment ends (M,S,2,3) for configurations q (M,6)."""
         frames = dh_frames(q, self.params, self.X_WB)[:, self.frame]  # (M,S,4,4)
         return np.einsum("msij,skj->mski", frames[:, :, :3, :3], self.segment) + frames[:, :, None, :3, 3]
+
+    def surely_collides(self, segments_W, bound: ObjectBound) -> np.ndarray:
+        """(M,) True where an interior point of some robot geometry is strictly inside the object -- a
+        collision, certain without a query.
+
+        The interior points are 5 points strictly between the ends of each capsule segment: the segment
+        is the axis of a cylinder or capsule, the longest centre line of a box, so they lie inside it.
+        """
+        t = np.array([0.1, 0.3, 0.5, 0.7, 0.9])
+        start, end = segments_W[:, :, None, 0], segments_W[:, :, None, 1]
+        points = start + t[None, None, :, None] * (end - start)  # (M,S,5,3)
+        return bound.contains(points).any(axis=(1, 2))
 
     def clearance(self, segments_W, bound: ObjectBound) -> np.ndarray:
         """(M,S) lower bound on the distance between each capsule and the object; <= 0: may touch.

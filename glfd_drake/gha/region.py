@@ -629,7 +629,14 @@ class GhaMap:
         else:
             near_config = np.ones(len(mapped), dtype=bool)
         near_poses = mapped[near_config]
-        colliding = near_poses[~collision.configs_free(self.configs[near_poses])]
+        if bound is not None:
+            # Configurations with a robot geometry centre inside the object collide; the rest are queried.
+            sure = capsules.surely_collides(segments[near_config], bound)
+        else:
+            sure = np.zeros(len(near_poses), dtype=bool)
+        queried = near_poses[~sure]
+        colliding = np.sort(np.concatenate([near_poses[sure],
+                                            queried[~collision.configs_free(self.configs[queried])]]))
         is_colliding = np.zeros(self.num_poses, dtype=bool)
         is_colliding[colliding] = True
         # 2. Stored edges: those touching a colliding pose go; the others are either cleared by the sweep
@@ -796,11 +803,17 @@ class GhaMap:
         if len(pose_of) == 0:
             return np.ones(len(poses), dtype=bool)
         solutions = inside[pose_of, slot_of]
+        sure = np.zeros(len(solutions), dtype=bool)
         if bounds and all(b is not None for b in bounds) and not capsules.exact_only:
             segments = capsules.segments_in_world(solutions)
             score = np.min([capsules.clearance(segments, b).min(axis=1) for b in bounds], axis=0)
+            sure = np.any([capsules.surely_collides(segments, b) for b in bounds], axis=0)
         else:
             score = np.full(len(solutions), -np.inf)
+        # Solutions certain to collide with an object need no query.
+        pose_of, slot_of, solutions, score = pose_of[~sure], slot_of[~sure], solutions[~sure], score[~sure]
+        if len(pose_of) == 0:
+            return np.ones(len(poses), dtype=bool)
         has_free = np.zeros(len(poses), dtype=bool)
         if self.ik_free_mask is not None:
             # A solution that was a candidate before, and that no object can reach, is still free.
