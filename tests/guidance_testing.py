@@ -105,6 +105,14 @@ def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
     return shown, tool_class
 
 
+def map_cache_directory(request):
+    """pytest's cache directory for maps (kept across runs), or a temporary one when the cache is off."""
+    cache = getattr(request.config, "cache", None)
+    if cache is not None:
+        return cache.mkdir("glfd_guidance_maps")
+    return request.getfixturevalue("tmp_path_factory").mktemp("glfd_guidance_maps")
+
+
 def cached_reference_map(cache_directory, scenario_name="hap_reference_wall.yaml"):
     """The real GhaMap of a small scenario (1,400 poses, ~12 s to build), cached in `cache_directory`
     (pytest's cache) and rebuilt when the scenario changed (GhaMap.load refuses a stale map)."""

@@ -24,7 +24,7 @@ from glfd_drake.systems.demo_pose_source import DemoPoseSource
 from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat, parse_object_spec, place_object
 
 from chromium_cdp import CHROMIUM, HeadlessChromium
-from guidance_testing import cached_reference_map
+from guidance_testing import cached_reference_map, map_cache_directory
 
 pytestmark = [pytest.mark.browser,
               pytest.mark.skipif(not os.path.exists(CHROMIUM), reason="needs /usr/bin/chromium")]
@@ -88,7 +88,7 @@ def browser():
 
 @pytest.fixture(scope="module")
 def map_directory(request):
-    return request.config.cache.mkdir("glfd_guidance_maps")
+    return map_cache_directory(request)
 
 
 @pytest.fixture(scope="module")

@@ -19,12 +19,12 @@ from glfd_drake.systems.demo_pose_source import DemoPoseSource
 from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
 from glfd_drake.visualization.guidance_meshcat import parse_object_spec
 
-from guidance_testing import brute_force_voxels, cached_reference_map, random_tool_poses
+from guidance_testing import brute_force_voxels, cached_reference_map, map_cache_directory, random_tool_poses
 
 
 @pytest.fixture(scope="module")
 def reference_map(request):
-    return cached_reference_map(request.config.cache.mkdir("glfd_guidance_maps"))
+    return cached_reference_map(map_cache_directory(request))
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +194,7 @@ def test_object_spec_places_a_box_standing_on_its_position():
 def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request, meshcat):
     from glfd_drake.visualization.guidance_meshcat import place_object
 
-    gha_map = cached_reference_map(request.config.cache.mkdir("glfd_guidance_maps"))  # a fresh copy
+    gha_map = cached_reference_map(map_cache_directory(request))  # a fresh copy
     nominal = np.flatnonzero((np.abs(gha_map.tool_axes[:, 2] + 1) < 1e-9) & (gha_map.pose_class == 0))
     # Tool at a reproducible nominal pose; a box placed just below it on the table.
     target = nominal[np.argmin(np.linalg.norm(gha_map.positions[nominal] - [0.45, -0.25, 0.25], axis=1))]
