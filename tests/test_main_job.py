@@ -83,7 +83,7 @@ def demo_run(pytestconfig, tmp_path_factory):
     import contextlib
     with contextlib.redirect_stdout(stdout):
         code = main(["demo", "--out", str(out_dir), "--cache-dir", str(cache), "--quiet", "--no-html",
-                     "--participants", "2"])
+                     "--participants", "1"])
     return code, stdout.getvalue(), out_dir
 
 
@@ -96,8 +96,10 @@ def test_glfd_demo_runs_the_pipeline_and_prints_the_summary(demo_run):
     assert "large_configuration_change" in text
     assert "(b) tool pitched back" in text and "effect holds" in text
     assert "Summary" in text and "Files" in text
+    assert "User study (simulated mock weld; 1 synthetic participants, seed 0" in text
     for name in ("validation_paths.png", "validation_joints.png", "voxel_classes.png", "validation.json",
-                 "cdmp_b_model.npz", "cdmp_b_ur5_joints.csv", "cdmp_b_report.json", "demo_summary.json"):
+                 "cdmp_b_model.npz", "cdmp_b_ur5_joints.csv", "cdmp_b_report.json", "study.json",
+                 "demo_summary.json"):
         assert (out_dir / name).is_file(), name
         assert str(out_dir / name) in text
 
@@ -109,8 +111,12 @@ def test_glfd_demo_summary_json_records_each_stage(demo_run):
     assert summary["validation"]["effect_holds"] is True
     assert summary["cdmp"]["reproducible"] is True
     assert summary["cdmp"]["rollout_rmse_m"] < 1e-3
-    for stage in ("scene", "map", "validation", "cdmp", "voxel_classes", "total"):
+    for stage in ("scene", "map", "validation", "cdmp", "voxel_classes", "study", "total"):
         assert summary["timings_s"][stage] >= 0.0
+    study = json.loads((out_dir / "study.json").read_text())
+    for condition in ("unguided", "guided"):
+        assert summary["study"][condition]["success_rate"] == study[condition]["success_rate"]
+        assert len(study[condition]["attempts"]) == 1
     # The CDMP reproduction's joints, read back, track the demonstration's rollout on the UR5.
     report = json.loads((out_dir / "cdmp_b_report.json").read_text())
     assert report["reproducible"] is True and report["max_tracking_error_m"] < 1e-3

@@ -9,8 +9,8 @@ Stages (each timed, the long ones with tqdm progress bars):
    UR5 reproduction, report, figures and the Meshcat replay pages;
 4. learning and reproduction: a Cartesian DMP fitted to demonstration (b), rolled out and reproduced on
    the UR5 by the reproduction diagram (CdmpRollout -> GhaIkController -> UR5);
-5. a short simulated user study (`user_study.run_user_study`), guided vs unguided;
-6. the voxel-classes figure of the map (`voxel_classes.plot_voxel_classes`).
+5. the voxel-classes figure of the map (`voxel_classes.plot_voxel_classes`);
+6. a short simulated user study (`user_study.run_user_study`), unguided vs guided.
 
 It ends with a summary table and the paths of every file written.
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 DEFAULT_OUT_DIR = "glfd_demo_output"
 #: Participants and seed of the main job's short study run (`glfd study` runs longer ones).
-DEFAULT_STUDY_PARTICIPANTS = 6
+DEFAULT_STUDY_PARTICIPANTS = 3
 DEFAULT_STUDY_SEED = 0
 #: Sample period of the DMP rollout driven through the reproduction diagram (s).
 REPRODUCTION_PERIOD_S = 0.02
@@ -264,20 +264,20 @@ def _run_stages(scenario, emit, out_dir, cache_dir, progress, study_participants
          f"{1000 * cdmp['rollout_rmse_m']:.2f} mm / {cdmp['rollout_rmse_deg']:.2f} deg")
     emit(f"  UR5 (reproduction diagram): {cdmp['report'].describe().splitlines()[0]}")
 
-    results["study"] = None
-    if study_participants > 0:
-        stage = time.perf_counter()
-        results["study"] = _run_study(gha_map, study_participants, study_seed, out_dir, progress)
-        timings["study"] = time.perf_counter() - stage
-        if results["study"] is not None:
-            emit()
-            emit(f"User study ({study_participants} synthetic participants, seed {study_seed})")
-            for line in _study_lines(results["study"]["data"]):
-                emit(f"  {line}")
-
     stage = time.perf_counter()
     results["voxel_classes"] = plot_voxel_classes(gha_map, out_dir / "voxel_classes.png", wall=validation.wall)
     timings["voxel_classes"] = time.perf_counter() - stage
+
+    results["study"] = None
+    if study_participants > 0:
+        stage = time.perf_counter()
+        results["study"] = study = _run_study(gha_map, study_participants, study_seed, out_dir, progress)
+        timings["study"] = time.perf_counter() - stage
+        emit()
+        emit(f"User study (simulated mock weld; {study.participants} synthetic participants, seed {study.seed}, "
+             f"{study.settings['attempts']} attempts each)")
+        for line in study.summary_table().splitlines():
+            emit(f"  {line}")
     return results
 
 
@@ -310,25 +310,10 @@ def _learn_and_reproduce(scenario, gha_map, robot, case, out_dir) -> dict:
 
 
 def _run_study(gha_map, participants, seed, out_dir, progress):
-    """The short user-study run (engineer EXPS's `run_user_study`), or None while it is not available."""
-    try:
-        from glfd_drake.experiments import user_study
-    except ImportError:
-        return None
-    return None
+    """The short user-study run (`user_study.run_user_study`); study.json and its plots go to out_dir."""
+    from glfd_drake.experiments.user_study import run_user_study
 
-
-def _study_lines(data) -> list:
-    lines = [f"{'condition':<10}{'success':>9}{'attempts (1/2/3/failed)':>26}  failures"]
-    for condition in ("guided", "unguided"):
-        entry = data[condition]
-        attempts = entry["attempts"]
-        counts = [sum(1 for a in attempts if a == k) for k in (1, 2, 3)]
-        failed = sum(1 for a in attempts if a is None or a not in (1, 2, 3))
-        failures = ", ".join(f"{reason} {count}" for reason, count in sorted(entry["failures"].items())) or "-"
-        lines.append(f"{condition:<10}{100 * entry['success_rate']:>8.0f}%"
-                     f"{'/'.join(str(c) for c in counts + [failed]):>26}  {failures}")
-    return lines
+    return run_user_study(gha_map, participants=participants, seed=seed, out_dir=out_dir, progress=False)
 
 
 def _print_summary(emit, results, timings) -> None:
@@ -350,11 +335,12 @@ def _print_summary(emit, results, timings) -> None:
     cdmp = results["cdmp"]
     rows.append(("cdmp + UR5", timings.get("cdmp"),
                  "reproducible" if cdmp["report"].reproducible else "not reproducible"))
-    if results.get("study") is not None:
-        data = results["study"]["data"]
-        rows.append(("user study", timings.get("study"), f"guided {100 * data['guided']['success_rate']:.0f}% vs "
-                     f"unguided {100 * data['unguided']['success_rate']:.0f}% success"))
     rows.append(("voxel classes", timings.get("voxel_classes"), "figure"))
+    if results.get("study") is not None:
+        study = results["study"]
+        rows.append(("user study", timings.get("study"), f"{study.participants} participants: guided "
+                     f"{100 * study.guided.success_rate:.0f}% vs unguided {100 * study.unguided.success_rate:.0f}% "
+                     f"success"))
     rows.append(("total", timings.get("total"), ""))
     for name, seconds, text in rows:
         emit(f"  {name:<16}{'' if seconds is None else f'{seconds:.1f}':>9}  {text}")
@@ -364,8 +350,8 @@ def _print_summary(emit, results, timings) -> None:
     for name, path in cdmp["files"].items():
         files[f"cdmp_{name}"] = path
     if results.get("study") is not None:
-        for name, path in results["study"]["files"].items():
-            files[f"study_{name}"] = path
+        for name, path in results["study"].files.items():
+            files[f"study_{name}"] = Path(path)
     files["figure_voxel_classes"] = results["voxel_classes"]
     order = sorted(files, key=lambda key: (not key.startswith(("figure", "html")), key))
     for key in order:
@@ -382,7 +368,11 @@ def _summary_dict(results, timings) -> dict:
         "validation": {"effect_holds": validation.effect_holds, "checks": validation.checks},
         "cdmp": {"reproducible": results["cdmp"]["report"].reproducible,
                  "rollout_rmse_m": results["cdmp"]["rollout_rmse_m"]},
-        "study": None if results.get("study") is None else results["study"]["data"],
+        "study": None if results.get("study") is None else {
+            condition: {"success_rate": getattr(results["study"], condition).success_rate,
+                        "attempts": list(getattr(results["study"], condition).attempts),
+                        "failures": dict(getattr(results["study"], condition).failures)}
+            for condition in ("unguided", "guided")},
         "timings_s": timings,
         "files": {key: str(path) for key, path in results.get("files", {}).items()},
     }
