@@ -38,15 +38,25 @@ def load_note() -> str:
     return "load average %.1f %.1f %.1f" % os.getloadavg()
 
 
-def checker_throughput(scenario_path=SCENES / "workbench_wall.yaml", count=6000) -> float:
-    """Collision checks per second of a fresh parallel checker right now (the machine is shared)."""
+def checker_throughput(scenario_path=SCENES / "workbench_wall.yaml", configs=None, count=6000) -> float:
+    """Collision checks per second of a fresh parallel checker right now (the machine is shared).
+
+    Measured on the map's own configurations when given (collision-free, so every check runs to the end,
+    like the map's), else on random ones.
+    """
     scenario = load_scenario(scenario_path)
     queries = RobotCollisionQueries(make_collision_checker(scenario), scenario.robot_model_instance)
-    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (count, 6))
+    if configs is None:
+        configs = np.random.default_rng(0).uniform(-np.pi, np.pi, (count, 6))
+    q = np.resize(np.asarray(configs), (count, 6))
     queries.configs_free(q[:500])
     start = time.perf_counter()
     queries.configs_free(q)
     return count / (time.perf_counter() - start)
+
+
+def mapped_configs(gha_map):
+    return gha_map.configs[gha_map.subspace >= 0]
 
 
 def projection(gha_map, seconds, rate, nominal=31_000.0) -> str:
@@ -116,7 +126,7 @@ def part_a(full_peer):
         gha_map = GhaMap.build(SCENES / scene, progress=False)
         seconds = time.perf_counter() - start
         describe(scene, gha_map, seconds)
-        print(f"  {projection(gha_map, seconds, checker_throughput(SCENES / scene))}")
+        print(f"  {projection(gha_map, seconds, checker_throughput(SCENES / scene, mapped_configs(gha_map)))}")
         if scene == "hap_reference.yaml":
             calls = collision_calls(gha_map)
             print(f"  vs reference (published, no wall): time ratio {REFERENCE['seconds'] / seconds:.0f}x "
@@ -143,7 +153,7 @@ def part_b():
     seconds = time.perf_counter() - start
     describe("workbench_wall.yaml", gha_map, seconds)
     print(f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()}); "
-          f"{projection(gha_map, seconds, checker_throughput())}")
+          f"{projection(gha_map, seconds, checker_throughput(configs=mapped_configs(gha_map)))}")
     return gha_map
 
 
@@ -201,7 +211,7 @@ def part_d(gha_map=None):
     print(f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
           f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
           f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
-          f"{checker_throughput():,.0f} checks/s)")
+          f"{checker_throughput(configs=gha_map.configs[mapped]):,.0f} checks/s)")
 
 
 def main():
