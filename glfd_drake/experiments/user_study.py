@@ -39,9 +39,12 @@ Behaviour model (all numbers drawn per participant from a `numpy.random.Generato
   look is "red" when it falls on a shown voxel (within half a voxel plus their caution of 0-1/4 voxel) or
   off the mapped task space (the GUI's status line). If anything
   is red they first adjust the tool pitch (work angle in 15-degree steps, travel angle to zero, closest to
-  their habit first) and keep the first orientation that clears the path; if none does, they move the
-  object (half a voxel to four voxels in 8 directions, or a quarter turn) to where the voxels they see
-  now show the fewest red looks (ties: the shortest move), place it (R* updates) and look again, up to their patience (3-6 moves).
+  their habit first) and keep the first orientation that clears the path; if none does, they scan the
+  bench (a grid of the larger of a voxel and 10 cm, the object as it is or turned by a quarter or half
+  turn, holding the tool as now, as their habit, most upright, or one pitch step from the habit) for
+  the spot whose path crosses the fewest red voxels on screen, nearest first (a turn counts as 5 cm, a
+  pitch change of 15 degrees as 5 cm), put the object there (R* updates for it) and look again, up to
+  their patience (3-6 moves).
   They start from their own placement habit; if they succeeded without guidance they must find another
   place (the paper's protocol: at least 15 cm away). After a failure, they add a quarter voxel of
   caution and search again from where the object is.
@@ -64,6 +67,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from glfd_drake.errors import GlfdInputError
@@ -78,8 +82,8 @@ TRACKER_RATE_HZ = 100.0
 _PLACEMENT_SNAP_M = 0.01
 _PLACEMENT_SNAP_DEG = 5.0
 _OBJECT_NAME = "weld_object"
-#: How far (in voxels) a guided person considers sliding the object toward where the voxels look clear.
-_MOVE_STEPS_VOXELS = (0.5, 1.0, 2.0, 3.0, 4.0)
+# Offsets (m) of the object tried in turn when a collision query throws on an exact face contact.
+_CONTACT_NUDGES = ((0.0, 0.0, 0.0), (0.0, 0.0, -1e-4), (3e-4, 2e-4, -1e-4), (-2e-4, 3e-4, -2e-4))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -339,14 +343,31 @@ class _PlacedObjectMaps:
         self.update_seconds = 0.0
 
     def view(self, placement):
+        """(map with the object at `placement`, X_WC the object's shape pose used, poses it removed)."""
         key = placement
         if key not in self._views:
             from pydrake.math import RigidTransform
             from glfd_drake.gha.region import GhaMap
             x, y, yaw_deg = placement
-            X_WC = RigidTransform(object_pose(x, y, math.radians(yaw_deg), self._surface_z)) @ RigidTransform(
-                [0.0, 0.0, 0.5 * self._shape.height()])
-            update = self._map.update_for_object(self._shape, X_WC, name=_OBJECT_NAME)
+            for nudge in _CONTACT_NUDGES:
+                # Drake's GJK (FCL) throws on some exact face contacts ("origin is outside of the
+                # polytope by 6e-16"), e.g. a map pose's nozzle tip resting exactly on the box top when
+                # the box height falls on the task-space grid. A box put down a fraction of a millimetre
+                # off is the same placement to a person; try that.
+                X_WC = RigidTransform(object_pose(x + nudge[0], y + nudge[1], math.radians(yaw_deg),
+                                                  self._surface_z + nudge[2])) @ RigidTransform(
+                    [0.0, 0.0, 0.5 * self._shape.height()])
+                try:
+                    update = self._map.update_for_object(self._shape, X_WC, name=_OBJECT_NAME)
+                    break
+                except RuntimeError:
+                    # update_for_object does not undo its checker shape when a query throws: remove it
+                    # here (private access; reported to the map's owner) so it cannot linger.
+                    collision = getattr(self._map, "_collision", None)
+                    if collision is not None:
+                        collision.checker.RemoveAllAddedCollisionShapes(_OBJECT_NAME)
+                    if nudge == _CONTACT_NUDGES[-1]:
+                        raise
             try:
                 m = self._map
                 view = GhaMap(m.poses, m.configs.copy(), m.subspace.copy(), m.region.copy(),
@@ -571,10 +592,12 @@ class _Study:
     def shown_voxels(self, view, placement, technique, participant):
         """Centres of the red voxels on screen while the tool is held along the planned motion.
 
-        The union of `visible_voxels` at the approach start, the seam's ends and its middle (the GUI
-        shows the whole layer of the tool's orientation, minus the column above the tool).
+        The union of `visible_voxels` at the approach start, the seam's ends and quarter points (the GUI
+        shows the whole layer of the tool's orientation, minus the column above the tool). An empty
+        (0, 3) array with ``off_map`` True when the GUI's status says "outside the mapped task space" at
+        a key point inside the task-space box: no map orientation is close to the tool's.
         """
-        from glfd_drake.guidance import visible_voxels
+        from glfd_drake.guidance import NO_VOXEL, visible_voxels
 
         key = (id(view), placement, technique)
         if key not in self._shown:
@@ -582,12 +605,15 @@ class _Study:
                                       self.workbench.surface_z)
             X = np.eye(4)
             X[:3, :3] = R
-            shown = []
+            shown, off_map = [], False
             for point in p[[0, len(p) // 4, len(p) // 2, (3 * len(p)) // 4, -1]]:
                 X[:3, 3] = point
-                shown.append(visible_voxels(X, view.poses, view.pose_class, voxel_size=self.voxel,
-                                            pose_position_ids=self.position_ids).positions)
-            self._shown[key] = np.unique(np.concatenate(shown), axis=0)
+                voxels = visible_voxels(X, view.poses, view.pose_class, voxel_size=self.voxel,
+                                        pose_position_ids=self.position_ids)
+                shown.append(voxels.positions)
+                inside_box = np.all((point >= self.bounds[0]) & (point <= self.bounds[1]))
+                off_map |= bool(inside_box and voxels.tool_class == NO_VOXEL)
+            self._shown[key] = (np.unique(np.concatenate(shown), axis=0), off_map)
         return self._shown[key]
 
     def red_looks(self, rng, participant, view, placement, technique, caution, shown=None) -> int:
@@ -596,70 +622,89 @@ class _Study:
                                   self.workbench.surface_z)
         looks = _path_look_points(p, 0.5 * self.voxel)
         looks = looks + rng.normal(0.0, participant.perception_sigma, size=looks.shape)
-        if shown is None:
-            shown = self.shown_voxels(view, placement, technique, participant)
+        shown, off_map = self.shown_voxels(view, placement, technique, participant) if shown is None else shown
+        if off_map:
+            return len(looks)
         # The status line says "outside the mapped task space" beyond the outer voxels.
         red = np.any((looks < self.bounds[0]) | (looks > self.bounds[1]), axis=1)
-        if len(shown):
-            gap = np.abs(looks[:, None, :] - shown[None, :, :]).max(axis=2)
-            red |= (gap <= 0.5 * self.voxel + caution).any(axis=1)
+        red |= _touches_shown(looks, shown, 0.5 * self.voxel + caution)
         return int(red.sum())
 
     def guided_search(self, rng, participant, placement, habit, caution):
-        """Adjusts pitch, then moves the object, until the voxels along the motion are clear."""
+        """Adjusts the pitch, then moves the object, until the voxels along the motion look clear.
+
+        Returns:
+            (placement, technique, object moves, whether the technique differs from the habit, red looks
+            left on the chosen motion: 0 when the person saw a clear path).
+        """
         moves = 0
         technique = habit
-        adjusted = False
         best = None
         while True:
             view, _, _ = self.maps.view(placement)
-            red = self.red_looks(rng, participant, view, placement, habit, caution)
-            if red == 0:
-                return placement, habit, moves, False, 0
-            for work_angle, travel_angle in _pitch_candidates(habit):
-                candidate = dataclasses.replace(habit, work_angle_deg=work_angle, travel_angle_deg=travel_angle)
-                candidate_red = self.red_looks(rng, participant, view, placement, candidate, caution)
-                if candidate_red == 0:
-                    return placement, candidate, moves, True, red
-                if best is None or candidate_red < best[0]:
-                    best = (candidate_red, placement, candidate)
-            if best is None or red < best[0]:
-                best = (red, placement, habit)
+            tried = [technique] + [t for t in _pitch_variants(habit) if t != technique]
+            for candidate in tried:
+                red = self.red_looks(rng, participant, view, placement, candidate, caution)
+                if red == 0:
+                    return placement, candidate, moves, candidate != habit, 0
+                if best is None or red < best[0]:
+                    best = (red, placement, candidate)
             if moves >= participant.patience:
-                _, placement, technique = best
-                adjusted = technique != habit
-                return placement, technique, moves, adjusted, best[0]
-            placement = self._move_toward_clear(rng, participant, view, placement, habit, caution)
+                red, placement, technique = best
+                return placement, technique, moves, technique != habit, red
+            variants = _pitch_variants(habit)
+            upright = min(variants, key=lambda t: (t.work_angle_deg, abs(t.travel_angle_deg)))
+            options = list(dict.fromkeys([technique, habit, upright] + variants[:2]))
+            placement, technique = self._move_toward_clear(rng, participant, view, placement, options, caution)
             moves += 1
 
-    def _move_toward_clear(self, rng, participant, view, placement, technique, caution):
+    def _move_toward_clear(self, rng, participant, view, placement, techniques, caution):
+        """Where the person puts the object next: the nearest spot where the screen shows a clear path.
+
+        They scan the workbench on a grid (the larger of a voxel and 10 cm) for the object as it is and
+        turned by a quarter or half turn, judge each spot by the red voxels on screen for that
+        orientation (with their perception error and caution), and pick the fewest red looks, nearest
+        first (a turn counts as 5 cm of effort). The object lands within 5 mm / 2 degrees of the spot.
+        """
         x, y, yaw = placement
-        options = []
-        for step in _MOVE_STEPS_VOXELS:
-            for angle in range(0, 360, 45):
-                dx, dy = step * self.voxel * math.cos(math.radians(angle)), step * self.voxel * math.sin(
-                    math.radians(angle))
-                options.append((step, _snap(x + dx, y + dy, yaw)))
-        for turn in (-90.0, 90.0):
-            options.append((1.0, _snap(x, y, yaw + turn)))
-        scored = []
-        on_screen = self.shown_voxels(view, placement, technique, participant)
-        for effort, option in options:
-            if option == placement or not self.valid(option):
+        lower, upper = self.workbench.support_extent()
+        step = max(self.voxel, 0.10)
+        grid_x = np.arange(lower[0] + 0.5 * step, upper[0], step)
+        grid_y = np.arange(lower[1] + 0.5 * step, upper[1], step)
+        spots = np.array([(gx, gy) for gx in grid_x for gy in grid_y] + [(x, y)])
+        best = None
+        for technique, turn in ((t, turn) for t in techniques for turn in (0.0, 90.0, -90.0, 180.0)):
+            pitch_change = abs(technique.work_angle_deg - techniques[0].work_angle_deg) / 300.0
+            here = _snap(x, y, yaw + turn)
+            shown, off_map = self.shown_voxels(view, here, technique, participant)
+            if off_map:
                 continue
-            # Sliding keeps the tool orientation, so the person judges it on the voxels on screen now;
-            # a quarter turn changes the orientation (the screen shows another layer).
-            shown = on_screen if option[2] == placement[2] else self.shown_voxels(view, option, technique,
-                                                                                  participant)
-            scored.append((self.red_looks(rng, participant, view, option, technique, caution, shown),
-                           effort, rng.random(), option))
-        if not scored:
-            return placement
-        scored.sort()
-        chosen = scored[0][3]
+            _, p, _ = _planned_motion(here, technique, participant, self.seam, self.tool_axis_O,
+                                      self.workbench.surface_z)
+            looks = _path_look_points(p, 0.5 * self.voxel)
+            options = [_snap(gx, gy, yaw + turn) for gx, gy in spots]
+            keep = [k for k, option in enumerate(options) if option != placement and self.valid(option)]
+            if not keep:
+                continue
+            offsets = np.zeros((len(keep), 1, 3))
+            offsets[:, 0, :2] = np.array([options[k][:2] for k in keep]) - np.array(here[:2])
+            seen = looks[None] + offsets + rng.normal(0.0, participant.perception_sigma,
+                                                      size=(len(keep),) + looks.shape)
+            red = np.any((seen < self.bounds[0]) | (seen > self.bounds[1]), axis=2)
+            red |= _touches_shown(seen, shown, 0.5 * self.voxel + caution)
+            red_counts = red.sum(axis=1)
+            effort = np.hypot(offsets[:, 0, 0] - (x - here[0]), offsets[:, 0, 1] - (y - here[1])) + (
+                0.05 if turn else 0.0) + pitch_change
+            for k, count, cost in zip(keep, red_counts, effort):
+                key = (int(count), float(cost), options[k], technique)
+                if best is None or key[:3] < best[:3]:
+                    best = key
+        if best is None:
+            return placement, techniques[0]
+        chosen = best[2]
         jitter = _snap(chosen[0] + rng.normal(0.0, 0.005), chosen[1] + rng.normal(0.0, 0.005),
                        chosen[2] + rng.normal(0.0, 2.0))
-        return jitter if self.valid(jitter) else chosen
+        return (jitter if self.valid(jitter) else chosen), best[3]
 
     # -- conditions
     def run_unguided(self, participant):
@@ -702,6 +747,20 @@ class _Study:
             caution += 0.25 * self.voxel
             habit = technique
         return records
+
+
+def _touches_shown(points, shown, reach):
+    """(...,) whether each point (..., 3) lies within `reach` (L-infinity) of a shown voxel centre."""
+    points = np.asarray(points)
+    if not len(shown):
+        return np.zeros(points.shape[:-1], dtype=bool)
+    distance, _ = cKDTree(shown).query(points.reshape(-1, 3), p=np.inf, distance_upper_bound=reach + 1e-9)
+    return (distance <= reach + 1e-9).reshape(points.shape[:-1])
+
+
+def _pitch_variants(habit: _Technique) -> list:
+    """The techniques a person tries instead of their habit, closest to it first."""
+    return [dataclasses.replace(habit, work_angle_deg=w, travel_angle_deg=t) for w, t in _pitch_candidates(habit)]
 
 
 def _pitch_candidates(habit: _Technique):
