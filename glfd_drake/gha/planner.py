@@ -8,8 +8,8 @@ them is collision-free. The path cost of a mapped pose is its shortest path leng
 lengths) to the root over kept edges; poses whose path cost is not below c_max, and poses not reached, cost
 c_max. The objective J of a map is the sum over all candidate poses. For each subspace, `num_roots` random
 roots (not yet mapped) times every candidate of each root (for later subspaces only candidates within zeta
-of the first subspace's mean configuration, in the Euclidean joint norm as in HAP-py) are tried, the map with the least J is kept. R* is the largest
-subspace.
+of the first subspace's mean configuration, in the Euclidean joint norm as in HAP-py) are tried, the map
+with the least J is kept. R* is the largest subspace.
 
 How it is computed, and why it is fast. The reference implementation runs a Python Dijkstra per root and
 candidate and collision-checks every edge it looks at, in every run. Here:

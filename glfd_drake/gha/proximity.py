@@ -8,13 +8,14 @@ chain, so "could this configuration, or this straight joint motion, touch an obj
 a bounding ball) is answered with array operations, and only the configurations and edges that pass go on
 to exact Drake collision checks.
 
-Why the edge test is conservative: while the joints move along q_a + t (q_b - q_a), a point rigidly
-attached to DH frame f moves with speed at most sum_{k<=f} |dq_k| * rho_k, where rho_k is its distance
-from joint k's axis. That distance is bounded, for every configuration, by the chain lengths between the
-axis and the point (triangle inequality): rho_k <= sum_{j=k..f} sqrt(a_j^2 + d_j^2) + |c_f|, with c_f the
-point in frame f. Every point of a capsule segment obeys the bound with |c_f| the larger of its two
-end-point norms, so the whole segment moves at most D, and over the whole motion it stays within D/2 of one of the two end positions,
-D = sum_k |dq_k| rho_k; subdividing the motion into m pieces shrinks that to D / (2m) around m + 1 samples.
+Why the edge test is conservative: while the joints move along q_a + t (q_b - q_a), a point p rigidly
+attached to DH frame f moves with speed at most sum_{k<=f} |dq_k| * dist(p, axis_k) <= sum_k |dq_k| r_k,
+with r_k = |p - o_{k-1}| (joint k's axis passes through o_{k-1}). A configuration-free bound is the chain
+length rho_k = sum_{j=k..f} sqrt(a_j^2 + d_j^2) + |p in frame f| (triangle inequality); a tighter one starts
+from r_k measured at an end of the edge, which only joints k+1.. can change (see `RobotCapsules.sweep`).
+Every point of a capsule segment obeys the bound of its farther end, so the segment moves at most D over the
+motion and stays within D/2 of one of its two end positions: an edge whose end clearances both exceed D/2
+cannot touch the object.
 """
 
 from __future__ import annotations

@@ -614,107 +614,114 @@ class GhaMap:
             raise GlfdInputError(f"the collision checker refused object '{name}' ({shape})")
         previous = self._state()
         try:
-            bound = None if capsules.exact_only else ObjectBound(shape, X.GetAsMatrix4())
-        except ValueError:
-            bound = None
+            try:
+                bound = None if capsules.exact_only else ObjectBound(shape, X.GetAsMatrix4())
+            except ValueError:
+                bound = None
 
-        mapped, segments, sweep = self._prefilter_cache(capsules)
-        edges = self.edges
-        config_checks_before = collision.num_config_checks
-        edge_checks_before = collision.num_edge_checks
-        # 1. Mapped configurations the capsules cannot clear are checked exactly.
-        if bound is not None:
-            clearance = capsules.clearance(segments, bound)  # (n,S)
-            near_config = (clearance <= 0.0).any(axis=1)
-        else:
-            near_config = np.ones(len(mapped), dtype=bool)
-        near_poses = mapped[near_config]
-        if bound is not None:
-            # Configurations with a robot geometry centre inside the object collide; the rest are queried.
-            sure = capsules.surely_collides(segments[near_config], bound)
-        else:
-            sure = np.zeros(len(near_poses), dtype=bool)
-        queried = near_poses[~sure]
-        colliding = np.sort(np.concatenate([near_poses[sure],
-                                            queried[~collision.configs_free(self.configs[queried])]]))
-        is_colliding = np.zeros(self.num_poses, dtype=bool)
-        is_colliding[colliding] = True
-        # 2. Stored edges: those touching a colliding pose go; the others are either cleared by the sweep
-        #    bound, or uncertain. Uncertain edges are checked exactly only where they join two components
-        #    of the cleared edges; that gives exactly the connectivity of a full re-check (an uncertain
-        #    edge inside a component cannot change it), at a fraction of the checks.
-        drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
-        if bound is not None:
-            row_of = np.full(self.num_poses, -1, dtype=np.int64)
-            row_of[mapped] = np.arange(len(mapped))
-            cleared = capsules.edges_clear(clearance[row_of[edges[:, 0]]], clearance[row_of[edges[:, 1]]], sweep)
-        else:
-            cleared = np.zeros(len(edges), dtype=bool)
-        cleared &= ~drop
-        uncertain = np.flatnonzero(~drop & ~cleared)
-        keep = cleared.copy()
-        bridging = np.zeros(0, dtype=np.int64)
-        if edge_policy == "bridging":
-            bridging = self._check_bridging_edges(edges, keep, drop, uncertain, collision)
-        elif edge_policy != "conservative":
-            raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
-        unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
-        removed_edges = edges[~keep]
-        kept_edges = edges[keep]
+            mapped, segments, sweep = self._prefilter_cache(capsules)
+            edges = self.edges
+            config_checks_before = collision.num_config_checks
+            edge_checks_before = collision.num_edge_checks
+            # 1. Mapped configurations the capsules cannot clear are checked exactly.
+            if bound is not None:
+                clearance = capsules.clearance(segments, bound)  # (n,S)
+                near_config = (clearance <= 0.0).any(axis=1)
+            else:
+                near_config = np.ones(len(mapped), dtype=bool)
+            near_poses = mapped[near_config]
+            if bound is not None:
+                # Configurations with a robot geometry centre inside the object collide; the rest are queried.
+                sure = capsules.surely_collides(segments[near_config], bound)
+            else:
+                sure = np.zeros(len(near_poses), dtype=bool)
+            queried = near_poses[~sure]
+            colliding = np.sort(np.concatenate([near_poses[sure],
+                                                queried[~collision.configs_free(self.configs[queried])]]))
+            is_colliding = np.zeros(self.num_poses, dtype=bool)
+            is_colliding[colliding] = True
+            # 2. Stored edges: those touching a colliding pose go; the others are either cleared by the sweep
+            #    bound, or uncertain. Uncertain edges are checked exactly only where they join two components
+            #    of the cleared edges; that gives exactly the connectivity of a full re-check (an uncertain
+            #    edge inside a component cannot change it), at a fraction of the checks.
+            drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
+            if bound is not None:
+                row_of = np.full(self.num_poses, -1, dtype=np.int64)
+                row_of[mapped] = np.arange(len(mapped))
+                cleared = capsules.edges_clear(clearance[row_of[edges[:, 0]]], clearance[row_of[edges[:, 1]]],
+                                               sweep)
+            else:
+                cleared = np.zeros(len(edges), dtype=bool)
+            cleared &= ~drop
+            uncertain = np.flatnonzero(~drop & ~cleared)
+            keep = cleared.copy()
+            bridging = np.zeros(0, dtype=np.int64)
+            if edge_policy == "bridging":
+                bridging = self._check_bridging_edges(edges, keep, drop, uncertain, collision)
+            elif edge_policy != "conservative":
+                raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
+            unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
+            removed_edges = edges[~keep]
+            kept_edges = edges[keep]
 
-        # 3. Each subspace keeps its largest connected component.
-        subspace = self.subspace.copy()
-        subspace[colliding] = -1
-        graph = scipy.sparse.coo_matrix((np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
-                                        shape=(self.num_poses, self.num_poses))
-        _, component = connected_components(graph, directed=False)
-        members = np.flatnonzero(subspace >= 0)
-        if len(members):
-            keys, counts = np.unique(np.stack([subspace[members], component[members]], axis=1), axis=0,
-                                     return_counts=True)
-            # Per subspace, the component with most poses (ties: the lower component label).
-            order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
-            keys = keys[order]
-            first = np.ones(len(keys), dtype=bool)
-            first[1:] = keys[1:, 0] != keys[:-1, 0]
-            keep_component = np.full(subspace.max() + 1, -1, dtype=np.int64)
-            keep_component[keys[first, 0]] = keys[first, 1]
-            cut_off = members[component[members] != keep_component[subspace[members]]]
-            subspace[cut_off] = -1
-        in_subspace = subspace >= 0
-        kept_edges = kept_edges[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
-        sizes = np.bincount(subspace[in_subspace], minlength=max(int(self.subspace.max()) + 1, 1))
-        region_id = self._region_id()
-        if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
-            region_id = int(np.argmax(sizes))
-        region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(self.region)
+            # 3. Each subspace keeps its largest connected component.
+            subspace = self.subspace.copy()
+            subspace[colliding] = -1
+            graph = scipy.sparse.coo_matrix((np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
+                                            shape=(self.num_poses, self.num_poses))
+            _, component = connected_components(graph, directed=False)
+            members = np.flatnonzero(subspace >= 0)
+            if len(members):
+                keys, counts = np.unique(np.stack([subspace[members], component[members]], axis=1), axis=0,
+                                         return_counts=True)
+                # Per subspace, the component with most poses (ties: the lower component label).
+                order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
+                keys = keys[order]
+                first = np.ones(len(keys), dtype=bool)
+                first[1:] = keys[1:, 0] != keys[:-1, 0]
+                keep_component = np.full(subspace.max() + 1, -1, dtype=np.int64)
+                keep_component[keys[first, 0]] = keys[first, 1]
+                cut_off = members[component[members] != keep_component[subspace[members]]]
+                subspace[cut_off] = -1
+            in_subspace = subspace >= 0
+            kept_edges = kept_edges[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
+            sizes = np.bincount(subspace[in_subspace], minlength=max(int(self.subspace.max()) + 1, 1))
+            region_id = self._region_id()
+            if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
+                region_id = int(np.argmax(sizes))
+            region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(self.region)
 
-        # 4. Classes.
-        pose_class = self.pose_class.copy()
-        left_subspace = (self.subspace >= 0) & ~in_subspace
-        pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
-        if len(colliding):
-            bounds = [u.bound for u in self._objects] + [bound]
-            pose_class[colliding[self._all_candidates_collide(colliding, bounds)]] = PoseClass.COLLISION
-        pose_class[region] = PoseClass.REPRODUCIBLE
-        configs = self.configs.copy()
-        configs[~in_subspace] = np.nan
+            # 4. Classes.
+            pose_class = self.pose_class.copy()
+            left_subspace = (self.subspace >= 0) & ~in_subspace
+            pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
+            if len(colliding):
+                bounds = [u.bound for u in self._objects] + [bound]
+                pose_class[colliding[self._all_candidates_collide(colliding, bounds)]] = PoseClass.COLLISION
+            pose_class[region] = PoseClass.REPRODUCIBLE
+            configs = self.configs.copy()
+            configs[~in_subspace] = np.nan
 
-        removed = np.flatnonzero(self.region & ~region)
-        changed = np.flatnonzero(pose_class != self.pose_class)
-        self.configs, self.subspace, self.region, self.pose_class, self.edges = (
-            configs, subspace, region, pose_class, kept_edges)
-        self._nearest_tree = None
-        update = ObjectUpdate(
-            name=name, shape_description=repr(shape), X_WO=X.GetAsMatrix4(), removed=removed,
-            removed_colliding=colliding, removed_edges=removed_edges,
-            reclassified={int(i): int(pose_class[i]) for i in changed},
-            num_near_configs=int(len(near_poses)), num_near_edges=int(len(uncertain)),
-            num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
-            num_config_checks=int(collision.num_config_checks - config_checks_before),
-            num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
-            seconds=time.perf_counter() - start, shape=shape, _previous=previous)
-        self._objects.append(update)
+            removed = np.flatnonzero(self.region & ~region)
+            changed = np.flatnonzero(pose_class != self.pose_class)
+            self.configs, self.subspace, self.region, self.pose_class, self.edges = (
+                configs, subspace, region, pose_class, kept_edges)
+            self._nearest_tree = None
+            update = ObjectUpdate(
+                name=name, shape_description=repr(shape), X_WO=X.GetAsMatrix4(), removed=removed,
+                removed_colliding=colliding, removed_edges=removed_edges,
+                reclassified={int(i): int(pose_class[i]) for i in changed},
+                num_near_configs=int(len(near_poses)), num_near_edges=int(len(uncertain)),
+                num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
+                num_config_checks=int(collision.num_config_checks - config_checks_before),
+                num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
+                seconds=time.perf_counter() - start, shape=shape, _previous=previous)
+            self._objects.append(update)
+        except BaseException:
+            # Leave the checker and the map as they were: no half-applied object.
+            checker.RemoveAllAddedCollisionShapes(name)
+            self._restore(previous)
+            raise
         return update
 
     def _check_bridging_edges(self, edges, keep, drop, uncertain, collision) -> np.ndarray:
