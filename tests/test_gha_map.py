@@ -258,3 +258,26 @@ def any_solution_free(scenario, queries, poses):
         solutions = solutions[np.all((solutions >= arm.lower) & (solutions <= arm.upper), axis=1)]
         result[row] = bool(len(solutions)) and bool(queries.configs_free(solutions).any())
     return result
+
+
+def test_a_failing_update_leaves_neither_the_shape_nor_a_half_updated_map(gha_map):
+    from pydrake.geometry import Sphere
+    from pydrake.math import RigidTransform
+    collision, _, _ = gha_map._ensure_collision()
+    before = {name: getattr(gha_map, name) for name in ARRAYS}
+    original = collision.configs_free
+
+    def failing(Q):
+        raise RuntimeError("simulated checker failure")
+
+    collision.configs_free = failing
+    try:
+        with pytest.raises(RuntimeError, match="simulated"):
+            gha_map.update_for_object(Sphere(0.1), RigidTransform([0.45, 0.0, 0.2]), name="ball")
+    finally:
+        collision.configs_free = original
+    assert collision.checker.GetAllAddedCollisionShapes() == {} or \
+        not any(collision.checker.GetAllAddedCollisionShapes().values())
+    assert gha_map.objects == []
+    for name in ARRAYS:
+        assert getattr(gha_map, name) is before[name]
