@@ -243,7 +243,18 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     any_free = any_solution_free(scenario, queries, gha_map.poses[colliding])
     assert any_free.any()
     np.testing.assert_array_equal(gha_map.classes[colliding] == PoseClass.COLLISION, ~any_free)
-    gha_map.remove_object("high")
+    # Both boxes at once: the second update must respect the first object too.
+    both = gha_map.update_for_object(shape, X_WO, name="box")
+    queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
+    mapped_now = gha_map.subspace >= 0
+    assert queries.configs_free(gha_map.configs[mapped_now]).all()
+    removed_now = both.removed_colliding
+    np.testing.assert_array_equal(gha_map.classes[removed_now] == PoseClass.COLLISION,
+                                  ~any_solution_free(scenario, queries, gha_map.poses[removed_now]))
+    assert mapped_now.sum() < (before["subspace"] >= 0).sum()
+    gha_map.remove_object("high")  # the older object: "box" is re-applied on the restored map
+    assert [u.name for u in gha_map.objects] == ["box"]
+    gha_map.remove_object("box")
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
 

@@ -715,7 +715,8 @@ class GhaMap:
                 num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
                 num_config_checks=int(collision.num_config_checks - config_checks_before),
                 num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
-                seconds=time.perf_counter() - start, shape=shape, _previous=previous)
+                seconds=time.perf_counter() - start, shape=shape, _previous=previous, edge_policy=edge_policy,
+                bound=bound)
             self._objects.append(update)
         except BaseException:
             # Leave the checker and the map as they were: no half-applied object.
