@@ -279,8 +279,10 @@ class ChunkedMapStages:
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         size = int(self.options.pose_chunk_size)
         starts = list(range(0, len(poses), size))
-        named_tasks = [(f"candidates-{k:06d}", dict(scenario=self.spec, poses=poses[first:first + size],
-                                                      parallelize=self.executor.worker_parallelize))
+        # Named by position and by a digest of the poses (a changed task space never reuses a chunk).
+        named_tasks = [(f"candidates-{k:06d}-{array_digest(poses[first:first + size])}",
+                        dict(scenario=self.spec, poses=poses[first:first + size],
+                             parallelize=self.executor.worker_parallelize))
                        for k, first in enumerate(starts)]
         results = self._run("candidates", candidates_chunk, named_tasks)
         node_pose = [result["node_pose"].astype(np.int64) + first for result, first in zip(results, starts)]
