@@ -81,18 +81,30 @@ def _add_map_parser(subparsers):
     parser.add_argument("--resume", default=None, metavar="DIR",
                         help="keep finished chunks in DIR; running the same command again after an "
                              "interruption recomputes only the missing chunks")
+    parser.add_argument("--chunk-poses", type=int, default=None, metavar="K",
+                        help="poses per IK + collision chunk (default 2048; part of the --resume key)")
+    parser.add_argument("--chunk-edges", type=int, default=None, metavar="K",
+                        help="edges per edge-check chunk (default 4096; part of the --resume key)")
     return parser
 
 
 def _run_map(args) -> int:
     from glfd_drake.gha.region import GhaMap
-    executor = None
+    executor = chunk_options = None
+    if args.chunk_poses is not None or args.chunk_edges is not None:
+        from glfd_drake.gha.map_chunks import ChunkOptions
+        defaults = ChunkOptions()
+        chunk_options = ChunkOptions(
+            pose_chunk_size=args.chunk_poses if args.chunk_poses is not None else defaults.pose_chunk_size,
+            edge_chunk_size=args.chunk_edges if args.chunk_edges is not None else defaults.edge_chunk_size)
     if args.workers is not None or args.scheduler is not None:
         from glfd_drake.gha.executors import as_map_executor
         executor = as_map_executor(workers=args.workers, scheduler=args.scheduler)
+    elif chunk_options is not None and args.resume is None:
+        raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
     try:
         gha_map = GhaMap.build(args.scenario, progress=not args.quiet, seed=args.seed, executor=executor,
-                               resume_dir=args.resume)
+                               resume_dir=args.resume, chunk_options=chunk_options)
     finally:
         if executor is not None:
             executor.close()
@@ -417,6 +429,8 @@ def _add_suggest_parser(subparsers):
     parser.add_argument("--standoff", type=float, default=0.015, metavar="M",
                         help="TCP distance from the seam along the tool axis (default 0.015)")
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the one recorded in the map)")
+    parser.add_argument("--html", metavar="OUT.html", default=None,
+                        help="write a self-contained Meshcat page of the scene with the ghost placements")
     return parser
 
 
@@ -440,6 +454,9 @@ def _run_suggest(args) -> int:
     size = [placed.shape.width(), placed.shape.depth(), placed.shape.height()]
     for rank, suggestion in enumerate(result.suggestions, start=1):
         print(f"  {rank}. --object {suggestion.object_spec(size)}")
+    if args.html:
+        from glfd_drake.visualization.placement_meshcat import write_suggestions_html
+        print(f"wrote {write_suggestions_html(gha_map.scenario, result.suggestions, size, args.html)}")
     return 0 if result.suggestions and result.suggestions[0].score > 0 else 3
 
 

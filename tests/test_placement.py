@@ -181,15 +181,47 @@ def test_suggested_seams_reproduce_with_the_object_in_place_and_a_bad_place_does
     assert not _reproduce_seam(gha_map, robot, X_far, far_poses).reproducible
 
 
+def test_suggestion_seam_points_lie_on_the_marked_edge(suggestions):
+    for suggestion in suggestions.suggestions:
+        X_WO = suggestion.X_WO
+        ends = np.stack([EDGE_SEAM.p_OS_start, EDGE_SEAM.p_OS_end]) @ X_WO[:3, :3].T + X_WO[:3, 3]
+        np.testing.assert_allclose(suggestion.seam_points[[0, -1]], ends, atol=1e-12)
+        np.testing.assert_allclose(suggestion.seam_points[:, 2], 0.1, atol=1e-12)
+
+
+def test_ghost_placements_are_drawn_under_the_guidance_tree_and_cleared(suggestions):
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    from glfd_drake.visualization.placement_meshcat import (
+        clear_placement_suggestions, draw_placement_suggestions, ghost_opacity)
+
+    meshcat = Meshcat(MeshcatParams(host="localhost"))
+    paths = draw_placement_suggestions(meshcat, suggestions.suggestions, SIZE)
+    assert paths == [f"/guidance/placements/{k}" for k in range(1, len(suggestions.suggestions) + 1)]
+    for path in paths:
+        for part in ("box", "seam", "tool_axis"):
+            assert meshcat.HasPath(f"{path}/{part}")
+    assert ghost_opacity(0, 3) > ghost_opacity(1, 3) > ghost_opacity(2, 3)
+    clear_placement_suggestions(meshcat)
+    assert not meshcat.HasPath("/guidance/placements/1/box")
+
+
 def test_cli_suggest_prints_the_ranked_placements(gha_map, tmp_path):
     map_path = gha_map.save(tmp_path / "map.npz")
     command = [sys.executable, "-m", "glfd_drake.cli", "suggest", str(map_path), "--object", "box:0.3,0.15,0.1",
-               "--seam=-0.15,-0.075,0.1:0.15,-0.075,0.1", "--count", "2"]
+               "--seam=-0.15,-0.075,0.1:0.15,-0.075,0.1", "--count", "2", "--html", str(tmp_path / "ghosts.html")]
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert lines[0].startswith("2 placement(s) from")
     assert lines[1].startswith("1. x=") and "seam in R* 100.0 %" in lines[1]
     assert any(line.strip().startswith("1. --object box:0.3,0.15,0.1@") for line in lines)
-    bad = subprocess.run(command[:-3] + ["--seam=0,0,0.05:0.1,0,0.05"], capture_output=True, text=True, timeout=120)
+    page = (tmp_path / "ghosts.html").read_text()
+    assert "<html" in page.lower()
+    # The scene is embedded as a base64 data URL of Meshcat's msgpack commands: the ghosts are in it.
+    import base64
+    import re
+    scene = b"".join(base64.b64decode(data) for data in re.findall(r'fetch\("data:[^;]*;base64,([^"]+)"\)', page))
+    assert b"/guidance/placements/1/box" in scene and b"/guidance/placements/2/seam" in scene
+    bad = subprocess.run(command[:7] + ["--seam=0,0,0.05:0.1,0,0.05"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "does not lie on a face" in bad.stderr

@@ -380,6 +380,7 @@ class PlacementSuggestion:
         upper_bound: the object-free score (what the ranking bounded it by).
         num_removed: R* poses the object itself removed (`ObjectUpdate.removed`).
         seam_poses: (M, 4, 4) the TCP poses along the seam that were scored.
+        standoff: the TCP's distance from the seam along the tool axis in `seam_poses` (m).
     """
 
     X_WO: np.ndarray
@@ -392,6 +393,12 @@ class PlacementSuggestion:
     upper_bound: float
     num_removed: int
     seam_poses: np.ndarray = dataclasses.field(repr=False)
+    standoff: float = DEFAULT_STANDOFF
+
+    @property
+    def seam_points(self) -> np.ndarray:
+        """(M, 3) the scored points on the seam itself (world)."""
+        return self.seam_poses[:, :3, 3] + self.standoff * self.seam_poses[:, :3, 2]
 
     def describe(self) -> str:
         return (f"x={self.x:+.3f} m  y={self.y:+.3f} m  yaw={self.yaw_deg:6.1f} deg  seam in R* "
@@ -544,6 +551,6 @@ def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_
     suggestions = [PlacementSuggestion(
         X_WO=X_WO[i], x=float(x[i]), y=float(y[i]), yaw_deg=float(np.degrees(yaw[i])) % 360.0,
         score=exact[i][0], margin=exact[i][1], mean_clearance=exact[i][2], upper_bound=float(bounds[i][0]),
-        num_removed=int(removed_count[i]), seam_poses=poses[i]) for i in chosen]
+        num_removed=int(removed_count[i]), seam_poses=poses[i], standoff=float(standoff)) for i in chosen]
     return PlacementResult(suggestions, int(len(x)), int(len(exact)), bool(exhaustive),
                            time.perf_counter() - start)

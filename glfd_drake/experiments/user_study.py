@@ -298,7 +298,8 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     axes.set_xticks(np.arange(len(labels)), [f"{label}" for label in labels])
     axes.set_xlabel("attempts needed to succeed")
     axes.set_ylabel("participants")
-    axes.set_title(f"Simulated mock-weld study ({study.participants} participants, seed {study.seed})")
+    axes.set_title(f"Simulated mock-weld study ({study.participants} participants, seed {study.seed})",
+                   fontsize=11)
     axes.yaxis.get_major_locator().set_params(integer=True)
     axes.legend()
     figure.tight_layout()
@@ -313,7 +314,7 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
                   color=colours[name], label=name)
     axes.set_yticks(np.arange(len(reasons)), [r.replace("_", " ") for r in reasons])
     axes.set_xlabel("failed attempts")
-    axes.set_title("Why attempts failed (reproduction on the UR5)")
+    axes.set_title("Why attempts failed (UR5 reproduction)", fontsize=11)
     axes.xaxis.get_major_locator().set_params(integer=True)
     axes.legend()
     figure.tight_layout()
