@@ -176,7 +176,9 @@ def part_c():
         print(f"  {n:6d} poses: {t:6.2f} s, R* {region}, collision calls {calls:,}, "
               f"(t/t0) / (n log n / n0 log n0) = {nlogn_ratio:.2f}")
     growth = np.polyfit(np.log([r[0] for r in rows]), np.log([r[1] for r in rows]), 1)[0]
-    print(f"  fitted exponent t ~ n^{growth:.2f} ({load_note()})")
+    calls_growth = np.polyfit(np.log([r[0] for r in rows]), np.log([r[3] for r in rows]), 1)[0]
+    print(f"  fitted exponents: time t ~ n^{growth:.2f}, collision calls ~ n^{calls_growth:.2f} (the calls "
+          f"do not depend on the machine's load; {load_note()})")
 
 
 def part_d(gha_map=None):
