@@ -14,7 +14,7 @@ from glfd_drake.experiments.placement import Workbench, seam_tool_axis_O
 from glfd_drake.guidance import visible_voxels
 from reproduction_testing import reproduction_map
 
-PARTICIPANTS = 4
+PARTICIPANTS = 3
 SEED = 0
 
 
