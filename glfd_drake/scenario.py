@@ -114,7 +114,8 @@ class MapParams:
         max_subspaces: How many subspaces (wavefront regions) to grow at most.
         num_roots: How many root poses to try per subspace.
         c_max: Cost charged for a pose that a wavefront does not reach.
-        zeta: Largest L-infinity distance (rad) of a root candidate from the first subspace's mean.
+        zeta: Largest Euclidean distance (rad) of a root candidate from the first subspace's mean
+            configuration (as in HAP-py; under L-infinity zeta = 6 would never skip anything).
         edge_step: Interpolation step (rad) for collision checks along joint-space edges.
         seed: Seed of the root draws.
     """
