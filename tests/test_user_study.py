@@ -100,7 +100,7 @@ def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map)
     from glfd_drake.experiments.user_study import _planned_motion, _Study, DEFAULT_SEAM, _Technique
 
     shape = Box(0.3, 0.15, 0.1)
-    simulated = _Study(gha_map, shape, DEFAULT_SEAM, 3, 50, False, False, 0.02)
+    simulated = _Study(gha_map, shape, DEFAULT_SEAM, 3, 50, False, 0.02)
     participant = user_study.draw_participant(np.random.default_rng([0, 1]), 1, simulated.workbench,
                                               simulated.tool_axis_O)
     technique = _Technique(40.0, 0.0, 0.0)

@@ -49,7 +49,8 @@ Behaviour model (all numbers drawn per participant from a `numpy.random.Generato
   place (the paper's protocol: at least 15 cm away). After a failure, they add a quarter voxel of
   caution and search again from where the object is.
 
-The verdict is the reproduction's (`ReproductionReport.reproducible`) with
+The tracker data are low-pass filtered at 5 Hz (zero phase, `Demonstration.smoothed`) before the CDMP
+fit, as `glfd learn --smooth 5` would do. The verdict is the reproduction's (`ReproductionReport.reproducible`) with
 ``require_inside_region=False``: what counts is what the UR5 would do (joint jumps, unreachable poses,
 collisions with the scene and the object, speed), not the map's membership test, so both conditions are
 judged alike; samples outside R* are still counted per attempt. An attempt's reason is the first of the
@@ -156,7 +157,20 @@ def draw_participant(rng: np.random.Generator, index: int, workbench: Workbench,
 
 @dataclasses.dataclass
 class AttemptRecord:
-    """One attempt of one participant in one condition."""
+    """One attempt of one participant in one condition.
+
+    Attributes:
+        condition, participant, attempt: which attempt (attempts count from 1).
+        x, y, yaw_deg: where the object stood (bottom-face centre, m; yaw about world z, degrees).
+        work_angle_deg, travel_angle_deg: how the tool was held (see the module docstring).
+        reproducible: the reproduction's verdict; reason: the failure's reason word, None on success.
+        failing_samples: {reason: number of rollout samples failing for it} (outside_region included).
+        outside_region_samples: rollout samples outside R* (not a failure by default).
+        object_moves: guided only, how often the person moved the object before welding.
+        orientation_adjusted: guided only, whether they held the tool differently from their habit.
+        seam_red_looks: guided only, red looks left on the motion they went ahead with (0 = clear).
+        detail: the colliding bodies of the first collision, when the reason is a collision.
+    """
 
     condition: str
     participant: int
@@ -502,8 +516,8 @@ def _demonstrate(rng, t, p, R, participant: Participant):
 
 
 class _Study:
-    def __init__(self, gha_map, shape, seam, attempts, kernels, require_inside_region, progress,
-                 reproduction_dt):
+    def __init__(self, gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt,
+                 seed=0, smoothing_hz=5.0):
         from glfd_drake.guidance import position_ids
         from glfd_drake.reproduction import ReproductionRobot, ReproductionThresholds
         from glfd_drake.scenario import make_collision_checker
@@ -517,7 +531,8 @@ class _Study:
         self.attempts = attempts
         self.kernels = kernels
         self.reproduction_dt = float(reproduction_dt)
-        self.progress = progress
+        self.seed = int(seed)
+        self.smoothing_hz = float(smoothing_hz)
         self.workbench = Workbench.from_scenario(self.scenario)
         self.maps = _PlacedObjectMaps(gha_map, shape, self.workbench.surface_z)
         self.checker = make_collision_checker(self.scenario)
@@ -573,7 +588,9 @@ class _Study:
         t, p, R = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O,
                                   self.workbench.surface_z, rng)
         demo = _demonstrate(rng, t, p, R, participant)
-        model = CartesianDmp(self.kernels).fit(demo)
+        # Zero-phase low-pass of the tracker data first (what `glfd learn --smooth` does): fitted raw,
+        # the DMP takes its start velocity from the first, noisy samples and swerves by centimetres.
+        model = CartesianDmp(self.kernels).fit(demo.smoothed(cutoff_hz=self.smoothing_hz))
         rollout = model.rollout(dt=self.reproduction_dt)
         self.checker.AddCollisionShapeToFrame(_OBJECT_NAME, self.checker.plant().world_frame(), self.shape, X_WC)
         try:
@@ -665,7 +682,7 @@ class _Study:
         They scan the workbench on a grid (the larger of a voxel and 10 cm) for the object as it is and
         turned by a quarter or half turn, judge each spot by the red voxels on screen for that
         orientation (with their perception error and caution), and pick the fewest red looks, nearest
-        first (a turn counts as 5 cm of effort). The object lands within 5 mm / 2 degrees of the spot.
+        first (a turn counts as 5 cm of effort, a 15-degree pitch change as 5 cm).
         """
         x, y, yaw = placement
         lower, upper = self.workbench.support_extent()
@@ -702,10 +719,9 @@ class _Study:
                     best = key
         if best is None:
             return placement, techniques[0]
-        chosen = best[2]
-        jitter = _snap(chosen[0] + rng.normal(0.0, 0.005), chosen[1] + rng.normal(0.0, 0.005),
-                       chosen[2] + rng.normal(0.0, 2.0))
-        return (jitter if self.valid(jitter) else chosen), best[3]
+        # They put the object on the spot they picked (to the study's 1 cm / 5 degree resolution), so
+        # spots on the scan grid recur across people and their R* updates are computed once.
+        return best[2], best[3]
 
     # -- conditions
     def run_unguided(self, participant):
@@ -802,7 +818,8 @@ def _resolve_map(gha_map_or_scenario, progress):
 def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, out_dir=None, *,
                    attempts: int = 3, object_size=DEFAULT_OBJECT_SIZE, seam: Seam = DEFAULT_SEAM,
                    kernels: int = 50, require_inside_region: bool = False,
-                   reproduction_dt: float = 0.02, progress: bool = False) -> StudyResult:
+                   reproduction_dt: float = 0.02, smoothing_hz: float = 5.0,
+                   progress: bool = False) -> StudyResult:
     """Runs the simulated mock-weld study, unguided then guided, for `participants` synthetic people.
 
     Args:
@@ -818,6 +835,8 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
         require_inside_region: count samples outside R* as failures (default False: judge the motion).
         reproduction_dt: sample period (s) of the CDMP rollout that is reproduced (50 Hz: a weld moves
             at most 6 cm/s, so samples stay about 1 mm apart).
+        smoothing_hz: cutoff of the zero-phase low-pass applied to the tracker data before the CDMP fit
+            (removes tremor and tracker noise, keeps the hand's motion).
         progress: print a line per participant.
 
     Returns:
@@ -834,8 +853,8 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
     if gha_map.scenario is None:
         raise GlfdInputError("the user study needs the map's scenario (load the map with its scenario)")
     shape = Box(*[float(v) for v in object_size])
-    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, progress, reproduction_dt)
-    study.seed = int(seed)
+    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt, seed,
+                   smoothing_hz)
     people, unguided, guided = [], [], []
     for index in range(participants):
         participant = draw_participant(np.random.default_rng([int(seed), index]), index, study.workbench,
@@ -852,7 +871,7 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
                   f"{study.maps.num_updates} object updates)", flush=True)
     settings = dict(attempts=attempts, object_size=[float(v) for v in object_size],
                     seam=[seam.p_OS_start.tolist(), seam.p_OS_end.tolist()], kernels=kernels,
-                    reproduction_dt=float(reproduction_dt),
+                    reproduction_dt=float(reproduction_dt), smoothing_hz=float(smoothing_hz),
                     require_inside_region=require_inside_region, tracker_rate_hz=TRACKER_RATE_HZ,
                     map_scenario=gha_map.metadata.get("scenario_path"),
                     map_scenario_hash=gha_map.metadata.get("scenario_hash"),
