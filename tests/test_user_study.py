@@ -111,11 +111,18 @@ def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map)
     _, p, R = _planned_motion(placement, technique, participant, DEFAULT_SEAM, simulated.tool_axis_O, 0.0)
     X = np.eye(4)
     X[:3, :3] = R
-    expected = set()
+    expected, own_box = set(), set()
     for point in p[[0, len(p) // 4, len(p) // 2, (3 * len(p)) // 4, -1]]:
         X[:3, 3] = point
-        expected |= {tuple(v) for v in visible_voxels(X, view.poses, view.pose_class).positions}
-    assert {tuple(v) for v in shown} == expected
+        voxels = visible_voxels(X, view.poses, view.pose_class)
+        for position, pose_class in zip(voxels.positions, voxels.classes):
+            # Collision voxels the box fills (centre within half a voxel of it) are read as the box.
+            p_O = position - [0.75, 0.0, 0.0]
+            half = 0.5 * gha_map.grid_resolution
+            is_box = (pose_class == 2 and abs(p_O[0]) <= 0.075 + half and abs(p_O[1]) <= 0.15 + half
+                      and -half <= p_O[2] <= 0.1 + half)  # turned 90 degrees: 0.15 along x, 0.3 along y
+            (own_box if is_box else expected).add(tuple(position))
+    assert {tuple(v) for v in shown} == expected - own_box
     assert simulated.red_looks(np.random.default_rng(0), participant, view, placement, technique, 0.0) > 0
     # Upright at a reachable place in front of the robot, the same person sees no red along the weld.
     upright = _Technique(0.0, 0.0, 0.0)

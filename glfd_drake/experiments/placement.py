@@ -17,7 +17,10 @@ placements" (paper, qualitative feedback). This module answers it with the map a
    cube (a similar pose outside R*) or to the edge of the task space is at least `required_margin`.
    The placement's `margin` is the smallest such distance along the seam (0 where a sample is outside).
 4. *The object itself*: R* is updated for the object at each evaluated candidate with
-   `GhaMap.update_for_object` and restored with `remove_object`. An update only removes poses from R*
+   `GhaMap.update_for_object` and restored with `remove_object`. Poses that left R* because of the
+   object and whose voxel the object itself fills (position inside the box or within half a voxel of it:
+   the grid pose would put the tool into the box, the weld approaches the seam from outside) still count
+   as R* (`object_occupied_poses`); every other removal counts. An update only removes poses from R*
    (unless R* switches to another subspace, which is detected), so the object-free score and margin are
    upper bounds of the exact ones: candidates are evaluated in order of their bound and the search stops
    as soon as no unevaluated bound can beat the `count`-th suggestion (exact top-k, usually after a few
@@ -354,6 +357,30 @@ class RegionClearance:
         return inside, clearance
 
 
+def inside_box(points, size, X_WO, inflate: float = 0.0) -> np.ndarray:
+    """(M,) whether world points lie inside the box of `size` at X_WO (bottom-face centre), grown by `inflate`."""
+    X_WO = np.asarray(X_WO, dtype=float)
+    p_O = (np.asarray(points, dtype=float).reshape(-1, 3) - X_WO[:3, 3]) @ X_WO[:3, :3]
+    half = 0.5 * np.asarray(size, dtype=float)
+    return (np.all(np.abs(p_O[:, :2]) <= half[:2] + inflate, axis=1) &
+            (p_O[:, 2] >= -inflate) & (p_O[:, 2] <= 2.0 * half[2] + inflate))
+
+
+def object_occupied_poses(positions, removed, size, X_WO, inflate: float) -> np.ndarray:
+    """(N,) the poses that left R* because of the object *and* whose voxel the object fills.
+
+    A grid pose whose position lies inside the box, or within `inflate` (half a voxel) of its surface,
+    puts the tool into or against the object; the weld itself approaches the seam from outside. Those
+    voxels are the object, not a verdict on the seam, and scoring counts them as R* (the suggested seams
+    are then checked by reproduction, see the tests).
+    """
+    mask = np.zeros(len(positions), dtype=bool)
+    removed = np.asarray(removed, dtype=np.int64)
+    if len(removed):
+        mask[removed[inside_box(np.asarray(positions)[removed], size, X_WO, inflate)]] = True
+    return mask
+
+
 def seam_score(inside, clearance, required_margin: float) -> tuple[float, float, float]:
     """(fraction of samples inside R* with at least `required_margin`, smallest and mean clearance).
 
@@ -534,7 +561,8 @@ def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_
         try:
             if np.any(gha_map.region & ~region_before):
                 bound_valid = False  # R* moved to another subspace: the object-free score is no bound
-            exact[index] = seam_score(*RegionClearance(gha_map.poses, gha_map.region, voxel).evaluate(
+            occupied = object_occupied_poses(gha_map.positions, update.removed, size, X_WO[index], 0.5 * voxel)
+            exact[index] = seam_score(*RegionClearance(gha_map.poses, gha_map.region | occupied, voxel).evaluate(
                 poses[index]), required_margin)
             removed_count[index] = len(update.removed)
         finally:

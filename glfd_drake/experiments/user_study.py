@@ -34,7 +34,9 @@ Behaviour model (all numbers drawn per participant from a `numpy.random.Generato
   toward the robot instead, having seen it fall short) and/or picks a new work angle (p 0.5).
 * *Guided*: the person sees exactly what the GUI shows (`glfd_drake.guidance.visible_voxels` on the map
   updated for the object where it stands). The screen shows the red voxels of the tool's orientation
-  (the union of what the GUI shows with the tool at the approach start and along the seam). Before
+  (the union of what the GUI shows with the tool at the approach start and along the seam); red
+  "collision" voxels that the box itself fills (centre inside it or within half a voxel of it) they read
+  as the box, not as a warning about the seam, which the torch meets from outside. Before
   welding they look along the planned motion, every half voxel, with a perception error of 3-10 mm: a
   look is "red" when it falls on a shown voxel (within half a voxel plus their caution of 0-1/4 voxel) or
   off the mapped task space (the GUI's status line). If anything
@@ -73,7 +75,8 @@ from scipy.spatial.transform import Rotation
 
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.experiments.placement import (
-    Seam, Workbench, object_pose, seam_tool_axis_O, tool_rotation_for_axis)
+    Seam, Workbench, inside_box, object_pose, seam_tool_axis_O, tool_rotation_for_axis)
+from glfd_drake.gha.pose_class import PoseClass
 
 DEFAULT_OBJECT_SIZE = (0.3, 0.15, 0.1)
 #: The marked edge: the top edge of the box's -y face, in the object frame (bottom-face centre).
@@ -391,6 +394,7 @@ class _PlacedObjectMaps:
                 self._map.remove_object(_OBJECT_NAME)
             self.num_updates += 1
             self.update_seconds += update.seconds
+            view.object_X_WO = object_pose(x, y, math.radians(yaw_deg), self._surface_z)
             self._views[key] = (view, X_WC, len(update.removed))
         return self._views[key]
 
@@ -628,9 +632,13 @@ class _Study:
                 X[:3, 3] = point
                 voxels = visible_voxels(X, view.poses, view.pose_class, voxel_size=self.voxel,
                                         pose_position_ids=self.position_ids)
-                shown.append(voxels.positions)
-                inside_box = np.all((point >= self.bounds[0]) & (point <= self.bounds[1]))
-                off_map |= bool(inside_box and voxels.tool_class == NO_VOXEL)
+                # Collision voxels the box itself fills (centre inside it or within half a voxel) are
+                # the box, not the seam: the torch meets the seam from outside. People read them so.
+                own = (voxels.classes == PoseClass.COLLISION) & inside_box(
+                    voxels.positions, self.size, view.object_X_WO, 0.5 * self.voxel)
+                shown.append(voxels.positions[~own])
+                inside_box_of_map = np.all((point >= self.bounds[0]) & (point <= self.bounds[1]))
+                off_map |= bool(inside_box_of_map and voxels.tool_class == NO_VOXEL)
             self._shown[key] = (np.unique(np.concatenate(shown), axis=0), off_map)
         return self._shown[key]
 
