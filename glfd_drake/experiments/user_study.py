@@ -36,27 +36,33 @@ Behaviour model (all numbers drawn per participant from a `numpy.random.Generato
   updated for the object where it stands). The screen shows the red voxels of the tool's orientation
   (the union of what the GUI shows with the tool at the approach start and along the seam); red
   "collision" voxels that the box itself fills (centre inside it or within half a voxel of it) they read
-  as the box, not as a warning about the seam, which the torch meets from outside. Before
-  welding they look along the planned motion, every half voxel, with a perception error of 3-10 mm: a
-  look is "red" when it falls on a shown voxel (within half a voxel plus their caution of 0-1/4 voxel) or
-  off the mapped task space (the GUI's status line). If anything
-  is red they first adjust the tool pitch (work angle in 15-degree steps, travel angle to zero, closest to
-  their habit first) and keep the first orientation that clears the path; if none does, they scan the
-  bench (a grid of the larger of a voxel and 10 cm, the object as it is or turned by a quarter or half
-  turn, holding the tool as now, as their habit, most upright, or one pitch step from the habit) for
-  the spot whose path crosses the fewest red voxels on screen, nearest first (a turn counts as 5 cm, a
-  pitch change of 15 degrees as 5 cm), put the object there (R* updates for it) and look again, up to
-  their patience (3-6 moves).
-  They start from their own placement habit; if they succeeded without guidance they must find another
-  place (the paper's protocol: at least 15 cm away). After a failure, they add a quarter voxel of
-  caution and search again from where the object is.
+  as the box, not as a warning about the seam, which the torch meets from outside. Before welding they
+  look along the planned motion, every half voxel, with a perception error of 3-10 mm: a look is "red"
+  when it falls on a shown voxel (within half a voxel plus their caution of 0-1/4 voxel) or off the
+  mapped task space (the GUI's status line). If anything is red they first adjust the tool pitch (work
+  angle in 15-degree steps, travel angle to zero, closest to their habit first) and keep the first
+  orientation that clears the path; if none does, they scan the bench (a grid of the larger of a voxel
+  and 10 cm, the object as it is or turned by a quarter or half turn, holding the tool as now, as their
+  habit, most upright, or one pitch step from the habit) for the spot whose path crosses the fewest red
+  voxels on screen, nearest first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm), put the
+  object there (R* updates for it) and look again, up to their patience (3-6 moves); then they weld
+  with the least red they saw. They start from their own placement habit; if they succeeded without
+  guidance they must find another place (the paper's protocol: at least 15 cm away). After a failure
+  they keep the orientation they used, add a quarter voxel of caution and search again from where the
+  object is.
 
 The tracker data are low-pass filtered at 5 Hz (zero phase, `Demonstration.smoothed`) before the CDMP
-fit, as `glfd learn --smooth 5` would do. The verdict is the reproduction's (`ReproductionReport.reproducible`) with
-``require_inside_region=False``: what counts is what the UR5 would do (joint jumps, unreachable poses,
-collisions with the scene and the object, speed), not the map's membership test, so both conditions are
-judged alike; samples outside R* are still counted per attempt. An attempt's reason is the first of the
-failing samples' reasons in `reproduction.STATUS_PRIORITY`.
+fit, as `glfd learn --smooth 5` would do. The verdict is the reproduction's
+(`ReproductionReport.reproducible`) with ``require_inside_region=False``: what counts is what the UR5
+would do (joint jumps, unreachable poses, collisions with the scene and the object, speed), not the map's
+membership test, so both conditions are judged alike; samples outside R* are still counted per attempt.
+An attempt's reason is the first of the failing samples' reasons in `reproduction.STATUS_PRIORITY`.
+
+What the model shows beyond the paper: guided failures come from (a) running out of patience with red
+still on the path, and (b) a clear screen that is wrong for the tool actually held -- a pitch adjusted
+until the voxels clear can stop near the edge of the GUI's 25-degree orientation cone, where the class of
+the nearest grid orientation does not hold for the tool (the paper's remark that poses must stay close
+to the nominal orientations for the guidance to be unambiguous).
 """
 
 from __future__ import annotations
