@@ -120,3 +120,18 @@ def test_glfd_demo_summary_json_records_each_stage(demo_run):
     # The CDMP reproduction's joints, read back, track the demonstration's rollout on the UR5.
     report = json.loads((out_dir / "cdmp_b_report.json").read_text())
     assert report["reproducible"] is True and report["max_tracking_error_m"] < 1e-3
+
+
+def test_glfd_validate_runs_the_experiment_alone_on_a_map_file(pytestconfig, tmp_path, capsys):
+    cached = default_cached_map(pytestconfig)
+    assert main(["validate", "--map", str(cached.path), "--out", str(tmp_path), "--no-html", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "effect holds" in text and "large_configuration_change" in text
+    report = json.loads((tmp_path / "validation.json").read_text())
+    assert report["effect_holds"] is True and report["checks"]["b_reproducible"] is True
+    assert not list(tmp_path.glob("*.html"))
+
+
+def test_glfd_validate_with_a_missing_map_exits_with_bad_input(tmp_path, capsys):
+    assert main(["validate", "--map", str(tmp_path / "missing.npz"), "--out", str(tmp_path)]) == 2
+    assert "missing.npz" in capsys.readouterr().err
