@@ -310,10 +310,11 @@ def _learn_and_reproduce(scenario, gha_map, robot, case, out_dir) -> dict:
 
 
 def _run_study(gha_map, participants, seed, out_dir, progress):
-    """The short user-study run (`user_study.run_user_study`); study.json and its plots go to out_dir."""
+    """The short user-study run (`user_study.run_user_study`, one progress line per participant);
+    study.json and its plots go to out_dir."""
     from glfd_drake.experiments.user_study import run_user_study
 
-    return run_user_study(gha_map, participants=participants, seed=seed, out_dir=out_dir, progress=False)
+    return run_user_study(gha_map, participants=participants, seed=seed, out_dir=out_dir, progress=progress)
 
 
 def _print_summary(emit, results, timings) -> None:
