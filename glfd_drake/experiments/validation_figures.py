@@ -150,11 +150,11 @@ def plot_tool_paths(result, path) -> Path:
         axes.set_aspect("equal")
         axes.set_xlabel("x (m)")
         axes.set_ylabel("z (m)")
-        pitched = not np.allclose(X_WT[0, :3, 2], X_WT[-1, :3, 2], atol=1e-6)
-        axes.text(0.01, 0.01, f"classes at y = {y_row:.2f} m for the final tool axis "
-                  f"{np.round(R_WT[:, 2], 2).tolist()}" + ("\n(the tool is still down before the wall's top: "
-                                                          "classes as in (a) there)" if pitched else ""),
-                  transform=axes.transAxes, fontsize=7, color="0.25")
+        pitched = float(X_WT[0, :3, 2] @ X_WT[-1, :3, 2]) < math.cos(math.radians(5.0))
+        axes.text(0.0, -0.17, f"classes at y = {y_row:.2f} m for the final tool axis "
+                  f"{np.round(R_WT[:, 2], 2).tolist()}" + ("\n(before the wall's top the tool is still down: "
+                                                          "there the classes are those of (a))" if pitched else ""),
+                  transform=axes.transAxes, fontsize=7, color="0.25", va="top")
         if name == "b":
             axes.legend(loc="upper right", fontsize=7, framealpha=0.9)
     figure.tight_layout()
