@@ -17,8 +17,8 @@ def _add_demo_parser(subparsers):
     parser = subparsers.add_parser(
         "demo", help="run the main job on the embedded default scene",
         description="Map (cached per scenario hash under the user cache dir) -> validation (a)/(b) around the "
-                    "wall -> CDMP fit and UR5 reproduction -> a short simulated user study -> voxel-classes "
-                    "figure; prints a summary table and the paths of the figures and replay pages. Exit code "
+                    "wall -> CDMP fit and UR5 reproduction -> voxel-classes figure -> a short simulated user "
+                    "study; prints a summary table and the paths of the figures and replay pages. Exit code "
                     "0, or 3 when the validation effect does not hold.")
     parser.add_argument("--scenario", default=None,
                         help="scenario YAML (default: the embedded workbench_wall scene)")
