@@ -95,6 +95,36 @@ def _map_digest(gha_map) -> str:
     return digest.hexdigest()
 
 
+def _makespan(durations, workers: int) -> float:
+    """Wall time of chunks handed out in order to the first free of `workers` workers (a FIFO queue, as
+    the process pool and Dask's scheduler do for equal-priority tasks)."""
+    import heapq
+    free_at = [0.0] * workers
+    for duration in durations:
+        heapq.heappush(free_at, heapq.heappop(free_at) + duration)
+    return max(free_at)
+
+
+def _cluster_model(wall_seconds, stats, serial_seconds, worker_counts=(1, 2, 4, 8, 16, 32, 64)) -> None:
+    """Predicted build time on W workers from one single-worker build's measured chunk times.
+
+    T(W) = driver + sum over barriers (the IK + collision stage, each planner round of edge checks) of the
+    makespan of that barrier's chunks on W workers. `driver` is everything else in the measured build
+    (task space, candidate pairs, wavefronts, and the transfer overhead of the chunks), kept serial.
+    """
+    chunk_seconds = stats["distributed"]["chunk_seconds"]
+    barriers = [durations for stage in ("candidates", "edges") for durations in chunk_seconds.get(stage, [])]
+    chunk_total = sum(sum(durations) for durations in barriers)
+    driver = wall_seconds - chunk_total
+    print(f"cluster model (from the pool-1 build: {sum(len(b) for b in barriers)} chunks in {len(barriers)} "
+          f"barriers, {chunk_total:.2f} s of worker time, {driver:.2f} s serial in the driver):")
+    one = driver + sum(_makespan(durations, 1) for durations in barriers)
+    for workers in worker_counts:
+        predicted = driver + sum(_makespan(durations, workers) for durations in barriers)
+        print(f"  {workers:3d} workers: {predicted:7.2f} s  speed-up {one / predicted:5.2f}x vs 1 worker, "
+              f"{serial_seconds / predicted:5.2f}x vs the serial build")
+
+
 def _interleaved_speed(scenario_path, args) -> int:
     """All executors in this process, kept warm; full builds interleaved round by round.
 
@@ -118,6 +148,7 @@ def _interleaved_speed(scenario_path, args) -> int:
     times = {mode: [] for mode in executors}
     stage_times = {mode: {"ik_collision": [], "edges": [], "driver": []} for mode in executors}
     digests = {}
+    last_stats = {}
     print(f"{'round':5s} " + " ".join(f"{mode:>8s}" for mode in executors) + "   (wall s of a full build)")
     try:
         for round_index in range(-1, args.rounds):  # round -1: start-up (pools spawn, workers build checkers)
@@ -134,6 +165,7 @@ def _interleaved_speed(scenario_path, args) -> int:
                 digests.setdefault(mode, set()).add(_map_digest(gha_map))
                 if round_index >= 0:
                     stats = gha_map.metadata["statistics"]
+                    last_stats[mode] = (seconds, stats)
                     times[mode].append(seconds)
                     ik_collision = stats["ik_seconds"] + stats["config_check_seconds"]
                     stage_times[mode]["ik_collision"].append(ik_collision)
@@ -162,6 +194,7 @@ def _interleaved_speed(scenario_path, args) -> int:
     print(f"serial (in-process, Drake OpenMP on both cores) / pool-2: {median['serial'] / median['pool-2']:.2f}x, "
           f"/ dask-2: {median['serial'] / median['dask-2']:.2f}x")
     print(f"Dask worker peak RSS: {worker_peak_mb:.0f} MB (chunk-sized, independent of the pose count)")
+    _cluster_model(*last_stats["pool-1"], serial_seconds=median["serial"])
     serial_digest = digests["serial"]
     all_same = len(serial_digest) == 1 and all(value == serial_digest for value in digests.values())
     print(f"maps bitwise identical to the serial build (every executor, every round): {all_same}")

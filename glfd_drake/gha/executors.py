@@ -32,6 +32,8 @@ import os
 import time
 from typing import Callable, Sequence
 
+import numpy as np
+
 from glfd_drake.errors import GlfdInputError
 
 # A process-pool rebuild is retried at most this many times per map_chunks call (a worker that dies on
@@ -302,6 +304,9 @@ class ChunkRunner:
         computed: {stage: chunks computed by the executor in this build}.
         loaded: {stage: chunks read from the store (finished by an earlier build)}.
         seconds: {stage: wall time spent in the stage's map_chunks calls}.
+        chunk_seconds: {stage: one list per `run` call (a barrier: e.g. one planner round of edge checks)
+            of the worker seconds of each chunk computed} -- what a scheduling model of a bigger cluster
+            needs (`benchmarks/bench_map_distributed.py`).
     """
 
     def __init__(self, executor: MapExecutor, store=None, on_chunk_done=None):
@@ -311,6 +316,7 @@ class ChunkRunner:
         self.computed = {}
         self.loaded = {}
         self.seconds = {}
+        self.chunk_seconds = {}
 
     def run(self, stage: str, function: Callable, named_tasks: Sequence) -> list:
         """Results of `function(task)` for every (name, task), in the given order.
@@ -326,6 +332,7 @@ class ChunkRunner:
         start = time.perf_counter()
         results = [None] * len(named_tasks)
         pending = []
+        round_seconds = []  # worker time of each chunk computed in this call, in completion order
         for index, (name, _) in enumerate(named_tasks):
             stored = self.store.load(name) if self.store is not None else None
             if stored is not None:
@@ -340,6 +347,8 @@ class ChunkRunner:
             if self.store is not None:
                 self.store.save(name, result)
             results[index] = result
+            if "seconds" in result:
+                round_seconds.append(float(np.sum(result["seconds"])))
             self.computed[stage] = self.computed.get(stage, 0) + 1
             if self.on_chunk_done is not None:
                 self.on_chunk_done(stage, name)
@@ -347,9 +356,13 @@ class ChunkRunner:
         if pending:
             self.executor.map_chunks(function, [named_tasks[index][1] for index in pending], on_result)
         self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+        if round_seconds:
+            self.chunk_seconds.setdefault(stage, []).append(round_seconds)
         return results
 
     def statistics(self) -> dict:
         return dict(executor=self.executor.describe(), chunks_computed=dict(self.computed),
                     chunks_loaded=dict(self.loaded), stage_seconds=dict(self.seconds),
+                    chunk_seconds={stage: [[round(value, 4) for value in values] for values in rounds]
+                                   for stage, rounds in self.chunk_seconds.items()},
                     resume_directory=str(self.store.directory) if self.store is not None else None)

@@ -192,15 +192,18 @@ def edges_chunk(task: dict) -> dict:
             `parallelize` (bool).
 
     Returns:
-        dict of arrays: free (m,) bool, num_samples () interior configurations checked.
+        dict of arrays: free (m,) bool, num_samples () interior configurations checked, seconds (1,)
+        the worker's time on the chunk.
     """
     context = worker_context(task["scenario"], task["parallelize"])
     _maybe_crash_once()
     collision = context.collision
     before = collision.num_config_checks
+    start = time.perf_counter()
     free = collision.edges_free(task["q_a"], task["q_b"], endpoints_known_free=True)
     return dict(free=np.asarray(free, dtype=bool),
-                num_samples=np.array(collision.num_config_checks - before, dtype=np.int64))
+                num_samples=np.array(collision.num_config_checks - before, dtype=np.int64),
+                seconds=np.array([time.perf_counter() - start]))
 
 
 class ChunkedMapStages:
