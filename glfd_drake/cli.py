@@ -27,7 +27,7 @@ def _add_demo_parser(subparsers):
     parser.add_argument("--cache-dir", default=None, metavar="DIR",
                         help="map cache (default $GLFD_CACHE_DIR, $XDG_CACHE_HOME/glfd_drake or ~/.cache/glfd_drake)")
     parser.add_argument("--participants", type=int, default=None, metavar="N",
-                        help="synthetic participants of the short study run (default 3, about 10 s each; 0 skips it)")
+                        help="synthetic participants of the study run (default 9, as in the paper; about 2-3 s each; 0 skips it)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the study run (default 0)")
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")

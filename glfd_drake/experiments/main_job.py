@@ -25,7 +25,7 @@ import numpy as np
 
 DEFAULT_OUT_DIR = "glfd_demo_output"
 #: Participants and seed of the main job's short study run (`glfd study` runs longer ones).
-DEFAULT_STUDY_PARTICIPANTS = 3
+DEFAULT_STUDY_PARTICIPANTS = 9  # as many as the paper had
 DEFAULT_STUDY_SEED = 0
 #: Sample period of the DMP rollout driven through the reproduction diagram (s).
 REPRODUCTION_PERIOD_S = 0.02
