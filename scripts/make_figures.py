@@ -4,8 +4,8 @@ voxel classes and the user-study plots and table.
 
     python scripts/make_figures.py [--out docs/figures] [--participants 9] [--seed 0] [--no-screenshot]
 
-The map comes from the user cache (built on first use, about 35 s); the whole run takes a few minutes,
-most of it the user study (about 10 s per synthetic participant).
+The map comes from the user cache (built on first use, 20-35 s on two cores); with it cached the run takes
+about 40 s (validation, voxel classes, the Chromium screenshot and the 9-participant study).
 """
 
 import argparse
