@@ -135,3 +135,11 @@ def test_glfd_validate_runs_the_experiment_alone_on_a_map_file(pytestconfig, tmp
 def test_glfd_validate_with_a_missing_map_exits_with_bad_input(tmp_path, capsys):
     assert main(["validate", "--map", str(tmp_path / "missing.npz"), "--out", str(tmp_path)]) == 2
     assert "missing.npz" in capsys.readouterr().err
+
+
+def test_map_cache_in_an_unwritable_place_still_returns_the_built_map(tmp_path):
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("a file where the cache directory should be")
+    cached = cached_map(load_scenario(SMALL_SCENE), blocker / "cache", progress=False)
+    assert cached.built and "not cached" in cached.reason
+    assert cached.gha_map.region.any()

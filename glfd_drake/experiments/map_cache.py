@@ -60,7 +60,8 @@ def cached_map(scenario, cache_dir=None, progress: bool = True) -> CachedMap:
 
     Args:
         scenario: a `Scenario` (loaded with `load_scenario`, so its hash is set).
-        cache_dir: the cache directory (default `default_cache_dir()`); created when missing.
+        cache_dir: the cache directory (default `default_cache_dir()`); created when missing. When it cannot
+            be written, the map is built and returned uncached (the reason says so).
         progress: tqdm progress bars while building.
 
     Returns:
@@ -77,7 +78,10 @@ def cached_map(scenario, cache_dir=None, progress: bool = True) -> CachedMap:
             return CachedMap(gha_map, path, built=False, seconds=time.perf_counter() - start)
         except Exception as error:  # corrupt, truncated, stale, other format version: rebuild
             reason = f"unreadable cached map ({type(error).__name__}: {error})"
-    path.parent.mkdir(parents=True, exist_ok=True)
     gha_map = GhaMap.build(scenario, progress=progress)
-    gha_map.save(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        gha_map.save(path)
+    except OSError as error:  # a read-only or full cache still gives a map, just not a cached one
+        reason += f"; not cached ({error.strerror or error})"
     return CachedMap(gha_map, path, built=True, seconds=time.perf_counter() - start, reason=reason)
