@@ -597,7 +597,7 @@ class GhaMap:
         """
         from pydrake.math import RigidTransform
 
-        from glfd_drake.gha.proximity import ObjectBound
+        from glfd_drake.gha.proximity import CERTAINTY_MARGIN, CLEAR, NEAR, OVERLAP, ObjectBound
 
         start = time.perf_counter()
         collision, arm, capsules = self._ensure_collision()
@@ -619,45 +619,60 @@ class GhaMap:
             except ValueError:
                 bound = None
 
-            mapped, segments, sweep = self._prefilter_cache(capsules)
+            mapped, segments, config_index, edge_index = self._prefilter_cache(capsules, collision)
+            S = capsules.num_capsules
+            padding = float(checker.GetPaddingMatrix().max())
             edges = self.edges
             config_checks_before = collision.num_config_checks
-            edge_checks_before = collision.num_edge_checks
-            # 1. Mapped configurations the capsules cannot clear are checked exactly.
+            # 1. Mapped configurations: the capsules decide most of them (clear of the object, or certainly
+            #    overlapping it); the rest are checked exactly.
+            tool_overlap = np.zeros(self.num_poses, dtype=bool)
             if bound is not None:
-                clearance = capsules.clearance(segments, bound)  # (n,S)
-                near_config = (clearance <= 0.0).any(axis=1)
+                lo_O, hi_O = bound.world_box()
+                pairs = config_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
+                rows, pair_capsule = pairs // S, pairs % S
+                pair_state = capsules.classify_pairs(segments[rows, pair_capsule], pair_capsule, bound, padding)
+                config_state = np.zeros(len(mapped), dtype=np.int8)
+                np.maximum.at(config_state, rows, pair_state)
+                # A geometry fixed to the flange (DH frame 6) sits where the TCP pose puts it, whatever the IK
+                # solution: if it overlaps the object, every solution of the pose collides (class 2).
+                tool_overlap[mapped[rows[(pair_state == OVERLAP) & (capsules.frame[pair_capsule] == 6)]]] = True
             else:
-                near_config = np.ones(len(mapped), dtype=bool)
-            near_poses = mapped[near_config]
-            if bound is not None:
-                # Configurations with a robot geometry centre inside the object collide; the rest are queried.
-                sure = capsules.surely_collides(segments[near_config], bound)
-            else:
-                sure = np.zeros(len(near_poses), dtype=bool)
-            queried = near_poses[~sure]
-            colliding = np.sort(np.concatenate([near_poses[sure],
+                config_state = np.full(len(mapped), NEAR, dtype=np.int8)
+            near_poses = mapped[config_state != CLEAR]
+            queried = mapped[config_state == NEAR]
+            colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP],
                                                 queried[~collision.configs_free(self.configs[queried])]]))
             is_colliding = np.zeros(self.num_poses, dtype=bool)
             is_colliding[colliding] = True
-            # 2. Stored edges: those touching a colliding pose go; the others are either cleared by the sweep
-            #    bound, or uncertain. Uncertain edges are checked exactly only where they join two components
-            #    of the cleared edges; that gives exactly the connectivity of a full re-check (an uncertain
-            #    edge inside a component cannot change it), at a fraction of the checks.
+            # 2. Stored edges: those touching a colliding pose go; the others are cleared when no capsule's box
+            #    over the edge's samples comes near the object, else uncertain. Uncertain edges are checked
+            #    (sample by sample: capsules first, Drake for the undecided samples) only where they join two
+            #    components of the cleared edges; that gives exactly the connectivity of a full re-check (an
+            #    uncertain edge inside a component cannot change it), at a fraction of the work.
             drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
+            near_edge_capsules = None
             if bound is not None:
-                row_of = np.full(self.num_poses, -1, dtype=np.int64)
-                row_of[mapped] = np.arange(len(mapped))
-                cleared = capsules.edges_clear(clearance[row_of[edges[:, 0]]], clearance[row_of[edges[:, 1]]],
-                                               sweep)
+                edge_pairs = edge_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
+                near_edge_capsules = np.zeros((len(edges), S), dtype=bool)
+                near_edge_capsules[edge_pairs // S, edge_pairs % S] = True
+                cleared = ~near_edge_capsules.any(axis=1)
             else:
                 cleared = np.zeros(len(edges), dtype=bool)
             cleared &= ~drop
             uncertain = np.flatnonzero(~drop & ~cleared)
             keep = cleared.copy()
             bridging = np.zeros(0, dtype=np.int64)
+            edge_checks = [0]
+
+            def check_edges(batch):
+                free, queried_edges = self._edges_free(edges[batch], near_edge_capsules, batch, bound, padding,
+                                                       collision, capsules)
+                edge_checks[0] += queried_edges
+                return free
+
             if edge_policy == "bridging":
-                bridging = self._check_bridging_edges(edges, keep, drop, uncertain, collision)
+                bridging = self._check_bridging_edges(edges, keep, drop, uncertain, collision, check_edges)
             elif edge_policy != "conservative":
                 raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
             unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
@@ -697,7 +712,9 @@ class GhaMap:
             pose_class[(left_subspace | (self.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
             if len(colliding):
                 bounds = [u.bound for u in self._objects] + [bound]
-                pose_class[colliding[self._all_candidates_collide(colliding, bounds)]] = PoseClass.COLLISION
+                undecided = colliding[~tool_overlap[colliding]]
+                pose_class[colliding[tool_overlap[colliding]]] = PoseClass.COLLISION
+                pose_class[undecided[self._all_candidates_collide(undecided, bounds)]] = PoseClass.COLLISION
             pose_class[region] = PoseClass.REPRODUCIBLE
             configs = self.configs.copy()
             configs[~in_subspace] = np.nan
@@ -714,7 +731,7 @@ class GhaMap:
                 num_near_configs=int(len(near_poses)), num_near_edges=int(len(uncertain)),
                 num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
                 num_config_checks=int(collision.num_config_checks - config_checks_before),
-                num_edge_checks=int(collision.num_edge_checks - edge_checks_before),
+                num_edge_checks=int(edge_checks[0]),
                 seconds=time.perf_counter() - start, shape=shape, _previous=previous, edge_policy=edge_policy,
                 bound=bound)
             self._objects.append(update)
@@ -725,13 +742,16 @@ class GhaMap:
             raise
         return update
 
-    def _check_bridging_edges(self, edges, keep, drop, uncertain, collision) -> np.ndarray:
+    def _check_bridging_edges(self, edges, keep, drop, uncertain, collision, check_edges) -> np.ndarray:
         """Checks uncertain edges until none joins two components of the kept edges (updates keep/drop).
 
         Each round checks, in one batch, a spanning forest of the graph whose nodes are the current
         components and whose edges are the uncertain edges between them (one edge per component pair);
         free edges join their components, colliding ones are dropped. When no uncertain edge joins two
         components, the kept edges connect exactly what all free edges would connect.
+
+        Args:
+            check_edges: callable(edge indices (B,)) -> (B,) bool, True where the edge's motion is free.
 
         Returns:
             The indices of the edges checked.
@@ -762,34 +782,85 @@ class GhaMap:
             lookup = np.argsort(key[first])
             chosen = first[lookup[np.searchsorted(key[first][lookup], forest.row * N + forest.col)]]
             batch = remaining[chosen]
-            # Both ends are collision-free (checked above, or cleared by the capsules).
-            free = collision.edges_free(self.configs[edges[batch, 0]], self.configs[edges[batch, 1]],
-                                        endpoints_known_free=True)
+            free = check_edges(batch)
             keep[batch[free]] = True
             drop[batch[~free]] = True
             checked.append(batch)
             remaining = np.setdiff1d(remaining, batch, assume_unique=True)
         return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
 
-    def _prefilter_cache(self, capsules):
-        """(mapped poses, their capsule segments (n,S,2,3), stored edges' sweep bounds (E,S)).
+    def _edges_free(self, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules):
+        """(free (B,), number of edges Drake was asked about) for stored edges whose end configurations are
+        collision-free.
+
+        The answer is Drake's discrete edge check (`RobotCollisionQueries.edges_free`): every interior
+        sample k / n must be free. Each sample is first classified with the capsules -- only the capsules
+        whose box over the edge came near the object (`near_edge_capsules`), the others cannot reach it --
+        and only the samples the capsules cannot decide, of edges with no certainly colliding sample, go
+        to Drake.
+        """
+        q_a, q_b = self.configs[pose_pairs[:, 0]], self.configs[pose_pairs[:, 1]]
+        if bound is None or near_edge_capsules is None:
+            return collision.edges_free(q_a, q_b, endpoints_known_free=True), len(pose_pairs)
+        from glfd_drake.gha.proximity import NEAR, OVERLAP
+        steps = collision.num_edge_samples(q_a, q_b)
+        interior = steps - 1
+        edge_of = np.repeat(np.arange(len(q_a)), interior)
+        k = np.arange(interior.sum()) - np.repeat(np.cumsum(interior) - interior, interior) + 1
+        samples = q_a[edge_of] + (k / steps[edge_of])[:, None] * (q_b[edge_of] - q_a[edge_of])
+        sample_state = np.zeros(len(samples), dtype=np.int8)
+        if len(samples):
+            rows, capsule = np.nonzero(near_edge_capsules[edge_ids][edge_of])
+            used = np.unique(rows)
+            segments = capsules.segments_in_world(samples[used])
+            local = np.searchsorted(used, rows)
+            np.maximum.at(sample_state, rows,
+                          capsules.classify_pairs(segments[local, capsule], capsule, bound, padding))
+        colliding = np.bincount(edge_of[sample_state == OVERLAP], minlength=len(q_a)) > 0
+        ask = np.flatnonzero((sample_state == NEAR) & ~colliding[edge_of])
+        if len(ask):
+            free = collision.configs_free(samples[ask])
+            colliding |= np.bincount(edge_of[ask[~free]], minlength=len(q_a)) > 0
+        return ~colliding, int(len(np.unique(edge_of[ask])))
+
+    def _prefilter_cache(self, capsules, collision):
+        """(mapped poses, their capsule segments (n,S,2,3), CapsuleBoxIndex of those capsules (n*S),
+        CapsuleBoxIndex of each stored edge's capsules over all its Drake samples (E*S)).
 
         Objects do not move the arm, so these are computed once per map state and reused by every update.
         """
+        from glfd_drake.gha.proximity import CapsuleBoxIndex
         caches = self.__dict__.setdefault("_capsule_caches", [])
         for cache in caches:
             if cache[0] is self.configs and cache[1] is self.edges:
                 return cache[2:]
         mapped = np.flatnonzero(self.subspace >= 0)
         segments = capsules.segments_in_world(self.configs[mapped])
-        lever = capsules.lever_arms(self.configs[mapped], segments)
-        row_of = np.full(self.num_poses, -1, dtype=np.int64)
-        row_of[mapped] = np.arange(len(mapped))
-        a, b = row_of[self.edges[:, 0]], row_of[self.edges[:, 1]]
-        sweep = capsules.sweep(self.configs[self.edges[:, 0]], self.configs[self.edges[:, 1]], lever[a], lever[b])
-        caches.insert(0, (self.configs, self.edges, mapped, segments, sweep))
-        del caches[4:]
-        return mapped, segments, sweep
+        lo, hi = capsules.capsule_boxes(segments)
+        config_index = CapsuleBoxIndex(lo.reshape(-1, 3), hi.reshape(-1, 3))
+        S = capsules.num_capsules
+        E = len(self.edges)
+        # Boxes in float32, rounded outward by 10 micrometres (float32 resolution near 2 m is 0.24 um).
+        edge_lo = np.empty((E, S, 3), dtype=np.float32)
+        edge_hi = np.empty((E, S, 3), dtype=np.float32)
+        q_a, q_b = self.configs[self.edges[:, 0]], self.configs[self.edges[:, 1]]
+        steps = collision.num_edge_samples(q_a, q_b) if E else np.zeros(0, dtype=np.int64)
+        for chunk in np.array_split(np.arange(E), max(1, E // 2000)):
+            if len(chunk) == 0:
+                continue
+            count = steps[chunk] + 1  # samples k / n, k = 0..n
+            edge_of = np.repeat(np.arange(len(chunk)), count)
+            starts = np.cumsum(count) - count
+            k = np.arange(count.sum()) - np.repeat(starts, count)
+            ratio = k / steps[chunk][edge_of]
+            samples = q_a[chunk][edge_of] + ratio[:, None] * (q_b[chunk] - q_a[chunk])[edge_of]
+            sample_lo, sample_hi = capsules.capsule_boxes(capsules.segments_in_world(samples))
+            edge_lo[chunk] = np.minimum.reduceat(sample_lo, starts, axis=0) - 1e-5
+            edge_hi[chunk] = np.maximum.reduceat(sample_hi, starts, axis=0) + 1e-5
+        edge_index = CapsuleBoxIndex(edge_lo.reshape(-1, 3), edge_hi.reshape(-1, 3))
+        caches.insert(0, (self.configs, self.edges, mapped, segments, config_index, edge_index))
+        del caches[2:]
+        return mapped, segments, config_index, edge_index
 
     def _region_id(self) -> int:
         ids = np.unique(self.subspace[self.region])
@@ -798,11 +869,14 @@ class GhaMap:
     def _all_candidates_collide(self, poses, bounds=()) -> np.ndarray:
         """(len(poses),) True where every IK solution inside the limits collides (objects included).
 
-        Checked in two batches: first, per pose, the solution whose capsules are farthest from the new
-        object (most likely free); then all other solutions of the poses still without a free one.
+        The capsules decide most solutions (certainly overlapping an object, or a former candidate clear of
+        every object); the others are checked in two batches: first one per pose (preferring those clear of
+        every object), then the other solutions of the poses still without a free one.
         """
         from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
         collision, arm, capsules = self._ensure_collision()
+        if len(poses) == 0:
+            return np.zeros(0, dtype=bool)
         Q, valid = arm.ik_world(self.poses[poses])
         Q = wrap_to_pi(np.asarray(Q, dtype=float))
         inside = nearest_equivalent(Q, Q, arm.lower, arm.upper)
@@ -812,26 +886,30 @@ class GhaMap:
             return np.ones(len(poses), dtype=bool)
         solutions = inside[pose_of, slot_of]
         sure = np.zeros(len(solutions), dtype=bool)
+        clear = np.zeros(len(solutions), dtype=bool)
         if bounds and all(b is not None for b in bounds) and not capsules.exact_only:
+            from glfd_drake.gha.proximity import CLEAR, OVERLAP
+            padding = float(collision.checker.GetPaddingMatrix().max())
             segments = capsules.segments_in_world(solutions)
-            score = np.min([capsules.clearance(segments, b).min(axis=1) for b in bounds], axis=0)
-            sure = np.any([capsules.surely_collides(segments, b) for b in bounds], axis=0)
-        else:
-            score = np.full(len(solutions), -np.inf)
+            states = [capsules.classify(segments, b, padding) for b in bounds]
+            sure = np.any([state == OVERLAP for state in states], axis=0)
+            clear = np.all([state == CLEAR for state in states], axis=0)
         # Solutions certain to collide with an object need no query.
-        pose_of, slot_of, solutions, score = pose_of[~sure], slot_of[~sure], solutions[~sure], score[~sure]
+        pose_of, slot_of, solutions, clear = pose_of[~sure], slot_of[~sure], solutions[~sure], clear[~sure]
         if len(pose_of) == 0:
             return np.ones(len(poses), dtype=bool)
         has_free = np.zeros(len(poses), dtype=bool)
         if self.ik_free_mask is not None:
-            # A solution that was a candidate before, and that no object can reach, is still free.
+            # A solution that was a candidate before, and that no object can reach, is still free; one that
+            # was not collides with the scene anyway.
             was_free = (self.ik_free_mask[poses][pose_of] >> slot_of.astype(np.uint8)) & 1 == 1
-            has_free[pose_of[was_free & (score > 0.0)]] = True
+            has_free[pose_of[was_free & clear]] = True
             keep = was_free & ~has_free[pose_of]
-            pose_of, solutions, score = pose_of[keep], solutions[keep], score[keep]
+            pose_of, solutions, clear = pose_of[keep], solutions[keep], clear[keep]
             if len(pose_of) == 0:
                 return ~has_free
-        order = np.lexsort((-score, pose_of))
+        # One query per pose first (the solutions clear of every object first), then the others.
+        order = np.lexsort((~clear, pose_of))
         first = np.ones(len(order), dtype=bool)
         first[1:] = pose_of[order[1:]] != pose_of[order[:-1]]
         batch = order[first]
