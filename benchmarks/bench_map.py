@@ -11,7 +11,7 @@ Parts (run all, or pick with --parts):
   d  update_for_object for a 0.2 m box on the default map against a full re-check of every mapped
      configuration (the paper's update) and of every configuration and stored edge.
 
-Usage: python benchmarks/bench_map.py [--parts abcd] [--full-peer]
+Usage: python benchmarks/bench_map.py [--parts abcd] [--full-peer] [--map DEFAULT_MAP.npz]
 """
 
 from __future__ import annotations
@@ -188,7 +188,7 @@ def part_d(gha_map=None):
     if gha_map is None:
         gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
     shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])
-    gha_map.update_for_object(shape, X_WO, name="warm-up")  # first call creates the capsule cache
+    warm_up = gha_map.update_for_object(shape, X_WO, name="warm-up")  # first call creates the capsule cache
     gha_map.remove_object("warm-up")
     times = []
     for _ in range(5):
@@ -207,22 +207,28 @@ def part_d(gha_map=None):
                          endpoints_known_free=True)
     edges_too = configs_only + time.perf_counter() - start
     collision.checker.RemoveAllAddedCollisionShapes("peer")
-    print(f"  ours: {1000 * ours:.1f} ms (median of 5), removed {len(update.removed)} poses from R* "
-          f"({len(update.removed_colliding)} colliding), exact checks: {update.num_config_checks} configuration "
-          f"samples, {update.num_bridging_edges} bridging edges of {update.num_near_edges} uncertain")
+    print(f"  ours: {1000 * ours:.1f} ms (median of 5; the first update on a map also builds its capsule "
+          f"cache: {warm_up.seconds:.2f} s), removed {len(update.removed)} poses from R* "
+          f"({len(update.removed_colliding)} colliding), {update.num_near_configs} configurations near the object, "
+          f"Drake queries: {update.num_config_checks} configurations (mapped ones, edge samples, other IK "
+          f"solutions), {update.num_edge_checks} of {update.num_bridging_edges} bridging edges checked "
+          f"({update.num_near_edges} edges uncertain)")
     print(f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
           f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
           f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
           f"{checker_throughput(configs=gha_map.configs[mapped]):,.0f} checks/s)")
+    print(f"  goals: < 50 ms {'met' if ours < 0.05 else 'NOT met'}, >= 20x a configuration re-check "
+          f"{'met' if configs_only / ours >= 20 else 'NOT met'}")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--parts", default="abcd")
     parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
+    parser.add_argument("--map", help="part d: a saved map of the default scenario (else it is built)")
     args = parser.parse_args()
     print(load_note())
-    default_map = None
+    default_map = GhaMap.load(args.map, SCENES / "workbench_wall.yaml") if args.map else None
     if "a" in args.parts:
         part_a(args.full_peer)
     if "b" in args.parts:

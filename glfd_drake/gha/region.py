@@ -637,12 +637,20 @@ class GhaMap:
                 # A geometry fixed to the flange (DH frame 6) sits where the TCP pose puts it, whatever the IK
                 # solution: if it overlaps the object, every solution of the pose collides (class 2).
                 tool_overlap[mapped[rows[(pair_state == OVERLAP) & (capsules.frame[pair_capsule] == 6)]]] = True
+                arm_near = np.zeros(self.num_poses, dtype=bool)  # a geometry off the flange may touch it
+                arm_near[mapped[rows[(pair_state != CLEAR) & (capsules.frame[pair_capsule] != 6)]]] = True
             else:
                 config_state = np.full(len(mapped), NEAR, dtype=np.int8)
+                arm_near = np.ones(self.num_poses, dtype=bool)
             near_poses = mapped[config_state != CLEAR]
             queried = mapped[config_state == NEAR]
-            colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP],
-                                                queried[~collision.configs_free(self.configs[queried])]]))
+            queried_colliding = queried[~collision.configs_free(self.configs[queried])]
+            # A queried configuration that collides although only flange geometries can reach the object
+            # collides through them. They sit where the TCP pose puts them, in every IK solution of the pose
+            # (to ~1e-12 m), so every solution collides too -- unless the flange geometry's distance to the
+            # object were within ~1e-12 m of the checker's padding (1e-5 m), where no two checks agree anyway.
+            tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
+            colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP], queried_colliding]))
             is_colliding = np.zeros(self.num_poses, dtype=bool)
             is_colliding[colliding] = True
             # 2. Stored edges: those touching a colliding pose go; the others are cleared when no capsule's box
