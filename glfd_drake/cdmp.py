@@ -51,8 +51,6 @@ Gaussian kernels equally spaced in time.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +58,7 @@ import numpy as np
 import scipy.signal
 
 from glfd_drake import quaternions
+from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.demo import Demonstration
 from glfd_drake.errors import GlfdInputError
 
@@ -211,19 +210,6 @@ def _cubic_midpoints(F: np.ndarray) -> np.ndarray:
     first = (5.0 * F[0] + 15.0 * F[1] - 5.0 * F[2] + F[3]) / 16.0
     last = (5.0 * F[-1] + 15.0 * F[-2] - 5.0 * F[-3] + F[-4]) / 16.0
     return np.vstack([first[None], middle, last[None]])
-
-
-def _atomic_savez(path: Path, **arrays) -> None:
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **arrays)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
 
 
 class CartesianDmp:
@@ -591,10 +577,10 @@ class CartesianDmp:
 
         metadata = {"format": "glfd_drake.CartesianDmp", "format_version": MODEL_FORMAT_VERSION,
                     "package_version": __version__, "settings": self._settings()}
-        _atomic_savez(Path(path), metadata=np.array(json.dumps(metadata)), weights=self.weights,
-                      tau=np.array(self.tau), p_start=self.p_start, p_goal=self.p_goal,
-                      q_start=self.q_start, q_goal=self.q_goal, e_start=self.e_start,
-                      z_start=self.z_start)
+        savez_atomically(path, metadata=np.array(json.dumps(metadata)), weights=self.weights,
+                         tau=np.array(self.tau), p_start=self.p_start, p_goal=self.p_goal,
+                         q_start=self.q_start, q_goal=self.q_goal, e_start=self.e_start,
+                         z_start=self.z_start)
 
     @classmethod
     def load(cls, path) -> "CartesianDmp":

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import csv
 import io
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +25,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from glfd_drake import quaternions
+from glfd_drake.atomic_files import savez_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
 
 CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
@@ -99,20 +98,6 @@ def _validated_arrays(t, p, q, source=None, line_numbers=None):
     q = np.where(np.abs(norms - 1.0)[:, None] > 1e-15, q / norms[:, None], q)
     q = quaternions.make_continuous(q)
     return t, p, q
-
-
-def _atomic_write_bytes(path: Path, write) -> None:
-    """Writes through `write(file_object)` to a temporary file next to `path`, then renames it."""
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            write(stream)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,7 +307,7 @@ class Demonstration:
         buffer = io.StringIO()
         np.savetxt(buffer, data, delimiter=",", fmt="%.12g", header=",".join(CSV_COLUMNS),
                    comments="")
-        _atomic_write_bytes(Path(path), lambda stream: stream.write(buffer.getvalue().encode()))
+        write_text_atomically(path, buffer.getvalue())
 
     @classmethod
     def from_npz(cls, path) -> "Demonstration":
@@ -345,7 +330,7 @@ class Demonstration:
 
     def to_npz(self, path) -> None:
         """Writes the `.npz` format atomically."""
-        _atomic_write_bytes(Path(path), lambda stream: np.savez(stream, t=self.t, p=self.p, q=self.q))
+        savez_atomically(path, t=self.t, p=self.p, q=self.q)
 
     @classmethod
     def load(cls, path) -> "Demonstration":

@@ -37,8 +37,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -46,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
 
 TWO_PI = 2.0 * math.pi
@@ -115,22 +114,6 @@ _REASON_WORDS = {
 # Files: joint trajectories and reports
 
 
-def _write_text_atomically(path, text: str) -> None:
-    """Writes `text` to `path` through a temporary file in the same directory and os.replace."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    directory.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-
-
 @dataclass
 class JointTrajectory:
     """Joint configurations of the UR5 over time.
@@ -167,7 +150,7 @@ class JointTrajectory:
         rows = np.column_stack([self.t, self.q])
         lines = [self.CSV_HEADER]
         lines += [",".join(repr(value) for value in row) for row in rows.tolist()]  # shortest exact
-        _write_text_atomically(path, "\n".join(lines) + "\n")
+        write_text_atomically(path, "\n".join(lines) + "\n")
 
     @classmethod
     def from_csv(cls, path) -> "JointTrajectory":
@@ -328,7 +311,7 @@ class ReproductionReport:
         """Returns the report as JSON text and, when `path` is given, writes it there atomically."""
         text = json.dumps(self.to_dict(), indent=2, allow_nan=False)
         if path is not None:
-            _write_text_atomically(path, text + "\n")
+            write_text_atomically(path, text + "\n")
         return text
 
     @classmethod

@@ -3,28 +3,11 @@
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
+from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
-
-
-def write_text_atomically(path, text: str) -> Path:
-    """Writes `text` to `path` through a temporary file in the same directory and `os.replace`."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(descriptor, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
 
 
 def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, object_specs=(),

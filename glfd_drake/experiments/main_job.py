@@ -170,7 +170,7 @@ def run_main_job(scenario_path=None, out=None, out_dir=None, cache_dir=None, pro
     timings["total"] = time.perf_counter() - start
     _print_summary(emit, results, timings)
     summary_path = out_dir / "demo_summary.json"
-    from glfd_drake.experiments.guide import write_text_atomically
+    from glfd_drake.atomic_files import write_text_atomically
     write_text_atomically(summary_path, json.dumps(_summary_dict(results, timings), indent=2,
                                                    allow_nan=False) + "\n")
     emit(f"  {'summary':<22} {summary_path}")

@@ -141,7 +141,7 @@ def make_readme_figures(out_dir="docs/figures", cache_dir=None, participants: in
                 shutil.copyfile(path, target)
                 files[f"study_{key}"] = target
     table = study.summary_table()
-    from glfd_drake.experiments.guide import write_text_atomically
+    from glfd_drake.atomic_files import write_text_atomically
     files["study_table"] = write_text_atomically(
         out_dir / "study_table.txt",
         f"# glfd study --participants {participants} --seed {seed}\n{table}\n")

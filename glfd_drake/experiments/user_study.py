@@ -71,7 +71,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -79,6 +78,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from glfd_drake.atomic_files import save_figure_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.experiments.placement import (
     Seam, Workbench, inside_box, object_pose, seam_tool_axis_O, tool_rotation_for_axis)
@@ -271,36 +271,10 @@ class StudyResult:
         """Writes study.json and the plots into `out_dir` (atomically); returns {name: path}."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        files = {"json": _write_text_atomically(out_dir / "study.json", self.to_json() + "\n")}
+        files = {"json": write_text_atomically(out_dir / "study.json", self.to_json() + "\n")}
         files.update(_write_plots(self, out_dir))
         self.files = {k: str(v) for k, v in files.items()}
         return self.files
-
-
-def _write_text_atomically(path: Path, text: str) -> Path:
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
-
-
-def _save_figure_atomically(figure, path: Path) -> Path:
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(handle)
-    try:
-        figure.savefig(temporary, dpi=120)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
 
 
 def _write_plots(study: StudyResult, out_dir: Path) -> dict:
@@ -326,7 +300,7 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     axes.yaxis.get_major_locator().set_params(integer=True)
     axes.legend()
     figure.tight_layout()
-    files = {"attempts_plot": _save_figure_atomically(figure, out_dir / "study_attempts.png")}
+    files = {"attempts_plot": save_figure_atomically(figure, out_dir / "study_attempts.png", dpi=120)}
     plt.close(figure)
 
     reasons = sorted(set().union(*(study.conditions[n].failures for n in CONDITIONS))) or ["none"]
@@ -341,7 +315,7 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     axes.xaxis.get_major_locator().set_params(integer=True)
     axes.legend()
     figure.tight_layout()
-    files["failures_plot"] = _save_figure_atomically(figure, out_dir / "study_failures.png")
+    files["failures_plot"] = save_figure_atomically(figure, out_dir / "study_failures.png", dpi=120)
     plt.close(figure)
     return files
 

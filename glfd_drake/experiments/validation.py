@@ -495,5 +495,5 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
 
 
 def _write_json(path, data) -> None:
-    from glfd_drake.experiments.guide import write_text_atomically
+    from glfd_drake.atomic_files import write_text_atomically
     write_text_atomically(path, json.dumps(data, indent=2, allow_nan=False) + "\n")

@@ -10,12 +10,11 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from glfd_drake.atomic_files import save_figure_atomically
 from glfd_drake.gha.pose_class import PoseClass
 
 #: The paper's colours for the classes outside R* (Fig. "voxel classes"): collision red, large
@@ -44,21 +43,10 @@ def _pyplot():
 
 def save_figure(figure, path, dpi: int = 110) -> Path:
     """Saves a matplotlib figure as PNG atomically (temporary file in the same directory, then rename)."""
-    plt = _pyplot()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(handle)
     try:
-        figure.savefig(temporary, dpi=dpi, bbox_inches="tight")
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+        return save_figure_atomically(figure, path, dpi=dpi, bbox_inches="tight")
     finally:
-        plt.close(figure)
-    return path
+        _pyplot().close(figure)
 
 
 def orientation_layer(gha_map, R_WT, tolerance_deg: float = 1.0) -> np.ndarray:

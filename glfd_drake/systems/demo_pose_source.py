@@ -55,7 +55,6 @@ import math
 import os
 import socket
 import struct
-import tempfile
 import time
 from pathlib import Path
 
@@ -65,6 +64,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
+from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
 
 __all__ = [
@@ -407,16 +407,7 @@ def write_sawyer_trajectory_csv(path, t, q) -> Path:
     q = np.asarray(q, dtype=float).reshape(len(t), SAWYER_NUM_JOINTS)
     lines = ["t," + ",".join(f"q{j}" for j in range(SAWYER_NUM_JOINTS))]
     lines += [",".join(f"{v:.17g}" for v in row) for row in np.column_stack([t, q])]
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write("\n".join(lines) + "\n")
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    return path
+    return write_text_atomically(path, "\n".join(lines) + "\n")
 
 
 def _models_dir() -> Path:

@@ -77,7 +77,7 @@ def write_suggestions_html(scenario, suggestions, size, path, meshcat=None) -> s
     from pydrake.systems.framework import DiagramBuilder
 
     from glfd_drake.diagrams import AddGuidanceScene
-    from glfd_drake.experiments.guide import write_text_atomically
+    from glfd_drake.atomic_files import write_text_atomically
 
     meshcat = meshcat or Meshcat(MeshcatParams(host="localhost"))
     builder = DiagramBuilder()

@@ -1,0 +1,68 @@
+"""Atomic file output: users keep our files (maps, demos, reports), so a crash never leaves half a file.
+
+Everything is written to a temporary file in the destination folder and renamed over the target with
+`os.replace`, which is atomic on POSIX and Windows; on any error the temporary file is removed and the
+previous file, if any, is left as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+@contextlib.contextmanager
+def atomic_output(path, suffix: str = ".tmp"):
+    """Yields a temporary path beside `path`; renames it onto `path` when the block succeeds.
+
+    Args:
+        path: The destination file. Its folder is created if missing.
+        suffix: Suffix of the temporary name (writers such as matplotlib choose a format by it).
+
+    Yields:
+        The temporary file's path (a `Path`), already created and empty.
+    """
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    directory.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=suffix)
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+
+
+def write_bytes_atomically(path, data: bytes) -> Path:
+    """Writes `data` to `path` atomically and returns the path."""
+    with atomic_output(path) as temporary:
+        temporary.write_bytes(data)
+    return Path(path)
+
+
+def write_text_atomically(path, text: str) -> Path:
+    """Writes UTF-8 `text` (newlines as given) to `path` atomically and returns the path."""
+    return write_bytes_atomically(path, text.encode("utf-8"))
+
+
+def savez_atomically(path, **arrays) -> Path:
+    """Writes an uncompressed `.npz` of `arrays` atomically (exactly `path`: no `.npz` is appended)."""
+    with atomic_output(path) as temporary:
+        with open(temporary, "wb") as stream:
+            np.savez(stream, **arrays)
+    return Path(path)
+
+
+def save_figure_atomically(figure, path, **savefig_options) -> Path:
+    """Saves a matplotlib figure atomically, in the format of `path`'s suffix."""
+    path = Path(path)
+    with atomic_output(path, suffix=path.suffix or ".png") as temporary:
+        figure.savefig(temporary, **savefig_options)
+    return path
