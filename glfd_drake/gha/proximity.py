@@ -239,7 +239,6 @@ class CapsuleBoxIndex:
     def __init__(self, lo, hi):
         lo = np.asarray(lo)
         hi = np.asarray(hi)
-        self.lo, self.hi = lo, hi
         center = 0.5 * (lo.astype(float) + hi.astype(float))
         reach = 0.5 * (hi.astype(float) - lo.astype(float)).max(axis=1)
         limits = 0.01 * 1.5 ** np.arange(12)
@@ -247,20 +246,28 @@ class CapsuleBoxIndex:
         self._classes = []
         for k in np.unique(size_class):
             members = np.flatnonzero(size_class == k)
-            self._classes.append((float(reach[members].max()), members, cKDTree(center[members])))
+            tree = cKDTree(center[members])
+            # Members in the tree's leaf order, so that the boxes a query returns lie close in memory.
+            members = members[tree.indices]
+            tree = cKDTree(center[members])
+            corners = np.ascontiguousarray(np.concatenate([lo[members], hi[members]], axis=1))  # (k,6)
+            self._classes.append((float(reach[members].max()), members, tree, corners))
 
     def near(self, lo, hi, margin) -> np.ndarray:
         """Indices (unordered) of the boxes whose distance to the box [lo, hi] is at most `margin`."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         center, reach = 0.5 * (lo + hi), 0.5 * (hi - lo).max()
         found = []
-        for largest, members, tree in self._classes:
-            found.append(members[np.fromiter(tree.query_ball_point(center, reach + largest + margin, p=np.inf,
-                                                                   return_sorted=False), dtype=np.int64)])
-        found = np.concatenate(found) if found else np.zeros(0, dtype=np.int64)
-        dtype = self.lo.dtype
-        gap = np.maximum(np.maximum(self.lo[found] - hi.astype(dtype), lo.astype(dtype) - self.hi[found]), 0.0)
-        return found[np.einsum("ij,ij->i", gap, gap) <= margin * margin]
+        for largest, members, tree, corners in self._classes:
+            local = np.fromiter(tree.query_ball_point(center, reach + largest + margin, p=np.inf,
+                                                      return_sorted=False), dtype=np.int64)
+            if len(local) == 0:
+                continue
+            local.sort()
+            box = corners[local]
+            gap = np.maximum(np.maximum(box[:, :3] - hi.astype(box.dtype), lo.astype(box.dtype) - box[:, 3:]), 0.0)
+            found.append(members[local[np.einsum("ij,ij->i", gap, gap) <= margin * margin]])
+        return np.concatenate(found) if found else np.zeros(0, dtype=np.int64)
 
 
 class RobotCapsules:

@@ -89,11 +89,14 @@ class ObjectUpdate:
         removed_edges: (E1,2) stored edges dropped: their motion collides, an end pose left its subspace,
             or the pre-filter could not clear them and they were not needed for connectivity.
         reclassified: {pose index: new class} of the poses whose class changed.
-        num_near_configs: mapped configurations the spatial pre-filter passed on to exact checks.
-        num_near_edges: stored edges (with both ends free) the pre-filter could not clear.
-        num_bridging_edges: of those, the ones joining two components of the cleared edges (checked).
+        num_near_configs: mapped configurations the capsules could not clear (decided geometrically as
+            colliding, or checked by Drake).
+        num_near_edges: stored edges (with both ends free) the capsule boxes could not clear.
+        num_bridging_edges: of those, the ones joining two components of the cleared edges (classified).
         num_unverified_edges: the others, dropped from the roadmap unchecked (connectivity needs none).
-        num_config_checks, num_edge_checks: exact collision queries spent.
+        num_config_checks: Drake configuration queries spent (mapped configurations, edge samples, other
+            IK solutions of colliding poses).
+        num_edge_checks: bridging edges with at least one sample the capsules could not decide.
         seconds: wall time of the update.
     """
 
@@ -563,34 +566,40 @@ class GhaMap:
         """Adds an object to the scene and removes from the map what now collides with it.
 
         The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
-        collision checker, fixed to the world. A spatial pre-filter (`RobotCapsules`: bounding capsules of
-        the arm's geometry against the object's bounding ball and box, with a sweep bound for edges)
-        clears most mapped configurations and stored edges without a collision query. Then:
+        collision checker, fixed to the world. A capsule model of the arm (`RobotCapsules`: an enclosing and
+        an enclosed capsule per robot geometry, exact segment-box distances) decides most configurations
+        and edge samples without a collision query (clear of the object by more than the padding, or
+        certainly inside it). Then:
 
-        * every mapped configuration the pre-filter cannot clear is checked exactly; a pose whose
+        * every mapped configuration the capsules cannot decide is checked exactly; a pose whose
           configuration collides leaves its subspace and becomes class 2 (collision) if every one of its
-          IK solutions inside the limits now collides, else class 3;
-        * a stored edge that touches a removed pose is dropped. Of the remaining edges the pre-filter
-          cannot clear, those joining two components of the cleared edges are checked exactly (dropped if
-          their motion collides); the others are dropped from the roadmap unchecked. The connectivity --
-          and so R* -- is exactly that of a full re-check of every edge: an uncertain edge between two
-          poses already connected by cleared edges cannot change it;
+          IK solutions inside the limits now collides (certain without IK when a geometry fixed to the
+          flange collides: it sits where the TCP pose puts it), else class 3;
+        * a stored edge that touches a removed pose is dropped. An edge is cleared when no capsule's box
+          over the edge's Drake samples comes near the object (a cached spatial index). Of the remaining
+          uncertain edges, those joining two components of the cleared edges are checked, sample by
+          sample (capsules first, Drake for the undecided samples), and dropped if a sample collides; the
+          others are dropped from the roadmap unchecked. The connectivity -- and so R* -- is exactly that
+          of a full re-check of every edge: an uncertain edge between two poses already connected by
+          cleared edges cannot change it;
         * every subspace keeps only its largest connected component (so each stays connected by stored
           edges); the poses cut off leave it and become class 3;
         * R* becomes the largest subspace; its poses are class 0, poses that left R* are class 3 unless
           they are class 2 by the rule above.
 
+        The first update on a map state builds the capsule cache (a few seconds on the default map);
+        later updates and `remove_object` reuse it.
         Poses that were unmapped before are not re-examined. `remove_object` undoes the update exactly.
 
         Args:
-            shape: pydrake.geometry Box, Cylinder or Sphere (any Drake shape is checked exactly; the
-                three have closed-form bounding spheres for the pre-filter, others are checked everywhere).
+            shape: pydrake.geometry Box, Cylinder or Sphere (also Capsule, Ellipsoid; any other Drake
+                shape is checked exactly by Drake everywhere).
             X_WO: pose of the object's frame in the world (RigidTransform or (4,4)).
             name: name of the object (default object_<k>); also its collision-checker geometry group.
             edge_policy: "bridging" (default) checks the uncertain edges that join components, so R* is
                 exactly that of a full re-check; "conservative" checks no edge and drops every edge the
-                pre-filter cannot clear: faster (configurations only are checked), every guarantee still
-                holds, but R* may lose poses a full re-check would keep (they stay class 3).
+                capsule boxes cannot clear: every guarantee still holds, but R* may lose poses a full
+                re-check would keep (they become class 3).
 
         Returns:
             ObjectUpdate with what changed.
@@ -619,7 +628,8 @@ class GhaMap:
             except ValueError:
                 bound = None
 
-            mapped, segments, config_index, edge_index = self._prefilter_cache(capsules, collision)
+            mapped, segments, config_index, edge_index, live, current_of_base = self._prefilter_cache(
+                capsules, collision)
             S = capsules.num_capsules
             padding = float(checker.GetPaddingMatrix().max())
             edges = self.edges
@@ -630,6 +640,7 @@ class GhaMap:
             if bound is not None:
                 lo_O, hi_O = bound.world_box()
                 pairs = config_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
+                pairs = pairs[live[pairs // S]]
                 rows, pair_capsule = pairs // S, pairs % S
                 pair_state = capsules.classify_pairs(segments[rows, pair_capsule], pair_capsule, bound, padding)
                 config_state = np.zeros(len(mapped), dtype=np.int8)
@@ -640,7 +651,7 @@ class GhaMap:
                 arm_near = np.zeros(self.num_poses, dtype=bool)  # a geometry off the flange may touch it
                 arm_near[mapped[rows[(pair_state != CLEAR) & (capsules.frame[pair_capsule] != 6)]]] = True
             else:
-                config_state = np.full(len(mapped), NEAR, dtype=np.int8)
+                config_state = np.where(live, NEAR, CLEAR).astype(np.int8)
                 arm_near = np.ones(self.num_poses, dtype=bool)
             near_poses = mapped[config_state != CLEAR]
             queried = mapped[config_state == NEAR]
@@ -662,8 +673,9 @@ class GhaMap:
             near_edge_capsules = None
             if bound is not None:
                 edge_pairs = edge_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
+                current = current_of_base[edge_pairs // S]
                 near_edge_capsules = np.zeros((len(edges), S), dtype=bool)
-                near_edge_capsules[edge_pairs // S, edge_pairs % S] = True
+                near_edge_capsules[current[current >= 0], (edge_pairs % S)[current >= 0]] = True
                 cleared = ~near_edge_capsules.any(axis=1)
             else:
                 cleared = np.zeros(len(edges), dtype=bool)
@@ -833,15 +845,35 @@ class GhaMap:
 
     def _prefilter_cache(self, capsules, collision):
         """(mapped poses, their capsule segments (n,S,2,3), CapsuleBoxIndex of those capsules (n*S),
-        CapsuleBoxIndex of each stored edge's capsules over all its Drake samples (E*S)).
+        CapsuleBoxIndex of each stored edge's capsules over all its Drake samples (E*S), live (n,) bool: the
+        pose is still mapped, current_of_base (E,): index of each indexed edge in `self.edges`, or -1).
 
-        Objects do not move the arm, so these are computed once per map state and reused by every update.
+        Objects do not move the arm, so these are computed once per map and reused by every update, also
+        on the states later updates derive from it (fewer mapped poses and edges, same configurations).
         """
         from glfd_drake.gha.proximity import CapsuleBoxIndex
         caches = self.__dict__.setdefault("_capsule_caches", [])
+        N = self.num_poses
         for cache in caches:
-            if cache[0] is self.configs and cache[1] is self.edges:
-                return cache[2:]
+            configs, edges, mapped, segments, config_index, edge_index = cache
+            if configs is self.configs and edges is self.edges:
+                return mapped, segments, config_index, edge_index, np.ones(len(mapped), bool), np.arange(len(edges))
+        for cache in caches:
+            # A state derived from a cached one by object updates (poses unmapped, edges dropped) reuses it.
+            configs, edges, mapped, segments, config_index, edge_index = cache
+            live = self.subspace[mapped] >= 0
+            if len(configs) != N or np.count_nonzero(live) != np.count_nonzero(self.subspace >= 0) or \
+                    not np.array_equal(configs[mapped[live]], self.configs[mapped[live]]):
+                continue
+            base_keys = edges[:, 0] * N + edges[:, 1]
+            order = np.argsort(base_keys)
+            keys = self.edges[:, 0] * N + self.edges[:, 1]
+            position = np.minimum(np.searchsorted(base_keys[order], keys), max(len(order) - 1, 0))
+            if len(keys) and (len(order) == 0 or not np.array_equal(base_keys[order][position], keys)):
+                continue
+            current_of_base = np.full(len(edges), -1, dtype=np.int64)
+            current_of_base[order[position]] = np.arange(len(keys))
+            return mapped, segments, config_index, edge_index, live, current_of_base
         mapped = np.flatnonzero(self.subspace >= 0)
         segments = capsules.segments_in_world(self.configs[mapped])
         lo, hi = capsules.capsule_boxes(segments)
@@ -868,7 +900,7 @@ class GhaMap:
         edge_index = CapsuleBoxIndex(edge_lo.reshape(-1, 3), edge_hi.reshape(-1, 3))
         caches.insert(0, (self.configs, self.edges, mapped, segments, config_index, edge_index))
         del caches[2:]
-        return mapped, segments, config_index, edge_index
+        return mapped, segments, config_index, edge_index, np.ones(len(mapped), bool), np.arange(E)
 
     def _region_id(self) -> int:
         ids = np.unique(self.subspace[self.region])
