@@ -119,10 +119,17 @@ def _cluster_model(wall_seconds, stats, serial_seconds, worker_counts=(1, 2, 4, 
     print(f"cluster model (from the pool-1 build: {sum(len(b) for b in barriers)} chunks in {len(barriers)} "
           f"barriers, {chunk_total:.2f} s of worker time, {driver:.2f} s serial in the driver):")
     one = driver + sum(_makespan(durations, 1) for durations in barriers)
+    # Finer chunks (--chunk-poses 256 --chunk-edges 512) for many workers: a chunk's time is proportional
+    # to its poses or edges, so each measured chunk becomes 8 of an eighth of its time.
+    finer = [[duration / 8.0 for duration in durations for _ in range(8)] for durations in barriers]
+    print(f"  {'':3s}           chunks 2048 poses / 4096 edges      chunks 256 / 512 (8x finer)")
     for workers in worker_counts:
         predicted = driver + sum(_makespan(durations, workers) for durations in barriers)
-        print(f"  {workers:3d} workers: {predicted:7.2f} s  speed-up {one / predicted:5.2f}x vs 1 worker, "
-              f"{serial_seconds / predicted:5.2f}x vs the serial build")
+        predicted_finer = driver + sum(_makespan(durations, workers) for durations in finer)
+        print(f"  {workers:3d} workers: {predicted:7.2f} s  {one / predicted:5.2f}x vs 1 worker "
+              f"{serial_seconds / predicted:5.2f}x vs serial   {predicted_finer:7.2f} s  "
+              f"{one / predicted_finer:5.2f}x  {serial_seconds / predicted_finer:5.2f}x")
+    print(f"  limit (driver part only): {one / driver:.2f}x vs 1 worker, {serial_seconds / driver:.2f}x vs serial")
 
 
 def _interleaved_speed(scenario_path, args) -> int:
@@ -141,7 +148,7 @@ def _interleaved_speed(scenario_path, args) -> int:
 
     options = ChunkOptions(pose_chunk_size=args.pose_chunk_size, edge_chunk_size=args.edge_chunk_size)
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=40)
+                                       dashboard_address=":0", silence_logs=40)
     client = distributed.Client(cluster)
     executors = {"serial": None, "pool-1": ProcessPoolMapExecutor(1), "pool-2": ProcessPoolMapExecutor(2),
                  "dask-2": client}

@@ -52,7 +52,7 @@ def dask_client(crash_flag):
     previous = os.environ.get(CRASH_ONCE_ENVIRONMENT_VARIABLE)
     os.environ[CRASH_ONCE_ENVIRONMENT_VARIABLE] = str(crash_flag)
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=40)
+                                       dashboard_address=":0", silence_logs=40)
     client = distributed.Client(cluster)
     yield client
     client.close()
