@@ -149,3 +149,25 @@ def test_chunk_store_keys_by_build_description_and_ignores_torn_files(tmp_path):
     (store.directory / "edges-1.npz").write_bytes(b"PK\x03\x04 torn")
     assert store.load("edges-1") is None
     assert not list(store.directory.glob(".*.tmp")), "a temporary file was left behind"
+
+
+def test_cli_map_resume_writes_the_serial_map_and_reuses_every_chunk(serial_map, tmp_path, capsys):
+    from glfd_drake.cli import main
+    arguments = ["map", str(SMALL_SCENE), "--quiet", "--resume", str(tmp_path / "build"),
+                 "--chunk-poses", "128", "--chunk-edges", "1024"]
+    assert main(arguments + ["-o", str(tmp_path / "first.npz")]) == 0
+    assert "computed {'candidates': 5" in capsys.readouterr().out  # ceil(525 / 128)
+    assert main(arguments + ["-o", str(tmp_path / "second.npz")]) == 0
+    assert "computed {}, resumed {'candidates': 5" in capsys.readouterr().out
+    for name in ("first.npz", "second.npz"):
+        assert_same_map(GhaMap.load(tmp_path / name), serial_map)
+
+
+def test_worker_refuses_a_scenario_that_hashes_differently_on_its_machine():
+    from glfd_drake.errors import GlfdInputError
+    from glfd_drake.gha.map_chunks import ScenarioSpec, worker_context
+    from glfd_drake.scenario import load_scenario
+    spec = ScenarioSpec.of(load_scenario(SMALL_SCENE))
+    forged = ScenarioSpec(spec.yaml_text, "0" * 64, spec.label)
+    with pytest.raises(GlfdInputError, match="hashes to"):
+        worker_context(forged)
