@@ -247,23 +247,24 @@ class CapsuleBoxIndex:
         for k in np.unique(size_class):
             members = np.flatnonzero(size_class == k)
             tree = cKDTree(center[members])
-            # Members in the tree's leaf order, so that the boxes a query returns lie close in memory.
+            # Boxes stored in the tree's leaf order, so that the boxes a query returns lie close in memory.
+            leaf_position = np.empty(len(members), dtype=np.int64)
+            leaf_position[tree.indices] = np.arange(len(members))
             members = members[tree.indices]
-            tree = cKDTree(center[members])
             corners = np.ascontiguousarray(np.concatenate([lo[members], hi[members]], axis=1))  # (k,6)
-            self._classes.append((float(reach[members].max()), members, tree, corners))
+            self._classes.append((float(reach[members].max()), members, tree, corners, leaf_position))
 
     def near(self, lo, hi, margin) -> np.ndarray:
         """Indices (unordered) of the boxes whose distance to the box [lo, hi] is at most `margin`."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         center, reach = 0.5 * (lo + hi), 0.5 * (hi - lo).max()
         found = []
-        for largest, members, tree, corners in self._classes:
+        for largest, members, tree, corners, leaf_position in self._classes:
             local = np.fromiter(tree.query_ball_point(center, reach + largest + margin, p=np.inf,
                                                       return_sorted=False), dtype=np.int64)
             if len(local) == 0:
                 continue
-            local.sort()
+            local = np.sort(leaf_position[local])
             box = corners[local]
             gap = np.maximum(np.maximum(box[:, :3] - hi.astype(box.dtype), lo.astype(box.dtype) - box[:, 3:]), 0.0)
             found.append(members[local[np.einsum("ij,ij->i", gap, gap) <= margin * margin]])
@@ -361,7 +362,8 @@ class RobotCapsules:
     def capsule_boxes(self, segments_W):
         """(lo, hi), each (...,3): axis-aligned boxes of the outer capsules of segments (...,S,2,3)."""
         r = self.radius[:, None]
-        return segments_W.min(axis=-2) - r, segments_W.max(axis=-2) + r
+        start, end = segments_W[..., 0, :], segments_W[..., 1, :]
+        return np.minimum(start, end) - r, np.maximum(start, end) + r
 
     def classify_pairs(self, segments_W, capsule, bound: ObjectBound, padding) -> np.ndarray:
         """(P,) CLEAR / NEAR / OVERLAP of capsule `capsule` (P,) at segments (P,2,3) against the object.
