@@ -171,3 +171,13 @@ def test_worker_refuses_a_scenario_that_hashes_differently_on_its_machine():
     forged = ScenarioSpec(spec.yaml_text, "0" * 64, spec.label)
     with pytest.raises(GlfdInputError, match="hashes to"):
         worker_context(forged)
+
+
+def test_any_process_pool_executor_the_caller_owns_gives_the_same_map(serial_map):
+    import concurrent.futures
+    import multiprocessing
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        gha_map = GhaMap.build(SMALL_SCENE, progress=False, executor=pool,
+                               chunk_options=ChunkOptions(pose_chunk_size=256, edge_chunk_size=2048))
+    assert_same_map(gha_map, serial_map)
+    assert gha_map.metadata["statistics"]["distributed"]["executor"] == "ProcessPoolExecutor"

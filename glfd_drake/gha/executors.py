@@ -142,11 +142,7 @@ class ProcessPoolMapExecutor(MapExecutor):
             try:
                 for future in concurrent.futures.as_completed(futures):
                     index = futures[future]
-                    try:
-                        result = future.result()
-                    except concurrent.futures.process.BrokenProcessPool:
-                        raise
-                    on_result(index, result)
+                    on_result(index, future.result())
                     remaining.discard(index)
             except concurrent.futures.process.BrokenProcessPool:
                 # A worker died (killed, out of memory): the pool is unusable. Keep what finished,
@@ -271,11 +267,16 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
 
 
 class FuturesMapExecutor(MapExecutor):
-    """Any `concurrent.futures.Executor` the caller owns (e.g. a ProcessPoolExecutor, an MPI pool)."""
+    """Any process-based `concurrent.futures.Executor` the caller owns (e.g. a ProcessPoolExecutor, an MPI
+    pool). A lost worker surfaces as that executor's error (use ProcessPoolMapExecutor to survive it)."""
 
     def __init__(self, executor: concurrent.futures.Executor):
+        if isinstance(executor, concurrent.futures.ThreadPoolExecutor):
+            # Threads of one process would share its one cached Drake checker (whose implicit contexts
+            # are per OpenMP thread, not per Python thread): chunks need processes.
+            raise GlfdInputError("executor: a ThreadPoolExecutor would share one Drake collision checker "
+                                 "between threads; use processes (--workers N) or a Dask cluster")
         self.executor = executor
-        self.in_process = isinstance(executor, concurrent.futures.ThreadPoolExecutor)
 
     def map_chunks(self, function, tasks, on_result) -> None:
         futures = {self.executor.submit(function, task): index for index, task in enumerate(tasks)}
