@@ -2,9 +2,10 @@
 
 A build directory holds one sub-directory per build key (a hash of the scenario's content hash, the
 map and task-space parameters, the seed and the chunk sizes -- everything a chunk's result depends on),
-and in it one `.npz` file per finished chunk. Each file is written atomically (a temporary file in the same
-directory, then `os.replace`), so a build killed while writing leaves either the whole chunk or nothing,
-never a torn file. Files hold plain numeric arrays and are read with `allow_pickle=False`.
+and in it one `.npz` file per finished chunk. Each file is written atomically (`glfd_drake.atomic_files`: a
+temporary file in the same directory, then `os.replace`), so a build killed while writing leaves either the
+whole chunk or nothing. Files hold plain numeric arrays and are read with `allow_pickle=False`; one that
+does not read back (a power cut before the data reached the disk) counts as missing and is recomputed.
 
 A chunk's name says what it is and, for chunks whose inputs depend on earlier results (the edge checks of a
 planner round), includes a hash of those inputs: a resumed build recomputes its deterministic driver-side
@@ -15,14 +16,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from glfd_drake.atomic_files import savez_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
 
 CHUNK_STORE_FORMAT_VERSION = 1
@@ -83,27 +83,14 @@ class ChunkStore:
         self.num_loaded = 0
         manifest = self.directory / "build.json"
         if not manifest.exists():
-            self._write_atomically(manifest, json.dumps(
+            write_text_atomically(manifest, json.dumps(
                 dict(format_version=CHUNK_STORE_FORMAT_VERSION, description=description), indent=1,
-                sort_keys=True, default=_json_default).encode())
+                sort_keys=True, default=_json_default))
 
     def _path(self, name: str) -> Path:
         if not _NAME_PATTERN.match(name):
             raise ValueError(f"chunk name {name!r} must be letters, digits, '_', '-' or '.'")
         return self.directory / f"{name}.npz"
-
-    def _write_atomically(self, path: Path, data: bytes) -> None:
-        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-        try:
-            with os.fdopen(handle, "wb") as file:
-                file.write(data)
-                file.flush()
-                os.fsync(file.fileno())
-            os.replace(temporary, path)
-        except BaseException:
-            if os.path.exists(temporary):
-                os.remove(temporary)
-            raise
 
     def has(self, name: str) -> bool:
         """Whether chunk `name` is finished (its file exists)."""
@@ -124,11 +111,11 @@ class ChunkStore:
         return arrays
 
     def save(self, name: str, arrays: dict) -> None:
-        """Writes a finished chunk atomically (numeric arrays only)."""
-        import io
-        buffer = io.BytesIO()
-        np.savez(buffer, **{key: np.asarray(value) for key, value in arrays.items()})
-        self._write_atomically(self._path(name), buffer.getvalue())
+        """Writes a finished chunk atomically (numeric arrays only).
+
+        No fsync: a file torn by a power cut reads as invalid, and `load` treats it as missing.
+        """
+        savez_atomically(self._path(name), **{key: np.asarray(value) for key, value in arrays.items()})
         self.num_saved += 1
 
     def chunk_names(self) -> list[str]:

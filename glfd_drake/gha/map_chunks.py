@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.chunk_store import ChunkStore, array_digest
 from glfd_drake.gha.executors import ChunkRunner, as_map_executor
@@ -130,10 +131,7 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{spec.content_hash}.yaml"
     if not path.exists() or path.read_text() != spec.yaml_text:
-        handle, temporary = tempfile.mkstemp(dir=directory, suffix=".tmp")
-        with os.fdopen(handle, "w") as file:
-            file.write(spec.yaml_text)
-        os.replace(temporary, path)
+        write_text_atomically(path, spec.yaml_text)  # workers of one machine may race here
     scenario = load_scenario(path)
     if scenario.content_hash != spec.content_hash:
         import socket
