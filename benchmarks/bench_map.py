@@ -196,6 +196,12 @@ def part_d(gha_map=None):
         times.append(update.seconds)
         gha_map.remove_object(update)
     ours = float(np.median(times))
+    fast_times = []
+    for _ in range(5):
+        fast = gha_map.update_for_object(shape, X_WO, name="box", exact=False)
+        fast_times.append(fast.seconds)
+        gha_map.remove_object(fast)
+    fast_seconds = float(np.median(fast_times))
     collision = gha_map._collision
     collision.checker.AddCollisionShapeToFrame("peer", collision.checker.plant().world_frame(), shape, X_WO)
     mapped = np.flatnonzero(gha_map.subspace >= 0)
@@ -217,6 +223,10 @@ def part_d(gha_map=None):
           f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
           f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
           f"{checker_throughput(configs=gha_map.configs[mapped]):,.0f} checks/s)")
+    print(f"  fast path (exact=False, undecided configurations and samples count as colliding): "
+          f"{1000 * fast_seconds:.1f} ms -> {configs_only / fast_seconds:.1f}x a configuration re-check, removed "
+          f"{len(fast.removed)} poses from R* ({len(fast.removed) - len(update.removed)} more than the exact "
+          f"update), {fast.num_config_checks} Drake queries")
     print(f"  goals: < 50 ms {'met' if ours < 0.05 else 'NOT met'}, >= 20x a configuration re-check "
           f"{'met' if configs_only / ours >= 20 else 'NOT met'}")
 

@@ -69,3 +69,28 @@ def test_clear_configurations_are_free_and_overlapping_ones_collide_for_drake(ro
     # The object sits where the arm goes: all three outcomes occur, and the certificates decide most.
     assert min(np.sum(state == CLEAR), np.sum(state == OVERLAP)) > 20
     assert np.sum(state == NEAR) < 0.5 * np.sum(~free)
+
+
+def test_the_fast_update_is_conservative_and_close_to_the_exact_one(robot):
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+    from glfd_drake.gha.region import GhaMap
+    queries, _ = robot
+    gha_map = GhaMap.build(load_scenario(SMALL_SCENE), progress=False)
+    shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])  # on the grid: exact contacts
+    exact = gha_map.update_for_object(shape, X_WO, name="box")
+    exact_region = gha_map.region.copy()
+    gha_map.remove_object(exact)
+    fast = gha_map.update_for_object(shape, X_WO, name="box", exact=False)
+    assert fast.exact is False
+    # Never more than the exact R*, and what it keeps is free for an independent checker with the box.
+    assert np.all(exact_region[gha_map.region])
+    assert gha_map.region.sum() >= 0.95 * exact_region.sum() and len(exact.removed) > 10
+    queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
+    try:
+        assert queries.configs_free(gha_map.configs[gha_map.region]).all()
+        edges = gha_map.edges
+        assert queries.edges_free(gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]).all()
+    finally:
+        queries.checker.RemoveAllAddedCollisionShapes("box")
+    gha_map.remove_object(fast)

@@ -117,6 +117,7 @@ class ObjectUpdate:
     shape: object = dataclasses.field(default=None, repr=False)
     _previous: dict = dataclasses.field(default=None, repr=False)
     edge_policy: str = "bridging"
+    exact: bool = True
     bound: object = dataclasses.field(default=None, repr=False)
 
 
@@ -562,7 +563,7 @@ class GhaMap:
         self.edges = state["edges"]
         self._nearest_tree = None
 
-    def update_for_object(self, shape, X_WO, name=None, edge_policy="bridging") -> ObjectUpdate:
+    def update_for_object(self, shape, X_WO, name=None, edge_policy="bridging", exact=True) -> ObjectUpdate:
         """Adds an object to the scene and removes from the map what now collides with it.
 
         The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
@@ -600,6 +601,12 @@ class GhaMap:
                 exactly that of a full re-check; "conservative" checks no edge and drops every edge the
                 capsule boxes cannot clear: every guarantee still holds, but R* may lose poses a full
                 re-check would keep (they become class 3).
+            exact: True (default): configurations and edge samples the capsules cannot decide are checked
+                by Drake, so R* is exactly that of a full re-check. False: the fast path, they count as
+                colliding without a query -- conservative (R* never keeps a colliding pose or edge), but it
+                may lose the few poses whose robot geometry is within CERTAINTY_MARGIN (0.1 mm) of touching
+                the object or whose only connection passes that close (on `bench_map.py` (d): 11 of
+                6,548 poses). The classes 2 / 3 of the poses that leave R* are still checked exactly.
 
         Returns:
             ObjectUpdate with what changed.
@@ -655,12 +662,16 @@ class GhaMap:
                 arm_near = np.ones(self.num_poses, dtype=bool)
             near_poses = mapped[config_state != CLEAR]
             queried = mapped[config_state == NEAR]
-            queried_colliding = queried[~collision.configs_free(self.configs[queried])]
+            if exact or bound is None:
+                queried_colliding = queried[~collision.configs_free(self.configs[queried])]
+            else:  # the fast path: undecided configurations count as colliding
+                queried_colliding = queried
             # A queried configuration that collides although only flange geometries can reach the object
             # collides through them. They sit where the TCP pose puts them, in every IK solution of the pose
             # (to ~1e-12 m), so every solution collides too -- unless the flange geometry's distance to the
             # object were within ~1e-12 m of the checker's padding (1e-5 m), where no two checks agree anyway.
-            tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
+            if exact or bound is None:
+                tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
             colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP], queried_colliding]))
             is_colliding = np.zeros(self.num_poses, dtype=bool)
             is_colliding[colliding] = True
@@ -687,7 +698,7 @@ class GhaMap:
 
             def check_edges(batch):
                 free, queried_edges = self._edges_free(edges[batch], near_edge_capsules, batch, bound, padding,
-                                                       collision, capsules)
+                                                       collision, capsules, exact)
                 edge_checks[0] += queried_edges
                 return free
 
@@ -753,6 +764,7 @@ class GhaMap:
                 num_config_checks=int(collision.num_config_checks - config_checks_before),
                 num_edge_checks=int(edge_checks[0]),
                 seconds=time.perf_counter() - start, shape=shape, _previous=previous, edge_policy=edge_policy,
+                exact=exact,
                 bound=bound)
             self._objects.append(update)
         except BaseException:
@@ -809,7 +821,8 @@ class GhaMap:
             remaining = np.setdiff1d(remaining, batch, assume_unique=True)
         return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
 
-    def _edges_free(self, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules):
+    def _edges_free(self, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules,
+                    exact=True):
         """(free (B,), number of edges Drake was asked about) for stored edges whose end configurations are
         collision-free.
 
@@ -838,6 +851,9 @@ class GhaMap:
                           capsules.classify_pairs(segments[local, capsule], capsule, bound, padding))
         colliding = np.bincount(edge_of[sample_state == OVERLAP], minlength=len(q_a)) > 0
         ask = np.flatnonzero((sample_state == NEAR) & ~colliding[edge_of])
+        if not exact:  # the fast path: undecided samples count as colliding
+            colliding[edge_of[ask]] = True
+            return ~colliding, 0
         if len(ask):
             free = collision.configs_free(samples[ask])
             colliding |= np.bincount(edge_of[ask[~free]], minlength=len(q_a)) > 0
@@ -981,4 +997,5 @@ class GhaMap:
         self._restore(self._objects[position]._previous)
         del self._objects[position:]
         for update in later:
-            self.update_for_object(update.shape, update.X_WO, name=update.name, edge_policy=update.edge_policy)
+            self.update_for_object(update.shape, update.X_WO, name=update.name, edge_policy=update.edge_policy,
+                                   exact=update.exact)
