@@ -13,10 +13,16 @@ stages (IK + collision, edge checks) and what stays in the driver (task space, c
 Ratios: pool-1 / pool-2 (the scaling with workers) and serial / pool-2, serial / dask-2. Every map must be
 bitwise the serial one.
 
-Memory per million poses: the driver's peak RSS of serial builds of the scenario and of a sub-box of its
-task space (same grid step and orientations, about half the poses), extrapolated linearly (the slope is the
-memory each further pose costs; the intercept is Python + Drake), and the bytes per pose of the map arrays
-and of the driver's biggest build-time arrays (the neighbour graph and the candidate pairs).
+Cluster model: from the 1-worker build's measured per-chunk worker times, the predicted wall time on W
+workers (chunks of each barrier -- the IK + collision stage, each planner round of edge checks -- handed out
+FIFO to the first free worker; the rest of the build serial in the driver), with the default chunks and
+with 8x finer ones. It says how the build would scale on a cluster, where this 2-core machine cannot.
+
+Memory per million poses: serial builds of the scenario and of a sub-box of its task space (same grid step
+and orientations, about half the poses), each in a fresh process: the tracemalloc peak (numpy arrays and
+Python objects) and the peak RSS, extrapolated linearly (slope = memory per further pose, intercept = Python
++ Drake), and the bytes per pose of the map arrays and of the driver's biggest build-time arrays (the
+neighbour graph and the candidate pairs). Workers' peak RSS is independent of the pose count.
 
 Run: `python benchmarks/bench_map_distributed.py [--scenario FILE] [--rounds 3] [--skip-memory]`.
 """
