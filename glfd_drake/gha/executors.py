@@ -99,7 +99,8 @@ class ProcessPoolMapExecutor(MapExecutor):
     """A local pool of `workers` spawned processes (`concurrent.futures.ProcessPoolExecutor`).
 
     Processes are spawned, not forked: a fork of a process that already runs Drake's OpenMP threads can
-    deadlock. Each worker builds its plant and checker on its first chunk (about a second) and keeps them.
+    deadlock. Each worker builds its plant and checker as it starts (`prepare`, in parallel with the
+    driver's set-up; else on its first chunk) and keeps them for every later chunk and build.
 
     Args:
         workers: number of worker processes (>= 1).
@@ -111,6 +112,7 @@ class ProcessPoolMapExecutor(MapExecutor):
             raise GlfdInputError(f"--workers: must be at least 1, got {workers}")
         self.workers = workers
         self._pool = None
+        self._warm_up = ()  # (function, argument) each new worker process runs first
         self.num_pool_rebuilds = 0
 
     def _ensure_pool(self):
@@ -119,8 +121,6 @@ class ProcessPoolMapExecutor(MapExecutor):
                 max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                 initializer=_initialize_worker, initargs=self._warm_up)
         return self._pool
-
-    _warm_up = ()
 
     def prepare(self, function, argument) -> None:
         """Starts the worker processes now, each running `function(argument)` as it starts (so the
