@@ -9,6 +9,7 @@ bit (configs, subspaces, R*, classes, edges).
 import os
 from pathlib import Path
 
+import distributed  # the [dist] extra, also in [test]
 import numpy as np
 import pytest
 
@@ -16,8 +17,6 @@ from glfd_drake.gha.chunk_store import ChunkStore
 from glfd_drake.gha.executors import ProcessPoolMapExecutor
 from glfd_drake.gha.map_chunks import CRASH_ONCE_ENVIRONMENT_VARIABLE, ChunkOptions
 from glfd_drake.gha.region import GhaMap
-
-distributed = pytest.importorskip("distributed")
 
 SMALL_SCENE = Path(__file__).parent / "data" / "small_scene.yaml"
 # Small chunks so that the 525-pose scene makes 9 IK + collision chunks and a few dozen edge chunks.
