@@ -605,8 +605,9 @@ class GhaMap:
                 by Drake, so R* is exactly that of a full re-check. False: the fast path, they count as
                 colliding without a query -- conservative (R* never keeps a colliding pose or edge), but it
                 may lose the few poses whose robot geometry is within CERTAINTY_MARGIN (0.1 mm) of touching
-                the object or whose only connection passes that close (on `bench_map.py` (d): 11 of
-                6,548 poses). The classes 2 / 3 of the poses that leave R* are still checked exactly.
+                the object or whose only connection passes that close (on `bench_map.py` (d): 5 of
+                6,548 poses). Classes follow the same rule: a pose whose every IK solution is certainly
+                colliding or that near an object is class 2.
 
         Returns:
             ObjectUpdate with what changed.
@@ -670,8 +671,9 @@ class GhaMap:
             # collides through them. They sit where the TCP pose puts them, in every IK solution of the pose
             # (to ~1e-12 m), so every solution collides too -- unless the flange geometry's distance to the
             # object were within ~1e-12 m of the checker's padding (1e-5 m), where no two checks agree anyway.
-            if exact or bound is None:
-                tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
+            # (On the fast path the same holds for "counts as colliding": the flange is as near in every
+            # solution.)
+            tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
             colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP], queried_colliding]))
             is_colliding = np.zeros(self.num_poses, dtype=bool)
             is_colliding[colliding] = True
@@ -745,7 +747,7 @@ class GhaMap:
                 bounds = [u.bound for u in self._objects] + [bound]
                 undecided = colliding[~tool_overlap[colliding]]
                 pose_class[colliding[tool_overlap[colliding]]] = PoseClass.COLLISION
-                pose_class[undecided[self._all_candidates_collide(undecided, bounds)]] = PoseClass.COLLISION
+                pose_class[undecided[self._all_candidates_collide(undecided, bounds, exact)]] = PoseClass.COLLISION
             pose_class[region] = PoseClass.REPRODUCIBLE
             configs = self.configs.copy()
             configs[~in_subspace] = np.nan
@@ -922,7 +924,7 @@ class GhaMap:
         ids = np.unique(self.subspace[self.region])
         return int(ids[0]) if len(ids) else -1
 
-    def _all_candidates_collide(self, poses, bounds=()) -> np.ndarray:
+    def _all_candidates_collide(self, poses, bounds=(), exact=True) -> np.ndarray:
         """(len(poses),) True where every IK solution inside the limits collides (objects included).
 
         The capsules decide most solutions (certainly overlapping an object, or a former candidate clear of
@@ -962,7 +964,7 @@ class GhaMap:
             has_free[pose_of[was_free & clear]] = True
             keep = was_free & ~has_free[pose_of]
             pose_of, solutions, clear = pose_of[keep], solutions[keep], clear[keep]
-            if len(pose_of) == 0:
+            if len(pose_of) == 0 or not exact:  # fast path: solutions near an object count as colliding
                 return ~has_free
         # One query per pose first (the solutions clear of every object first), then the others.
         order = np.lexsort((~clear, pose_of))
