@@ -720,8 +720,9 @@ class GhaMap:
             _, component = connected_components(graph, directed=False)
             members = np.flatnonzero(subspace >= 0)
             if len(members):
-                keys, counts = np.unique(np.stack([subspace[members], component[members]], axis=1), axis=0,
-                                         return_counts=True)
+                combined, counts = np.unique(subspace[members] * self.num_poses + component[members],
+                                             return_counts=True)
+                keys = np.stack([combined // self.num_poses, combined % self.num_poses], axis=1)
                 # Per subspace, the component with most poses (ties: the lower component label).
                 order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
                 keys = keys[order]
