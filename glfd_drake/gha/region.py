@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.pose_class import PoseClass
 
@@ -398,17 +398,7 @@ class GhaMap:
         if self.ik_free_mask is not None:
             arrays["ik_free_mask"] = self.ik_free_mask
         arrays["metadata"] = np.array(json.dumps(metadata, default=_json_default, sort_keys=True))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                np.savez(stream, **arrays)
-            os.replace(temporary, path)
-        except BaseException:
-            if os.path.exists(temporary):
-                os.unlink(temporary)
-            raise
-        return path
+        return savez_atomically(path, **arrays)
 
     @staticmethod
     def load(path, scenario=None, check_scenario=True) -> "GhaMap":
