@@ -107,6 +107,18 @@ def _positions_selector(plant, instances_and_sizes):
     return D
 
 
+def _add_optional_visualizer(builder, scene_graph, meshcat, prefix: str):
+    """Adds the named `meshcat_visualizer` under `prefix` when a Meshcat is given; returns it or None."""
+    if meshcat is None:
+        return None
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
+    visualizer.set_name("meshcat_visualizer")
+    return visualizer
+
+
 def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str = "scene"):
     """Adds the scenario's world (robot at its home configuration, tool, workbench, obstacles) for drawing,
     with the Sawyer too when it is the demonstration source, and a `MeshcatVisualizer` for it.
@@ -114,7 +126,7 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
     Returns:
         dict(scene_graph, plant, visualizer, robot_instance).
     """
-    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
+    from pydrake.geometry import SceneGraph
     from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, Multiplexer
 
     from glfd_drake.scenario import robot_model_instance_index
@@ -137,11 +149,7 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
         builder.Connect(sawyer_source.get_sawyer_positions_output_port(), mux.get_input_port(1))
         builder.Connect(mux.get_output_port(), selector.get_input_port())
     builder.Connect(selector.get_output_port(), to_pose.get_input_port())
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
-        visualizer.set_name("meshcat_visualizer")
+    visualizer = _add_optional_visualizer(builder, scene_graph, meshcat, prefix)
     return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, robot_instance=robot)
 
 
@@ -271,7 +279,7 @@ def AddPlaybackRobot(builder, scenario, meshcat=None, prefix: str = "reproductio
     Returns:
         dict(scene_graph, plant, visualizer, q_input) where `q_input` takes the UR5's 6 positions.
     """
-    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
+    from pydrake.geometry import SceneGraph
     from pydrake.systems.primitives import MatrixGain
 
     from glfd_drake.scenario import robot_model_instance_index
@@ -282,11 +290,7 @@ def AddPlaybackRobot(builder, scenario, meshcat=None, prefix: str = "reproductio
     selector = builder.AddNamedSystem(
         "robot_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))])))
     builder.Connect(selector.get_output_port(), to_pose.get_input_port())
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
-        visualizer.set_name("meshcat_visualizer")
+    visualizer = _add_optional_visualizer(builder, scene_graph, meshcat, prefix)
     return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, q_input=selector.get_input_port())
 
 
