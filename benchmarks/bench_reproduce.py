@@ -17,10 +17,11 @@ Without --map the map of --scenario (default: the default scene, models/scenes/w
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
+
 import numpy as np
-import scipy.sparse
-from scipy.sparse.csgraph import shortest_path
 
 from glfd_drake.gha.region import GhaMap
 from glfd_drake.kinematics.poses import interpolate_poses
@@ -35,31 +36,11 @@ from glfd_drake.reproduction import (
     reproduce_optimal,
 )
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # path drawing shared with the tests
+from reproduction_testing import random_roadmap_paths  # noqa: E402
 
-
-def edge_paths(gha_map, count, seed, min_edges=4, max_axis_angle_deg=46.0):
-    """Shortest paths along R* roadmap edges between random R* poses (lists of pose indices)."""
-    edges = gha_map.edges
-    cosine = np.einsum("ij,ij->i", gha_map.tool_axes[edges[:, 0]], gha_map.tool_axes[edges[:, 1]])
-    edges = edges[cosine >= np.cos(np.radians(max_axis_angle_deg))]
-    weight = np.linalg.norm(gha_map.positions[edges[:, 0]] - gha_map.positions[edges[:, 1]], axis=1) + 1e-3
-    n = gha_map.num_poses
-    graph = scipy.sparse.coo_matrix((np.r_[weight, weight], (np.r_[edges[:, 0], edges[:, 1]],
-                                                             np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n)).tocsr()
-    rng = np.random.default_rng(seed)
-    members = np.flatnonzero(gha_map.region)
-    paths = []
-    while len(paths) < count:
-        start, goal = rng.choice(members, 2, replace=False)
-        distance, predecessor = shortest_path(graph, indices=[start], return_predecessors=True)
-        if not np.isfinite(distance[0, goal]):
-            continue
-        path = [goal]
-        while path[-1] != start:
-            path.append(predecessor[0, path[-1]])
-        if len(path) - 1 >= min_edges:
-            paths.append(path[::-1])
-    return paths
+MIN_EDGES = 4  # paths of at least 4 roadmap edges
+MAX_AXIS_ANGLE_DEG = 46.0  # edges turn the tool by at most one 45 degree tilt
 
 
 def path_trajectory(gha_map, path, num_samples, seconds_per_edge=1.0):
@@ -100,7 +81,7 @@ def main(argv=None):
     robot = ReproductionRobot.from_scenario(gha_map.scenario)
 
     # (1) one 1,000-sample trajectory
-    path = max(edge_paths(gha_map, 10, args.seed), key=len)
+    path = max(random_roadmap_paths(gha_map, 10, args.seed, MIN_EDGES, MAX_AXIS_ANGLE_DEG), key=len)
     t, X = path_trajectory(gha_map, path, 1000, seconds_per_edge=1.0)
     no_checks = ReproductionThresholds(check_collisions=False)
     print(f"\n(1) 1,000 samples along {len(path) - 1} R* edges ({t[-1]:.0f} s), best of {args.repeat}:")
@@ -136,7 +117,8 @@ def main(argv=None):
     # (2) many trajectories inside R*
     print(f"\n(2) {args.paths} trajectories along R* edges (50 samples per edge, 1 s per edge):")
     steps = []
-    for path in edge_paths(gha_map, args.paths, args.seed + 1):
+    for path in random_roadmap_paths(gha_map, args.paths, args.seed + 1, MIN_EDGES,
+                                     MAX_AXIS_ANGLE_DEG):
         t, X = path_trajectory(gha_map, path, 50 * (len(path) - 1) + 1)
         gha_joints, g = reproduce(gha_map, (t, X), robot=robot)
         _, n = reproduce_naive(None, (t, X), robot=robot)

@@ -50,6 +50,32 @@ def _edge_graph(gha_map, max_axis_angle_deg):
         shape=(n, n)).tocsr()
 
 
+def random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg, max_attempts=None):
+    """Shortest roadmap paths (lists of pose indices) between random pairs of R* poses.
+
+    Shared by the reproduction tests and benchmarks/bench_reproduce.py, so both measure the same kind of
+    path. One random pair is drawn per attempt; pairs not joined by the roadmap, or joined by fewer than
+    `min_edges` edges, are skipped. Stops after `count` paths or `max_attempts` draws (None: no limit).
+    """
+    graph = _edge_graph(gha_map, max_axis_angle_deg)
+    members = np.flatnonzero(gha_map.region)
+    rng = np.random.default_rng(seed)
+    paths = []
+    attempts = 0
+    while len(paths) < count and (max_attempts is None or attempts < max_attempts):
+        attempts += 1
+        start, goal = rng.choice(members, 2, replace=False)
+        distance, predecessor = shortest_path(graph, indices=[start], return_predecessors=True)
+        if not np.isfinite(distance[0, goal]):
+            continue
+        path = [goal]
+        while path[-1] != start:
+            path.append(predecessor[0, path[-1]])
+        if len(path) - 1 >= min_edges:
+            paths.append(path[::-1])
+    return paths
+
+
 def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seconds_per_edge=1.0,
                     max_axis_angle_deg=46.0):
     """Demos that follow R* roadmap edges: shortest edge paths between random R* poses, interpolated.
@@ -62,23 +88,9 @@ def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seco
     Returns:
         list of (t, X, path) with path the pose indices.
     """
-    graph = _edge_graph(gha_map, max_axis_angle_deg)
-    members = np.flatnonzero(gha_map.region)
-    rng = np.random.default_rng(seed)
     demos = []
-    attempts = 0
-    while len(demos) < count and attempts < 50 * count:
-        attempts += 1
-        start, goal = rng.choice(members, 2, replace=False)
-        distance, predecessor = shortest_path(graph, indices=[start], return_predecessors=True)
-        if not np.isfinite(distance[0, goal]):
-            continue
-        path = [goal]
-        while path[-1] != start:
-            path.append(predecessor[0, path[-1]])
-        path = path[::-1]
-        if len(path) - 1 < min_edges:
-            continue
+    for path in random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg,
+                                     max_attempts=50 * count):
         s = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)
         X = np.concatenate([interpolate_poses(gha_map.poses[a], gha_map.poses[b], s)
                             for a, b in zip(path[:-1], path[1:])] + [gha_map.poses[path[-1]][None]])
