@@ -1,0 +1,99 @@
+"""What "reproducible" means: `ReproductionThresholds` and the numbers they resolve to.
+
+Apart from the verification because the thresholds are a user-facing setting (the CLI, the
+experiments) whose defaults come from the map and the robot (epsilon, ball radius, grid step, tilt).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from glfd_drake.reproduction.robot import ReproductionRobot
+
+
+@dataclass(frozen=True)
+class ReproductionThresholds:
+    """What "reproducible" means. A trajectory is reproducible when no sample fails any of these.
+
+    Attributes:
+        max_joint_step: bound (rad, L-infinity over the joints) on the configuration change between
+            consecutive samples. None = the map's epsilon (1.0 rad by default): the epsilon-GHA guarantee
+            is that R* poses within the ball radius r of each other have mapped configurations within
+            epsilon, so a motion that follows the map never needs a larger step between samples that
+            are closer than r. A step above it is a `large_configuration_change` (a wrist flip, an
+            elbow switch, a 2pi wrap forced by a joint limit).
+        step_bound_grows_with_distance: for samples farther apart than r (sparse trajectories) the bound
+            is max_joint_step * |dp| / r, the number of map balls the segment spans.
+        velocity_scale: joint speeds |dq|/dt must stay at or below this fraction of the robot's velocity
+            limits (UR5: pi rad/s on every joint); otherwise `velocity_limit`.
+        max_tracking_error_m: FK of the configuration vs the target, position (default 1 mm).
+        max_tracking_error_rad: same, rotation angle (default 0.5 degree).
+        region_tolerance_m: a pose is inside R* when one of its k nearest R* poses lies within this
+            distance; None = the map's grid resolution (its position step).
+        region_tolerance_rad: ... and within this angle between tool axes; None = 0.6 x the smallest tilt
+            angle of the scenario's orientation set (27 degrees for the default 45 degree tilts: a pose
+            halfway between two R* orientations counts as inside).
+        require_inside_region: whether `outside_region` counts as a failure (it is the map's
+            guarantee that is missing, not necessarily a bad motion).
+        check_collisions: whether to re-check collisions (the slow part of the verification).
+        collision_step_rad: interpolation step (L-infinity) of the collision re-check between samples;
+            None = the scenario's `map.edge_step` (0.1 rad), the step the map's own edges were checked at.
+    """
+
+    max_joint_step: float | None = None
+    step_bound_grows_with_distance: bool = True
+    velocity_scale: float = 1.0
+    max_tracking_error_m: float = 1.0e-3
+    max_tracking_error_rad: float = math.radians(0.5)
+    region_tolerance_m: float | None = None
+    region_tolerance_rad: float | None = None
+    require_inside_region: bool = True
+    check_collisions: bool = True
+    collision_step_rad: float | None = None
+
+
+def resolved_thresholds(thresholds: ReproductionThresholds, robot: ReproductionRobot, gha_map=None) -> dict:
+    """The thresholds with every None replaced by the number it stands for."""
+    grid = getattr(gha_map, "grid_resolution", None) if gha_map is not None else None
+    return {
+        "max_joint_step": float(thresholds.max_joint_step if thresholds.max_joint_step is not None
+                                else _map_epsilon(gha_map, robot)),
+        "step_bound_grows_with_distance": bool(thresholds.step_bound_grows_with_distance),
+        "ball_radius": float(_map_parameter(gha_map, "ball_radius", robot.ball_radius)),
+        "velocity_scale": float(thresholds.velocity_scale),
+        "max_tracking_error_m": float(thresholds.max_tracking_error_m),
+        "max_tracking_error_rad": float(thresholds.max_tracking_error_rad),
+        "region_tolerance_m": None if grid is None and thresholds.region_tolerance_m is None else float(
+            thresholds.region_tolerance_m if thresholds.region_tolerance_m is not None else grid),
+        "region_tolerance_rad": float(thresholds.region_tolerance_rad if thresholds.region_tolerance_rad
+                                      is not None else 0.6 * robot.min_tilt_rad),
+        "require_inside_region": bool(thresholds.require_inside_region),
+        "check_collisions": bool(thresholds.check_collisions and robot.collision_checker is not None),
+        "collision_step_rad": float(thresholds.collision_step_rad if thresholds.collision_step_rad
+                                    is not None else robot.edge_step),
+    }
+
+
+def _map_parameter(gha_map, name, default):
+    """A map parameter (`epsilon`, `ball_radius`) from the map's metadata, else `default`."""
+    metadata = getattr(gha_map, "metadata", None) or {}
+    parameters = metadata.get("map_params")
+    if isinstance(parameters, dict) and name in parameters:
+        return float(parameters[name])
+    return default
+
+
+def _map_epsilon(gha_map, robot):
+    return _map_parameter(gha_map, "epsilon", robot.epsilon)
+
+
+def step_bounds(X_WT: np.ndarray, resolved: dict) -> np.ndarray:
+    """(N-1,) per-step joint step bound: epsilon, grown by |dp|/r for samples farther apart than r."""
+    bound = np.full(max(X_WT.shape[0] - 1, 0), resolved["max_joint_step"])
+    if resolved["step_bound_grows_with_distance"] and bound.size:
+        spacing = np.linalg.norm(np.diff(X_WT[:, :3, 3], axis=0), axis=1)
+        bound = bound * np.maximum(1.0, spacing / resolved["ball_radius"])
+    return bound
