@@ -218,7 +218,7 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
     from pydrake.systems.framework import DiagramBuilder
 
     from glfd_drake.diagrams import AddGuidanceScene
-    from glfd_drake.systems.demo_pose_source import DemoPoseSource, encode_udp_binary
+    from glfd_drake.systems.pose_sources import DemoPoseSource, encode_udp_binary
     from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
 
     draws = []  # (wall time of the draw, tracker timestamp of the sample drawn)

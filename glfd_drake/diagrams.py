@@ -72,7 +72,7 @@ def _add_display_plant(builder, scene_graph, directives, name: str, sawyer_X_WBa
 
 
 def _add_sawyer_models(plant, parser, X_W_SawyerBase):
-    """Adds the Sawyer holding the weld tool, as `demo_pose_source.build_sawyer_plant` builds it, so the
+    """Adds the Sawyer holding the weld tool, as `sawyer_model.build_sawyer_plant` builds it, so the
     Sawyer drawn is the one whose FK gives the demonstrated pose."""
     from glfd_drake.scenario import models_directory
 
@@ -222,8 +222,8 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
     """
     from pydrake.systems.framework import DiagramBuilder
 
-    from glfd_drake.systems.demo_pose_source import AddDemoRecorder, SawyerPoseSource
     from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+    from glfd_drake.systems.pose_sources import AddDemoRecorder, SawyerPoseSource
 
     builder = DiagramBuilder()
     builder.AddSystem(source)

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from glfd_drake.demo import Demonstration
 from glfd_drake.errors import GlfdInputError
-from glfd_drake.systems.demo_pose_source import (
+from glfd_drake.systems.pose_sources import (
     AddDemoRecorder,
     DemoPoseSource,
     UdpPacketCounters,
@@ -253,8 +253,9 @@ def test_sawyer_added_to_the_scenario_scene_draws_where_the_source_says(sawyer_t
     draws it would); fed with the source's sawyer_positions, its tool tcp is the source's X_WT."""
     from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+
+    from glfd_drake.sawyer_model import AddSawyerWithTool
     from glfd_drake.scenario import default_scenario_path, glfd_package_map, load_scenario
-    from glfd_drake.systems.demo_pose_source import AddSawyerWithTool
 
     t, q = sawyer_trajectory
     builder = DiagramBuilder()
@@ -604,3 +605,49 @@ def test_from_spec_builds_sources_and_rejects_bad_specs(demo, tmp_path, meshcat)
                           ("teleop", "Meshcat"), ("vicon:1", "unknown source")]:
         with pytest.raises(GlfdInputError, match=message):
             DemoPoseSource.from_spec(spec)
+
+
+def test_each_factory_builds_its_own_source_class(demo, tmp_path, meshcat, sawyer_trajectory):
+    """The factories find the subclasses by kind, without importing their modules: each kind must build the
+    class of its own module, from the factory and from the CLI spec string alike."""
+    from glfd_drake.systems.pose_sources import (
+        ReplayPoseSource,
+        SawyerPoseSource,
+        TeleopPoseSource,
+        UdpPoseSource,
+    )
+
+    path = tmp_path / "demo.csv"
+    demo.to_csv(path)
+    sawyer_path = _write_sawyer_csv(tmp_path / "sawyer.csv", *sawyer_trajectory)
+    assert type(DemoPoseSource.replay(demo)) is ReplayPoseSource
+    assert type(DemoPoseSource.from_spec(f"replay:{path}")) is ReplayPoseSource
+    assert type(DemoPoseSource.sawyer(sawyer_trajectory)) is SawyerPoseSource
+    assert type(DemoPoseSource.from_spec(f"sawyer:{sawyer_path}")) is SawyerPoseSource
+    teleop = DemoPoseSource.teleop(meshcat, name_prefix="Factory")
+    assert type(teleop) is TeleopPoseSource
+    teleop.DeleteControls()
+    udp = DemoPoseSource.from_spec("udp:0")
+    try:
+        assert type(udp) is UdpPoseSource
+    finally:
+        udp.close()
+
+
+def test_the_first_import_path_still_names_every_public_object_of_the_new_homes():
+    """`glfd_drake.systems.demo_pose_source` was the module before the split: scripts and notebooks written
+    against it keep working, with the very objects of the new homes (not copies)."""
+    import glfd_drake.systems.demo_pose_source as first_path
+    from glfd_drake import sawyer_model
+    from glfd_drake.systems import pose_sources
+
+    names_before_the_split = {
+        "PoseSample", "DemoPoseSource", "ReplayPoseSource", "SawyerPoseSource", "TeleopPoseSource",
+        "UdpPoseSource", "UdpPacketCounters", "UdpPoseSender", "UDP_BINARY_MAGIC", "encode_udp_ascii",
+        "encode_udp_binary", "parse_udp_datagram", "read_sawyer_trajectory_csv", "write_sawyer_trajectory_csv",
+        "build_sawyer_plant", "AddSawyerWithTool", "SAWYER_BASE_BESIDE_WORKBENCH", "DemoRecorder",
+        "AddDemoRecorder", "SAWYER_NUM_JOINTS"}
+    assert names_before_the_split <= set(first_path.__all__)
+    for name in names_before_the_split:
+        home = pose_sources if name in pose_sources.__all__ else sawyer_model
+        assert getattr(first_path, name) is getattr(home, name), name

@@ -20,7 +20,7 @@ from glfd_drake.cli import main
 from glfd_drake.demo import Demonstration
 from glfd_drake.diagrams import build_guidance_diagram
 from glfd_drake.guidance import visible_voxels
-from glfd_drake.systems.demo_pose_source import DemoPoseSource
+from glfd_drake.systems.pose_sources import DemoPoseSource
 from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat, parse_object_spec, place_object
 
 from chromium_cdp import CHROMIUM, HeadlessChromium

@@ -15,7 +15,7 @@ from glfd_drake.diagrams import build_guidance_diagram
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD, visible_voxels
 from glfd_drake.kinematics.ur import UR5, fk
-from glfd_drake.systems.demo_pose_source import DemoPoseSource
+from glfd_drake.systems.pose_sources import DemoPoseSource
 from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
 from glfd_drake.visualization.guidance_meshcat import parse_object_spec
 
@@ -224,7 +224,7 @@ def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request
 def test_guidance_diagram_with_a_udp_stream_shows_bad_packets_as_no_valid_pose(reference_map, meshcat):
     import socket
 
-    from glfd_drake.systems.demo_pose_source import encode_udp_ascii, encode_udp_binary
+    from glfd_drake.systems.pose_sources import encode_udp_ascii, encode_udp_binary
 
     source = DemoPoseSource.udp(port=0, timeout=5.0)
     diagram = build_guidance_diagram(reference_map.scenario, reference_map, source, meshcat)

@@ -163,7 +163,8 @@ def test_sawyer_demonstrations_are_the_sawyer_fk_clear_of_the_scene(result, gha_
 
     from glfd_drake.experiments.sawyer_demonstration import environment_directives
     from glfd_drake.scenario import glfd_package_map
-    from glfd_drake.systems.demo_pose_source import AddSawyerWithTool, DemoPoseSource
+    from glfd_drake.sawyer_model import AddSawyerWithTool
+    from glfd_drake.systems.pose_sources import DemoPoseSource
 
     for case in result.cases.values():
         # What `glfd guide --source sawyer:` replays is exactly the demonstration that was reproduced.

@@ -37,7 +37,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.scenario import load_scenario
-    from glfd_drake.systems.demo_pose_source import DemoPoseSource
+    from glfd_drake.systems.pose_sources import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import (
         ObjectPlacementControls, parse_object_spec, place_object, static_html)
 

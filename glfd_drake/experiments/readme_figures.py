@@ -72,7 +72,7 @@ def guidance_screenshot(scenario, gha_map, case, path, sample_index: int | None 
     from pydrake.systems.primitives import ConstantVectorSource
 
     from glfd_drake.diagrams import build_guidance_diagram
-    from glfd_drake.systems.demo_pose_source import DemoPoseSource
+    from glfd_drake.systems.pose_sources import DemoPoseSource
 
     if sample_index is None:
         jump = case.jump()

@@ -69,7 +69,7 @@ class SawyerDemonstration:
     def to_csv(self, path):
         """Writes the joint trajectory as the Sawyer CSV (`t,q0,...,q6`) that `glfd guide --source
         sawyer:FILE` replays."""
-        from glfd_drake.systems.demo_pose_source import write_sawyer_trajectory_csv
+        from glfd_drake.systems.pose_sources import write_sawyer_trajectory_csv
         return write_sawyer_trajectory_csv(path, self.t, self.q)
 
 
@@ -115,7 +115,7 @@ class SawyerDemonstrator:
         from pydrake.planning import RobotDiagramBuilder
 
         from glfd_drake.scenario import glfd_package_map
-        from glfd_drake.systems.demo_pose_source import AddSawyerWithTool, SAWYER_BASE_BESIDE_WORKBENCH
+        from glfd_drake.sawyer_model import AddSawyerWithTool, SAWYER_BASE_BESIDE_WORKBENCH
 
         if X_W_SawyerBase is None:
             X_W_SawyerBase = SAWYER_BASE_BESIDE_WORKBENCH

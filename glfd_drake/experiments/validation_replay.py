@@ -36,7 +36,7 @@ def write_replay_page(scenario, gha_map, case, path, meshcat=None, title: str | 
 
     from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.atomic_files import write_text_atomically
-    from glfd_drake.systems.demo_pose_source import DemoPoseSource
+    from glfd_drake.systems.pose_sources import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import static_html
 
     if meshcat is None:

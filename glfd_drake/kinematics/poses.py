@@ -26,6 +26,8 @@ __all__ = [
     "matrix_from_rigid_transform",
     "rigid_transforms_from_matrices",
     "matrices_from_rigid_transforms",
+    "as_rigid_transform",
+    "rigid_transform_from_position_quaternion",
 ]
 
 
@@ -236,3 +238,26 @@ def rigid_transforms_from_matrices(X) -> list:
 def matrices_from_rigid_transforms(transforms) -> np.ndarray:
     """Poses (N, 4, 4) from a sequence of pydrake RigidTransforms."""
     return np.array([X.GetAsMatrix4() for X in transforms], dtype=np.float64).reshape(-1, 4, 4)
+
+
+def as_rigid_transform(X):
+    """pydrake RigidTransform of an optional pose argument: identity for None, a RigidTransform as is, or a
+    (4, 4) matrix, so functions can take a pose in whichever form their caller holds it."""
+    from pydrake.math import RigidTransform
+
+    if X is None:
+        return RigidTransform()
+    if isinstance(X, RigidTransform):
+        return X
+    return RigidTransform(np.asarray(X, dtype=float))
+
+
+def rigid_transform_from_position_quaternion(p, q_wxyz):
+    """pydrake RigidTransform from a position (3,) and a quaternion (4,) (w, x, y, z), renormalised first
+    (a sampled or transmitted quaternion is unit only to its precision)."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform
+
+    q = np.asarray(q_wxyz, dtype=float)
+    q = q / np.linalg.norm(q)
+    return RigidTransform(Quaternion(q[0], q[1], q[2], q[3]), np.asarray(p, dtype=float))
