@@ -455,8 +455,14 @@ def _run_suggest(args) -> int:
     for rank, suggestion in enumerate(result.suggestions, start=1):
         print(f"  {rank}. --object {suggestion.object_spec(size)}")
     if args.html:
+        from pydrake.geometry import Meshcat, MeshcatParams
+
+        from glfd_drake.diagrams import draw_guidance_scene
         from glfd_drake.visualization.placement_meshcat import write_suggestions_html
-        print(f"wrote {write_suggestions_html(gha_map.scenario, result.suggestions, size, args.html)}")
+
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        draw_guidance_scene(gha_map.scenario, meshcat)
+        print(f"wrote {write_suggestions_html(meshcat, result.suggestions, size, args.html)}")
     return 0 if result.suggestions and result.suggestions[0].score > 0 else 3
 
 

@@ -153,6 +153,22 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
     return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, robot_instance=robot)
 
 
+def draw_guidance_scene(scenario, meshcat):
+    """Draws the scenario's world (robot at home, tool, workbench, obstacles) in `meshcat` once, without
+    simulating: the backdrop of static pages that draw on top of it (e.g. ghost placements).
+
+    Returns:
+        The built scene Diagram (named systems of `AddGuidanceScene`), already published.
+    """
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    AddGuidanceScene(builder, scenario, meshcat)
+    diagram = builder.Build()
+    diagram.ForcedPublish(diagram.CreateDefaultContext())
+    return diagram
+
+
 def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str = "ghost"):
     """Adds a semi-transparent UR5 (with its tool) posed by a 6-vector input, e.g. the GHA controller's q.
 

@@ -223,5 +223,7 @@ def test_cli_suggest_prints_the_ranked_placements(gha_map, tmp_path):
     import re
     scene = b"".join(base64.b64decode(data) for data in re.findall(r'fetch\("data:[^;]*;base64,([^"]+)"\)', page))
     assert b"/guidance/placements/1/box" in scene and b"/guidance/placements/2/seam" in scene
+    # ... standing in the scenario's world, which the CLI draws first (the drawing module draws only ghosts).
+    assert b"/drake/scene/ur5" in scene and b"/drake/scene/workbench" in scene
     bad = subprocess.run(command[:7] + ["--seam=0,0,0.05:0.1,0,0.05"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "does not lie on a face" in bad.stderr

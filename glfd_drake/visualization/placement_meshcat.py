@@ -5,7 +5,7 @@ Each suggestion of `glfd_drake.experiments.placement.suggest_placements` is draw
 voxels, the placed objects and the ghosts): a translucent green box where the object would stand (more
 opaque for better ranks), its seam as a thin orange rod at the seam, and the expected tool axis at the
 seam's middle as a short dark rod. `clear_placement_suggestions` removes them; `write_suggestions_html`
-draws the scenario's world plus the ghosts and saves Meshcat's self-contained page.
+adds the ghosts to a Meshcat that already shows the scenario's world and saves its self-contained page.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
+
+from glfd_drake.atomic_files import write_text_atomically
 
 GHOST_RGB = (0.15, 0.75, 0.30)
 SEAM_RGBA = Rgba(1.0, 0.55, 0.0, 1.0)
@@ -70,19 +72,20 @@ def clear_placement_suggestions(meshcat, prefix: str = "guidance") -> None:
     meshcat.Delete(f"/{prefix.strip('/')}/placements")
 
 
-def write_suggestions_html(scenario, suggestions, size, path, meshcat=None) -> str:
-    """Draws the scenario's world (robot at home, tool, workbench, obstacles) and the ghosts, and writes
-    Meshcat's self-contained page to `path` (atomically). Returns the path."""
-    from pydrake.geometry import Meshcat, MeshcatParams
-    from pydrake.systems.framework import DiagramBuilder
+def write_suggestions_html(meshcat, suggestions, size, path) -> str:
+    """Draws the ghosts into `meshcat` and writes Meshcat's self-contained page to `path` (atomically).
 
-    from glfd_drake.diagrams import AddGuidanceScene
-    from glfd_drake.atomic_files import write_text_atomically
+    The world the ghosts stand in is the caller's to draw first (the scenario's scene:
+    `glfd_drake.diagrams.draw_guidance_scene`), so that drawing stays with the diagram builders.
 
-    meshcat = meshcat or Meshcat(MeshcatParams(host="localhost"))
-    builder = DiagramBuilder()
-    AddGuidanceScene(builder, scenario, meshcat)
-    diagram = builder.Build()
-    diagram.ForcedPublish(diagram.CreateDefaultContext())
+    Args:
+        meshcat: a pydrake Meshcat already showing the scene.
+        suggestions: `PlacementSuggestion` list, best first.
+        size: (LX, LY, LZ) of the box, m.
+        path: the page to write.
+
+    Returns:
+        The path written, as a string.
+    """
     draw_placement_suggestions(meshcat, suggestions, size)
     return str(write_text_atomically(path, meshcat.StaticHtml()))
