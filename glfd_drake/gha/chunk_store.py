@@ -24,6 +24,7 @@ import numpy as np
 
 from glfd_drake.atomic_files import savez_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.gha.json_values import json_default
 
 CHUNK_STORE_FORMAT_VERSION = 1
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -31,7 +32,7 @@ _NAME_PATTERN = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 def build_key(description: dict) -> str:
     """A stable hex key (24 characters of SHA-256) of a JSON-serialisable build description."""
-    text = json.dumps(description, sort_keys=True, separators=(",", ":"), default=_json_default)
+    text = json.dumps(description, sort_keys=True, separators=(",", ":"), default=json_default)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -43,18 +44,6 @@ def array_digest(*arrays) -> str:
         digest.update(f"{array.dtype.str}{array.shape}".encode())
         digest.update(array.tobytes())
     return digest.hexdigest()[:16]
-
-
-def _json_default(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value)}")
 
 
 class ChunkStore:
@@ -85,7 +74,7 @@ class ChunkStore:
         if not manifest.exists():
             write_text_atomically(manifest, json.dumps(
                 dict(format_version=CHUNK_STORE_FORMAT_VERSION, description=description), indent=1,
-                sort_keys=True, default=_json_default))
+                sort_keys=True, default=json_default))
 
     def _path(self, name: str) -> Path:
         if not _NAME_PATTERN.match(name):
