@@ -25,16 +25,21 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import socket
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+import glfd_drake
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.gha.candidates import Candidates, compute_candidates
 from glfd_drake.gha.chunk_store import ChunkStore, array_digest
 from glfd_drake.gha.executors import ChunkRunner, as_map_executor
+from glfd_drake.gha.map_collision import MAP_COLLISION_PADDING, make_map_collision_queries
+from glfd_drake.gha.map_file import MAP_FORMAT_VERSION, scenario_hash_of, scenario_label
 
 CHUNK_FORMAT_VERSION = 1
 # Fault injection for the tests (a worker lost mid-chunk): if this environment variable names a file that
@@ -81,12 +86,13 @@ class ScenarioSpec:
 
     @staticmethod
     def of(scenario) -> "ScenarioSpec":
+        # Lazy: pydrake (and glfd_drake.scenario, which imports it) take about a second to import, which
+        # loading or inspecting a map never needs.
         from pydrake.common.yaml import yaml_dump_typed
 
-        from glfd_drake.scenario import _SCENARIO_KEY, scenario_hash
-        content_hash = getattr(scenario, "content_hash", None) or scenario_hash(scenario)
-        label = str(scenario.path) if getattr(scenario, "path", None) is not None else "<scenario>"
-        return ScenarioSpec(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY), content_hash, label)
+        from glfd_drake.scenario import _SCENARIO_KEY
+        return ScenarioSpec(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY), scenario_hash_of(scenario),
+                            scenario_label(scenario))
 
 
 @dataclasses.dataclass
@@ -110,22 +116,12 @@ def unregister_worker_context(content_hash: str) -> None:
     _WORKER_CONTEXTS.pop(content_hash, None)
 
 
-def make_map_collision_queries(scenario, parallelize: bool):
-    """The collision queries a map is built with: the scenario's checker with the map's padding."""
-    from glfd_drake.gha.candidates import RobotCollisionQueries
-    from glfd_drake.gha.region import MAP_COLLISION_PADDING
-    from glfd_drake.scenario import make_collision_checker
-    checker = make_collision_checker(scenario, parallelize=parallelize)
-    checker.SetPaddingAllRobotEnvironmentPairs(MAP_COLLISION_PADDING)
-    checker.SetPaddingAllRobotRobotPairs(MAP_COLLISION_PADDING)
-    return RobotCollisionQueries(checker, scenario.robot_model_instance, parallelize=parallelize)
-
-
 def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerContext:
     """The cached arm and collision queries of a scenario in this process (built on first use)."""
     context = _WORKER_CONTEXTS.get(spec.content_hash)
     if context is not None:
         return context
+    # Lazy: glfd_drake.scenario imports pydrake (about a second), which loading a map never needs.
     from glfd_drake.scenario import load_scenario, make_ur_arm
     directory = Path(tempfile.gettempdir()) / "glfd_drake_scenarios"
     directory.mkdir(parents=True, exist_ok=True)
@@ -134,7 +130,6 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
         write_text_atomically(path, spec.yaml_text)  # workers of one machine may race here
     scenario = load_scenario(path)
     if scenario.content_hash != spec.content_hash:
-        import socket
         raise GlfdInputError(
             f"worker on {socket.gethostname()}: scenario {spec.label} rebuilt here hashes to "
             f"{scenario.content_hash[:12]}, the driver's to {spec.content_hash[:12]}; install the same "
@@ -171,7 +166,6 @@ def candidates_chunk(task: dict) -> dict:
         dict of arrays: node_pose (L,) local pose index, node_config (L,6), num_ik_solutions (n,),
         num_within_limits (n,), num_collision_free (n,), seconds (2,) IK and collision time.
     """
-    from glfd_drake.gha.candidates import compute_candidates
     context = worker_context(task["scenario"], task["parallelize"])
     _maybe_crash_once()
     candidates = compute_candidates(task["poses"], context.arm, context.collision.configs_free)
@@ -220,8 +214,6 @@ class ChunkedMapStages:
 
     def __init__(self, scenario, map_params: dict, executor=None, resume_dir=None, options=None,
                  local_arm=None, local_collision=None, progress=False):
-        import glfd_drake
-        from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION
         self.options = options or ChunkOptions()
         self.spec = ScenarioSpec.of(scenario)
         self.executor = as_map_executor(executor)
@@ -259,7 +251,7 @@ class ChunkedMapStages:
             self.options.on_chunk_done(stage, name)
 
     def _run(self, stage, function, named_tasks):
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: ~40 ms to import, needed only while a build runs
         self._bar = tqdm(total=len(named_tasks), desc=f"{stage} chunks", unit="chunk",
                          disable=not self.progress, leave=False)
         try:
@@ -275,7 +267,6 @@ class ChunkedMapStages:
 
     def candidates(self, poses):
         """`compute_candidates` of all poses, chunk by chunk (same arrays as one serial call)."""
-        from glfd_drake.gha.candidates import Candidates
         start = time.perf_counter()
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         size = int(self.options.pose_chunk_size)

@@ -1,0 +1,193 @@
+"""The map build pipeline: task space, IK candidates, collision checks, wavefronts, R*, classes, metadata.
+
+`build_map` returns the map's arrays and metadata as a `BuiltMap` (with the arm and padded collision
+queries it used, which later object updates reuse); `GhaMap.build` wraps that into a GhaMap. This module
+does not import the map class (`glfd_drake.gha.region`), so the map's data and queries import the build
+downward and nothing imports back up. The two expensive stages run serially here or, when an executor or
+a resume directory is given, in chunks (`map_chunks.ChunkedMapStages`); the map is the same either way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+import glfd_drake
+from glfd_drake.errors import GlfdInputError
+from glfd_drake.gha.candidates import compute_candidates
+from glfd_drake.gha.map_chunks import ChunkedMapStages
+from glfd_drake.gha.map_collision import MAP_COLLISION_PADDING, make_map_collision_queries
+from glfd_drake.gha.map_file import MAP_FORMAT_VERSION, load_scenario_argument, scenario_hash_of
+from glfd_drake.gha.planner import PlannerParams, plan_subspaces
+from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.taskspace import TaskSpace
+
+
+@dataclasses.dataclass
+class BuiltMap:
+    """What a build produced: the map's arrays and metadata (see `GhaMap`), and the checker it used.
+
+    Attributes:
+        poses, configs, subspace, region, pose_class, edges, metadata: the GhaMap fields.
+        scenario: the loaded Scenario.
+        arm: the `UrArm` of the build.
+        collision: the padded `RobotCollisionQueries` of the build (object updates reuse it).
+        ik_free_mask: (N,) uint8 IK slot mask (`Candidates.free_slot_mask`), or None.
+    """
+
+    poses: np.ndarray
+    configs: np.ndarray
+    subspace: np.ndarray
+    region: np.ndarray
+    pose_class: np.ndarray
+    edges: np.ndarray
+    metadata: dict
+    scenario: object
+    arm: object
+    collision: object
+    ik_free_mask: np.ndarray | None
+
+
+def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None,
+              chunk_options=None) -> BuiltMap:
+    """The pipeline of `GhaMap.build` (see there for the arguments)."""
+    # Lazy: tqdm takes ~40 ms to import and glfd_drake.scenario imports pydrake (about a second); the
+    # map's data and queries import this module, and loading or inspecting a map (`glfd inspect`) needs
+    # neither.
+    from tqdm import tqdm
+    if roadmap not in ("lattice", "all"):
+        raise GlfdInputError(f"roadmap must be 'lattice' or 'all', got {roadmap!r}")
+    from glfd_drake.scenario import make_ur_arm  # lazy: pydrake, see above
+
+    start = time.perf_counter()
+    scenario = load_scenario_argument(scenario)
+    map_params = dataclasses.asdict(scenario.map)
+    if seed is not None:
+        map_params["seed"] = int(seed)
+    disable = not progress
+    bar = tqdm(total=5, desc="map", unit="stage", disable=disable, leave=False)
+    bar.set_postfix_str("task space")
+    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
+    arm = make_ur_arm(scenario)
+    collision = make_map_collision_queries(scenario, parallelize=True)
+    chunked = None
+    if executor is not None or resume_dir is not None:
+        # Distributed / resumable build: the IK + collision and edge-check stages run in chunks.
+        chunked = ChunkedMapStages(scenario, dict(map_params, roadmap=roadmap), executor, resume_dir,
+                                   chunk_options, local_arm=arm, local_collision=collision,
+                                   progress=progress)
+    setup_seconds = time.perf_counter() - start
+    bar.update(1)
+    bar.set_postfix_str(f"IK of {task_space.num_poses} poses")
+    stages_done = [1]
+
+    def candidate_progress(message):  # called after IK, then after the collision checks
+        bar.update(1)
+        stages_done[0] += 1
+        bar.set_postfix_str(message)
+
+    if chunked is None:
+        candidates = compute_candidates(task_space.poses, arm, collision.configs_free,
+                                        progress=candidate_progress)
+    else:
+        candidates = chunked.candidates(task_space.poses)
+    bar.update(3 - stages_done[0])
+    bar.set_postfix_str("wavefronts and edge checks")
+    params = PlannerParams(epsilon=map_params["epsilon"], c_max=map_params["c_max"],
+                           zeta=map_params["zeta"], num_roots=map_params["num_roots"],
+                           max_subspaces=map_params["max_subspaces"], seed=map_params["seed"])
+    run_bar = tqdm(desc="wavefronts", unit="run", disable=disable, leave=False)
+    edge_bar = tqdm(desc="edge checks", unit="edge", disable=disable, leave=False)
+
+    def check_edges(q_a, q_b):
+        # Both ends are candidates, already checked collision-free: only interior samples remain.
+        if chunked is None:
+            free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
+        else:
+            free = chunked.edges_free(q_a, q_b)
+        edge_bar.update(len(q_a))
+        return free
+
+    roadmap_pose_pairs = _lattice_pair_filter(task_space) if roadmap == "lattice" else None
+    config_checks_before_edges = collision.num_config_checks
+    result = plan_subspaces(candidates.node_pose, candidates.node_config, task_space.neighbors,
+                            arm.lower, arm.upper, params, check_edges,
+                            progress=lambda message: run_bar.set_postfix_str(message),
+                            on_runs=run_bar.update, roadmap_pose_pairs=roadmap_pose_pairs)
+    run_bar.close()
+    edge_bar.close()
+    bar.update(2)
+    bar.close()
+
+    region, pose_class = _region_and_classes(candidates, result, task_space.num_poses)
+    num_edge_sample_checks = collision.num_config_checks - config_checks_before_edges
+    statistics = _build_statistics(candidates, result, time.perf_counter() - start, setup_seconds,
+                                   num_edge_sample_checks)
+    if chunked is not None:
+        statistics["num_edge_sample_checks"] = int(chunked.num_edge_sample_checks)
+        statistics["distributed"] = chunked.statistics()
+        chunked.close()
+    metadata = dict(
+        format_version=MAP_FORMAT_VERSION,
+        package_version=glfd_drake.__version__,
+        scenario_path=str(scenario.path) if scenario.path is not None else None,
+        scenario_hash=scenario_hash_of(scenario),
+        robot_model_instance=scenario.robot_model_instance,
+        tcp_frame=scenario.tcp_frame,
+        map_params=map_params,
+        task_space=dataclasses.asdict(scenario.task_space),
+        region_subspace=int(result.region_id),
+        collision_padding=MAP_COLLISION_PADDING,
+        roadmap=roadmap,
+        statistics=statistics,
+    )
+    return BuiltMap(task_space.poses, result.configs, result.subspace, region, pose_class, result.edges,
+                    metadata, scenario=scenario, arm=arm, collision=collision,
+                    ik_free_mask=candidates.free_slot_mask)
+
+
+def _lattice_pair_filter(task_space):
+    """The `roadmap="lattice"` rule: keep the pose pairs with the same orientation or the same position."""
+    orientation = task_space.orientation_index
+    positions = task_space.positions
+
+    def lattice_pairs(pose_a, pose_b):
+        same_orientation = orientation[pose_a] == orientation[pose_b]
+        same_position = np.all(positions[pose_a] == positions[pose_b], axis=1)
+        return same_orientation | same_position
+
+    return lattice_pairs
+
+
+def _region_and_classes(candidates, result, num_poses):
+    """(region (N,) bool R*, pose_class (N,) int8): R* is the planner's region subspace; a pose with a
+    candidate outside R* is class 3 (large configuration change), the others keep their candidate class."""
+    region = result.subspace == result.region_id if result.region_id >= 0 else np.zeros(num_poses, dtype=bool)
+    pose_class = candidates.candidate_classes()
+    pose_class[candidates.has_candidate & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
+    pose_class[region] = PoseClass.REPRODUCIBLE
+    return region, pose_class
+
+
+def _build_statistics(candidates, result, total_seconds, setup_seconds, num_edge_sample_checks) -> dict:
+    """The `statistics` of a map's metadata: stage times and collision-query counts of the build."""
+    return dict(
+        total_seconds=total_seconds, setup_seconds=setup_seconds, ik_seconds=candidates.seconds["ik"],
+        config_check_seconds=candidates.seconds["collision"],
+        candidate_pair_seconds=result.stats["candidate_pair_seconds"],
+        wavefront_seconds=result.stats["wavefront_seconds"],
+        edge_check_seconds=result.stats["edge_check_seconds"],
+        num_ik_solutions=int(candidates.num_ik_solutions.sum()),
+        num_candidates=int(len(candidates.node_pose)),
+        num_config_checks=int(candidates.num_config_checks),
+        num_edge_checks=int(result.stats["num_edge_checks"]),
+        num_edge_sample_checks=int(num_edge_sample_checks),
+        num_colliding_edges=int(result.stats["num_colliding_edges"]),
+        num_candidate_pairs=int(result.stats["num_candidate_pairs"]),
+        num_pose_pairs=int(result.stats["num_pose_pairs"]),
+        num_runs=int(result.stats["num_runs"]), num_rounds=int(result.stats["num_rounds"]),
+        subspace_costs=[float(c) for c in result.subspace_costs],
+        roots=[[int(p), int(n)] for p, n in result.roots],
+    )

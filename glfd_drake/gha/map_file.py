@@ -1,0 +1,133 @@
+"""The map file: its format version, its arrays, writing it atomically and reading it back safely.
+
+Map file (.npz, written atomically, read with allow_pickle=False), as in DESIGN.md:
+`poses (N,4,4)`, `configs (N,6)` (NaN where unmapped), `subspace (N,)` (-1 where unmapped), `region (N,)`
+bool (R*), `pose_class (N,)` int8 (see `PoseClass`), `edges (E,2)` pose index pairs inside subspaces, the
+optional `ik_free_mask (N,)` uint8, and `metadata`, a JSON string with `format_version`, the scenario's
+path and hash, every map and task-space parameter, the package version and build statistics.
+
+A map belongs to one scenario: reading refuses other format versions and maps whose scenario's content
+hash changed (`StaleMapError`). `GhaMap.save` / `GhaMap.load` wrap `write_map_file` / `read_map_file`;
+this module knows nothing of how a map is built or updated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from glfd_drake.atomic_files import savez_atomically
+from glfd_drake.errors import GlfdInputError
+from glfd_drake.gha.json_values import json_default
+
+MAP_FORMAT_VERSION = 1
+MAP_ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
+
+
+class StaleMapError(GlfdInputError):
+    """A map file that does not belong to the scenario it is used with (or to this package's format)."""
+
+
+def load_scenario_argument(scenario):
+    """The Scenario for a Scenario, a scenario YAML path, or None (the default scenario)."""
+    if scenario is None or isinstance(scenario, (str, os.PathLike)):
+        # Lazy: glfd_drake.scenario imports pydrake (about a second); a map is read, summarised and
+        # inspected (`glfd inspect`) without it when no scenario is loaded.
+        from glfd_drake.scenario import load_scenario
+        return load_scenario(scenario)
+    return scenario
+
+
+def scenario_hash_of(scenario) -> str:
+    """The scenario's content hash, the one a map records and is checked against."""
+    if getattr(scenario, "content_hash", None):
+        return scenario.content_hash
+    # Lazy: glfd_drake.scenario imports pydrake (see load_scenario_argument).
+    from glfd_drake.scenario import scenario_hash
+    return scenario_hash(scenario)
+
+
+def scenario_label(scenario) -> str:
+    """How messages name a scenario: its YAML path, or <scenario> for one built in code."""
+    path = getattr(scenario, "path", None)
+    return str(path) if path is not None else "<scenario>"
+
+
+def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Path:
+    """Writes a map to `path` (.npz added if missing) atomically (temporary file, then rename).
+
+    Args:
+        path: the map file; a path without the .npz suffix gets it.
+        arrays: {name: array} for every name of MAP_ARRAY_NAMES.
+        metadata: the JSON-serialisable metadata (numpy values and paths are converted).
+        ik_free_mask: optional (N,) uint8 IK slot mask, stored when known.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    arrays = {name: arrays[name] for name in MAP_ARRAY_NAMES}
+    if ik_free_mask is not None:
+        arrays["ik_free_mask"] = ik_free_mask
+    arrays["metadata"] = np.array(json.dumps(metadata, default=json_default, sort_keys=True))
+    return savez_atomically(path, **arrays)
+
+
+@dataclasses.dataclass
+class MapFileContents:
+    """What a map file holds, checked against its scenario.
+
+    Attributes:
+        arrays: {name: array} for every name of MAP_ARRAY_NAMES.
+        ik_free_mask: (N,) uint8, or None for files written without it.
+        metadata: the decoded metadata dict.
+        scenario: the Scenario loaded (and checked) for the map, or None when none was checked.
+    """
+
+    arrays: dict
+    ik_free_mask: np.ndarray | None
+    metadata: dict
+    scenario: object
+
+
+def read_map_file(path, scenario=None, check_scenario=True) -> MapFileContents:
+    """The contents of a map file, refusing other format versions and maps of a different (or changed)
+    scenario. The arguments, and the errors raised (GlfdInputError, StaleMapError), are `GhaMap.load`'s."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [name for name in MAP_ARRAY_NAMES + ("metadata",) if name not in data.files]
+            if missing:
+                raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
+            arrays = {name: data[name] for name in MAP_ARRAY_NAMES}
+            ik_free_mask = data["ik_free_mask"] if "ik_free_mask" in data.files else None
+            metadata = json.loads(str(data["metadata"]))
+    except (OSError, ValueError) as error:
+        if isinstance(error, GlfdInputError):
+            raise
+        raise GlfdInputError(f"{path}: cannot read map file: {error}") from None
+    version = metadata.get("format_version")
+    if version != MAP_FORMAT_VERSION:
+        raise StaleMapError(f"{path}: map format version {version}, this glfd_drake reads version "
+                            f"{MAP_FORMAT_VERSION}; rebuild it with `glfd map`")
+    loaded_scenario = None
+    if check_scenario:
+        if scenario is None and metadata.get("scenario_path") and Path(metadata["scenario_path"]).exists():
+            scenario = metadata["scenario_path"]
+        if scenario is not None:
+            loaded_scenario = load_scenario_argument(scenario)
+            actual = scenario_hash_of(loaded_scenario)
+            if actual != metadata.get("scenario_hash"):
+                raise StaleMapError(
+                    f"{path}: the map is stale: it was built for scenario "
+                    f"{metadata.get('scenario_path')} (robot '{metadata.get('robot_model_instance')}', "
+                    f"hash {str(metadata.get('scenario_hash'))[:12]}), but scenario "
+                    f"{scenario_label(loaded_scenario)} (robot '{loaded_scenario.robot_model_instance}') "
+                    f"hashes to {actual[:12]}; rebuild it with `glfd map`")
+    return MapFileContents(arrays, ik_free_mask, metadata, loaded_scenario)
