@@ -186,7 +186,7 @@ class DaskMapExecutor(MapExecutor):
     """
 
     def __init__(self, client, retries: int = 1):
-        from distributed import Client
+        from distributed import Client  # lazy: Dask is an optional dependency (the `dist` extra)
         self._owns_client = not isinstance(client, Client)
         if self._owns_client:
             address = str(client)
@@ -203,7 +203,7 @@ class DaskMapExecutor(MapExecutor):
         self.client.run(function, argument)
 
     def map_chunks(self, function, tasks, on_result) -> None:
-        from distributed import as_completed
+        from distributed import as_completed  # lazy: Dask is optional (the `dist` extra)
         # pure=False: every submission is a new task, even with equal inputs (e.g. a resubmitted build).
         futures = [self.client.submit(function, task, pure=False, retries=self.retries) for task in tasks]
         index_of = {future.key: index for index, future in enumerate(futures)}
@@ -255,7 +255,7 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
     if isinstance(executor, int) and not isinstance(executor, bool):
         return ProcessPoolMapExecutor(executor)
     try:
-        from distributed import Client
+        from distributed import Client  # lazy: Dask is optional (the `dist` extra)
         if isinstance(executor, Client):
             return DaskMapExecutor(executor)
     except ImportError:  # pragma: no cover - dask is an optional extra

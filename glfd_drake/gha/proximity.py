@@ -289,6 +289,7 @@ class RobotCapsules:
     """
 
     def __init__(self, checker, arm, robot_model_instance_name="ur5"):
+        # Lazy: pydrake takes a quarter of a second to import, which loading a map never needs.
         from pydrake.geometry import Role
         from pydrake.multibody.tree import BodyIndex
 
