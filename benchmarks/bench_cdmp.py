@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))  # the analytic demos shared with the tests
 
-from cdmp_demos import make_demo, orientation_errors_rad, rmse_mm_deg  # noqa: E402
+from cdmp_demos import make_demo, rmse_mm_deg  # noqa: E402
 
 from glfd_drake import quaternions  # noqa: E402
 from glfd_drake.cdmp import CartesianDmp  # noqa: E402
@@ -42,16 +42,18 @@ def tracker_demo(rng):
     """The weld seam as a 100 Hz tracker would give it (1 mm / ~0.2 deg noise), resampled to 1 kHz
     and low-passed at 4 Hz: the preprocessing `glfd learn --resample 1000 --smooth 4` does."""
     clean = make_demo("weld_seam", duration=2.0, rate_hz=100.0)
-    noisy = Demonstration(clean.t, clean.p + rng.normal(0.0, 1e-3, clean.p.shape),
-                          clean.q + rng.normal(0.0, 2e-3, clean.q.shape))
+    noisy = Demonstration(
+        clean.t, clean.p + rng.normal(0.0, 1e-3, clean.p.shape), clean.q + rng.normal(0.0, 2e-3, clean.q.shape)
+    )
     return noisy.resampled(rate_hz=1000.0).smoothed(cutoff_hz=4.0)
 
 
 def peer_dmp(demo, n_kernels):
     from movement_primitives.dmp import CartesianDMP
 
-    return CartesianDMP(execution_time=demo.duration, dt=float(np.mean(np.diff(demo.t))),
-                        n_weights_per_dim=n_kernels, int_dt=0.001)
+    return CartesianDMP(
+        execution_time=demo.duration, dt=float(np.mean(np.diff(demo.t))), n_weights_per_dim=n_kernels, int_dt=0.001
+    )
 
 
 def run_peer(demo, n_kernels, repeats):
@@ -102,13 +104,15 @@ def main(argv=None) -> int:
     import movement_primitives
 
     rng = np.random.default_rng(0)
-    demos = {kind: make_demo(kind, duration=2.0, rate_hz=1000.0)
-             for kind in ("weld_seam", "rotation_170", "moving_ends")}
+    demos = {
+        kind: make_demo(kind, duration=2.0, rate_hz=1000.0) for kind in ("weld_seam", "rotation_170", "moving_ends")
+    }
     demos["tracker_weld_seam"] = tracker_demo(rng)
-    print(f"CartesianDmp vs movement_primitives {movement_primitives.__version__} CartesianDMP, "
-          f"{args.kernels} kernels, 2 s demos at 1 kHz (times: best of {args.repeats} / {args.peer_repeats})")
-    header = (f"{'demo':18s} {'':6s} {'fit ms':>9s} {'rollout ms':>11s} {'pos RMSE mm':>12s} "
-              f"{'ori RMSE deg':>13s}")
+    print(
+        f"CartesianDmp vs movement_primitives {movement_primitives.__version__} CartesianDMP, "
+        f"{args.kernels} kernels, 2 s demos at 1 kHz (times: best of {args.repeats} / {args.peer_repeats})"
+    )
+    header = f"{'demo':18s} {'':6s} {'fit ms':>9s} {'rollout ms':>11s} {'pos RMSE mm':>12s} {'ori RMSE deg':>13s}"
     print(header)
     print("-" * len(header))
     goals_met = True
@@ -117,20 +121,32 @@ def main(argv=None) -> int:
         peer = run_peer(demo, args.kernels, args.peer_repeats)
         for label, (fit, rollout, (pos, ori)) in (("ours", ours), ("peer", peer)):
             print(f"{name:18s} {label:6s} {1e3 * fit:9.2f} {1e3 * rollout:11.2f} {pos:12.5f} {ori:13.6f}")
-        ratios = [peer[0] / ours[0], peer[1] / ours[1], peer[2][0] / max(ours[2][0], 1e-12),
-                  peer[2][1] / max(ours[2][1], 1e-12)]
-        print(f"{name:18s} {'ratio':6s} {ratios[0]:8.1f}x {ratios[1]:10.1f}x {ratios[2]:11.0f}x {ratios[3]:12.0f}x"
-              "   (peer / ours)")
+        ratios = [
+            peer[0] / ours[0],
+            peer[1] / ours[1],
+            peer[2][0] / max(ours[2][0], 1e-12),
+            peer[2][1] / max(ours[2][1], 1e-12),
+        ]
+        print(
+            f"{name:18s} {'ratio':6s} {ratios[0]:8.1f}x {ratios[1]:10.1f}x {ratios[2]:11.0f}x {ratios[3]:12.0f}x"
+            "   (peer / ours)"
+        )
         accurate = ours[2][0] <= 1.0 and ours[2][1] <= 0.5 and ours[2][0] <= peer[2][0] and ours[2][1] <= peer[2][1]
         fast = ours[0] <= 0.010 and ours[1] <= 0.020 and ratios[0] >= 10 and ratios[1] >= 10
         goals_met &= accurate and fast
-        print(f"{name:18s} goals: accuracy (<=1 mm, <=0.5 deg, <= peer) {'met' if accurate else 'MISSED'}; "
-              f"speed (fit <=10 ms, rollout <=20 ms, >=10x) {'met' if fast else 'MISSED'}")
+        print(
+            f"{name:18s} goals: accuracy (<=1 mm, <=0.5 deg, <= peer) {'met' if accurate else 'MISSED'}; "
+            f"speed (fit <=10 ms, rollout <=20 ms, >=10x) {'met' if fast else 'MISSED'}"
+        )
 
     print("\nFar goal: new goal orientation rotated beyond the demonstrated one; overshoot = how far the")
     print("orientation rotates past the goal along the initial error direction (deg).")
-    cases = [("rotation_170", 90.0, [1, 0, 0]), ("rotation_170", 150.0, [0, 0, 1]),
-             ("weld_seam", 150.0, [0, 0, 1]), ("weld_seam", 120.0, [0, 1, 0])]
+    cases = [
+        ("rotation_170", 90.0, [1, 0, 0]),
+        ("rotation_170", 150.0, [0, 0, 1]),
+        ("weld_seam", 150.0, [0, 0, 1]),
+        ("weld_seam", 120.0, [0, 1, 0]),
+    ]
     plotted = []
     for name, angle, axis in cases:
         goal, (t_ours, q_ours), (t_peer, q_peer) = far_goal_case(demos[name], angle, axis, args.kernels)
@@ -140,13 +156,18 @@ def main(argv=None) -> int:
         k_peer = np.searchsorted(t_peer, 2.0 - 1e-9)
         # Ablation: the same Koutras error-space DMP without spatial scaling of its forcing term
         # (K = I), i.e. what the attractor alone does when the demonstrated rotation is replayed.
-        unscaled = CartesianDmp(args.kernels, orientation_scaling="none").fit(demos[name]).rollout(
-            dt=0.001, goal=goal, settle_time=1.0)
+        unscaled = (
+            CartesianDmp(args.kernels, orientation_scaling="none")
+            .fit(demos[name])
+            .rollout(dt=0.001, goal=goal, settle_time=1.0)
+        )
         _, along_unscaled = overshoot_profile(unscaled.q, goal[3:])
-        print(f"{name:13s} +{angle:5.1f} deg about {axis}: start {angle_ours[0]:6.1f} deg from goal | "
-              f"overshoot ours {max(0.0, -along_ours.min()):6.2f}  peer {max(0.0, -along_peer.min()):6.2f}"
-              f"  (ours with K=I {max(0.0, -along_unscaled.min()):6.2f}) | "
-              f"error at tau ours {angle_ours[k_ours]:6.3f}  peer {angle_peer[k_peer]:6.3f}")
+        print(
+            f"{name:13s} +{angle:5.1f} deg about {axis}: start {angle_ours[0]:6.1f} deg from goal | "
+            f"overshoot ours {max(0.0, -along_ours.min()):6.2f}  peer {max(0.0, -along_peer.min()):6.2f}"
+            f"  (ours with K=I {max(0.0, -along_unscaled.min()):6.2f}) | "
+            f"error at tau ours {angle_ours[k_ours]:6.3f}  peer {angle_peer[k_peer]:6.3f}"
+        )
         plotted.append((f"{name} +{angle:.0f} deg", t_ours, angle_ours, along_ours, t_peer, angle_peer, along_peer))
 
     import matplotlib

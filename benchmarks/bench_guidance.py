@@ -42,8 +42,7 @@ from pydrake.math import RigidTransform  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from glfd_drake.gha.region import GhaMap  # noqa: E402
-from glfd_drake.guidance import (  # noqa: E402
-    CLASS_PRIORITY, DEFAULT_AXIS_SIMILARITY_THRESHOLD, position_ids, visible_voxels)
+from glfd_drake.guidance import CLASS_PRIORITY, DEFAULT_AXIS_SIMILARITY_THRESHOLD, position_ids, visible_voxels  # noqa: E402
 from glfd_drake.scenario import default_scenario_path, load_scenario  # noqa: E402
 from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat  # noqa: E402
 
@@ -58,9 +57,13 @@ class MeshcatDrain:
         parts = urllib.parse.urlparse(url)
         self._socket = socket.create_connection((parts.hostname, parts.port))
         key = base64.b64encode(os.urandom(16)).decode()
-        self._socket.sendall((f"GET / HTTP/1.1\r\nHost: {parts.hostname}:{parts.port}\r\nUpgrade: websocket\r\n"
-                              f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-                              f"Sec-WebSocket-Version: 13\r\n\r\n").encode())
+        self._socket.sendall(
+            (
+                f"GET / HTTP/1.1\r\nHost: {parts.hostname}:{parts.port}\r\nUpgrade: websocket\r\n"
+                f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                f"Sec-WebSocket-Version: 13\r\n\r\n"
+            ).encode()
+        )
         self.bytes_received = 0
         self._stop = False
         threading.Thread(target=self._run, daemon=True).start()
@@ -149,8 +152,9 @@ def bench_filter(gha_map, tool_poses, peer_updates: int):
     ids = position_ids(gha_map.positions, gha_map.grid_resolution)
     start = time.perf_counter()
     for X_WT in tool_poses:
-        visible_voxels(X_WT, arrays[0], arrays[2], tool_axes=arrays[1], voxel_size=gha_map.grid_resolution,
-                       pose_position_ids=ids)
+        visible_voxels(
+            X_WT, arrays[0], arrays[2], tool_axes=arrays[1], voxel_size=gha_map.grid_resolution, pose_position_ids=ids
+        )
     ours = (time.perf_counter() - start) / len(tool_poses)
     classes = [int(c) for c in gha_map.pose_class]
     start = time.perf_counter()
@@ -168,8 +172,14 @@ def bench_publish(meshcat, gha_map, tool_poses, label: str):
     sends_before = gui.num_mesh_sends
     for X_WT in tool_poses:
         start = time.perf_counter()
-        voxels = visible_voxels(X_WT, gha_map.positions, gha_map.pose_class, tool_axes=gha_map.tool_axes,
-                                voxel_size=gha_map.grid_resolution, pose_position_ids=ids)
+        voxels = visible_voxels(
+            X_WT,
+            gha_map.positions,
+            gha_map.pose_class,
+            tool_axes=gha_map.tool_axes,
+            voxel_size=gha_map.grid_resolution,
+            pose_position_ids=ids,
+        )
         middle = time.perf_counter()
         gui.Draw(voxels, RigidTransform(X_WT))
         end = time.perf_counter()
@@ -182,9 +192,14 @@ def bench_publish(meshcat, gha_map, tool_poses, label: str):
     n = len(tool_poses)
     total = filter_time + draw_time + flush_time
     meshcat.Delete(f"/bench_{label}")
-    return dict(updates_per_second=n / total, filter_ms=1e3 * filter_time / n, draw_ms=1e3 * draw_time / n,
-                flush_ms=1e3 * flush_time / n, mesh_sends_per_update=(gui.num_mesh_sends - sends_before) / n,
-                mean_voxels=float(np.mean(sizes)))
+    return dict(
+        updates_per_second=n / total,
+        filter_ms=1e3 * filter_time / n,
+        draw_ms=1e3 * draw_time / n,
+        flush_ms=1e3 * flush_time / n,
+        mesh_sends_per_update=(gui.num_mesh_sends - sends_before) / n,
+        mean_voxels=float(np.mean(sizes)),
+    )
 
 
 def bench_publish_peer(meshcat, gha_map, tool_poses):
@@ -194,8 +209,14 @@ def bench_publish_peer(meshcat, gha_map, tool_poses):
     box = Box(*(0.88 * gha_map.grid_resolution,) * 3)
     start = time.perf_counter()
     for X_WT in tool_poses:
-        voxels = visible_voxels(X_WT, gha_map.positions, gha_map.pose_class, tool_axes=gha_map.tool_axes,
-                                voxel_size=gha_map.grid_resolution, pose_position_ids=ids)
+        voxels = visible_voxels(
+            X_WT,
+            gha_map.positions,
+            gha_map.pose_class,
+            tool_axes=gha_map.tool_axes,
+            voxel_size=gha_map.grid_resolution,
+            pose_position_ids=ids,
+        )
         now = set(voxels.indices.tolist())
         for i in shown - now:
             meshcat.Delete(f"/bench_peer/{i}")
@@ -218,8 +239,8 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
     from pydrake.systems.framework import DiagramBuilder
 
     from glfd_drake.diagrams import AddGuidanceScene
-    from glfd_drake.systems.pose_sources import DemoPoseSource, encode_udp_binary
     from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+    from glfd_drake.systems.pose_sources import DemoPoseSource, encode_udp_binary
 
     draws = []  # (wall time of the draw, tracker timestamp of the sample drawn)
 
@@ -264,8 +285,7 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
             if stop.is_set():
                 break
             q = Rotation.from_matrix(X[:3, :3]).as_quat()  # x, y, z, w
-            sender.sendto(encode_udp_binary(time.time(), X[:3, 3], [q[3], q[0], q[1], q[2]]),
-                          source.address)
+            sender.sendto(encode_udp_binary(time.time(), X[:3, 3], [q[3], q[0], q[1], q[2]]), source.address)
             sent[0] += 1
         sender.close()
 
@@ -287,11 +307,26 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
     for start in np.arange(0.0, elapsed[-1] + 1e-9, interval):
         mask = (elapsed >= start) & (elapsed < start + interval)
         if mask.any():
-            rows.append((start, np.median(lag[mask]) * 1e3, np.percentile(lag[mask], 95) * 1e3,
-                         lag[mask].max() * 1e3, mask.sum() / interval))
+            rows.append(
+                (
+                    start,
+                    np.median(lag[mask]) * 1e3,
+                    np.percentile(lag[mask], 95) * 1e3,
+                    lag[mask].max() * 1e3,
+                    mask.sum() / interval,
+                )
+            )
     slope = np.polyfit(elapsed, lag, 1)[0] if len(lag) > 2 else float("nan")
-    return dict(rows=rows, slope_ms_per_min=slope * 1e3 * 60, wall=wall, simulated=seconds, sent=sent[0],
-                counters=counters, draws=len(draws_array), realtime=simulator.get_actual_realtime_rate())
+    return dict(
+        rows=rows,
+        slope_ms_per_min=slope * 1e3 * 60,
+        wall=wall,
+        simulated=seconds,
+        sent=sent[0],
+        counters=counters,
+        draws=len(draws_array),
+        realtime=simulator.get_actual_realtime_rate(),
+    )
 
 
 def main():
@@ -305,8 +340,10 @@ def main():
     lag_seconds = 600.0 if args.full else args.lag_seconds
 
     gha_map = load_default_map()
-    print(f"default map: {gha_map.num_poses} poses, grid {gha_map.grid_resolution} m, "
-          f"{int(np.sum(gha_map.pose_class != 0))} outside R*")
+    print(
+        f"default map: {gha_map.num_poses} poses, grid {gha_map.grid_resolution} m, "
+        f"{int(np.sum(gha_map.pose_class != 0))} outside R*"
+    )
     rng = np.random.default_rng(args.seed)
     smooth = smooth_tool_path(gha_map, args.updates)
     jumping = random_tool_poses(gha_map, args.updates, rng)
@@ -328,25 +365,31 @@ def main():
         result = bench_publish(meshcat, gha_map, poses, label)
         time.sleep(0.5)  # let the client finish reading
         result["kb_per_update"] = (drain.bytes_received - bytes_before) / 1e3 / len(poses)
-        print(f"    {label:8s}: {result['updates_per_second']:7.0f} updates/s  (filter {result['filter_ms']:.3f} ms"
-              f" + draw {result['draw_ms']:.3f} ms + flush {result['flush_ms']:.3f} ms per update; "
-              f"{result['mesh_sends_per_update']:.2f} meshes re-sent/update, {result['kb_per_update']:.0f} kB "
-              f"sent/update, {result['mean_voxels']:.0f} voxels shown)")
+        print(
+            f"    {label:8s}: {result['updates_per_second']:7.0f} updates/s  (filter {result['filter_ms']:.3f} ms"
+            f" + draw {result['draw_ms']:.3f} ms + flush {result['flush_ms']:.3f} ms per update; "
+            f"{result['mesh_sends_per_update']:.2f} meshes re-sent/update, {result['kb_per_update']:.0f} kB "
+            f"sent/update, {result['mean_voxels']:.0f} voxels shown)"
+        )
         if label == "smooth":
             smooth_rate = result["updates_per_second"]
         else:
             jumping_rate = result["updates_per_second"]
-    peer_rate = bench_publish_peer(meshcat, gha_map, jumping[:args.peer_updates])
+    peer_rate = bench_publish_peer(meshcat, gha_map, jumping[: args.peer_updates])
     print(f"    peer (one Meshcat box per voxel), jumping: {peer_rate:7.1f} updates/s")
-    print(f"    ratio ours/peer, jumping: {jumping_rate / peer_rate:.0f}x; goal >= 60 updates/s: "
-          f"smooth {'met' if smooth_rate >= 60 else 'NOT met'}, jumping "
-          f"{'met' if jumping_rate >= 60 else 'NOT met'}")
+    print(
+        f"    ratio ours/peer, jumping: {jumping_rate / peer_rate:.0f}x; goal >= 60 updates/s: "
+        f"smooth {'met' if smooth_rate >= 60 else 'NOT met'}, jumping "
+        f"{'met' if jumping_rate >= 60 else 'NOT met'}"
+    )
 
     print(f"\n[3] lag behind a 100 Hz UDP stream, full diagram at realtime rate 1, {lag_seconds:.0f} s")
     lag = bench_lag(gha_map, meshcat, lag_seconds, interval=max(5.0, lag_seconds / 10))
-    print(f"    sent {lag['sent']} datagrams; accepted {lag['counters'].accepted}, stale "
-          f"{lag['counters'].stale}, malformed {lag['counters'].malformed}; {lag['draws']} draws; "
-          f"realtime rate {lag['realtime']:.3f}")
+    print(
+        f"    sent {lag['sent']} datagrams; accepted {lag['counters'].accepted}, stale "
+        f"{lag['counters'].stale}, malformed {lag['counters'].malformed}; {lag['draws']} draws; "
+        f"realtime rate {lag['realtime']:.3f}"
+    )
     print("    interval [s]   median lag [ms]   p95 [ms]   max [ms]   draws/s")
     for start, median, p95, worst, rate in lag["rows"]:
         print(f"    {start:8.0f}       {median:10.1f}   {p95:9.1f}  {worst:9.1f}   {rate:7.1f}")

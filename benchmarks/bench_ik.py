@@ -30,9 +30,13 @@ def timed(function):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=100_000)
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="interleaved rounds (ours x3, then the peer once); the best time of each is kept, "
-                             "so load from other processes on a shared machine hits both alike")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="interleaved rounds (ours x3, then the peer once); the best time of each is kept, "
+        "so load from other processes on a shared machine hits both alike",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
@@ -60,14 +64,22 @@ def main():
     ours_solutions = int(valid.sum())
     peer_count = sum(len(s) for s in peer_solutions)
     print(f"poses: {args.poses} random reachable UR5 flange poses (seed {args.seed})")
-    print(f"glfd_drake ik (batched numpy): {ours_seconds * 1e3:8.1f} ms  {ours_rate:12,.0f} poses/s  "
-          f"{ours_solutions / ours_seconds:12,.0f} solutions/s  ({ours_solutions} solutions)")
-    print(f"ur_analytic_ik (per pose)    : {peer_seconds * 1e3:8.1f} ms  {peer_rate:12,.0f} poses/s  "
-          f"{peer_count / peer_seconds:12,.0f} solutions/s  ({peer_count} solutions)")
-    print(f"ratio (ours / ur_analytic_ik): {ours_rate / peer_rate:.1f}x  (best times of {args.rounds} interleaved "
-          f"rounds; per-round ratios {', '.join(f'{r:.1f}' for r in round_ratios)})")
-    print(f"goal: >= 1,000,000 poses/s: {'met' if ours_rate >= 1e6 else 'NOT met'}; "
-          f">= 20x: {'met' if ours_rate >= 20 * peer_rate else 'NOT met'}")
+    print(
+        f"glfd_drake ik (batched numpy): {ours_seconds * 1e3:8.1f} ms  {ours_rate:12,.0f} poses/s  "
+        f"{ours_solutions / ours_seconds:12,.0f} solutions/s  ({ours_solutions} solutions)"
+    )
+    print(
+        f"ur_analytic_ik (per pose)    : {peer_seconds * 1e3:8.1f} ms  {peer_rate:12,.0f} poses/s  "
+        f"{peer_count / peer_seconds:12,.0f} solutions/s  ({peer_count} solutions)"
+    )
+    print(
+        f"ratio (ours / ur_analytic_ik): {ours_rate / peer_rate:.1f}x  (best times of {args.rounds} interleaved "
+        f"rounds; per-round ratios {', '.join(f'{r:.1f}' for r in round_ratios)})"
+    )
+    print(
+        f"goal: >= 1,000,000 poses/s: {'met' if ours_rate >= 1e6 else 'NOT met'}; "
+        f">= 20x: {'met' if ours_rate >= 20 * peer_rate else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

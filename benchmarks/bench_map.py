@@ -35,7 +35,8 @@ REFERENCE = dict(seconds=258.0, collision_calls=12.2e6, region=1183)
 
 
 def load_note() -> str:
-    return "load average %.1f %.1f %.1f" % os.getloadavg()
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.1f} {five:.1f} {fifteen:.1f}"
 
 
 def checker_throughput(scenario_path=SCENES / "workbench_wall.yaml", configs=None, count=6000) -> float:
@@ -64,8 +65,10 @@ def projection(gha_map, seconds, rate, nominal=31_000.0) -> str:
     stats = gha_map.metadata["statistics"]
     collision_seconds = stats["config_check_seconds"] + stats["edge_check_seconds"]
     other = max(seconds - collision_seconds, 0.0)
-    return (f"checker throughput now {rate:,.0f} checks/s; with the same calls at {nominal:,.0f}/s: "
-            f"{other + collision_calls(gha_map) / nominal:.1f} s")
+    return (
+        f"checker throughput now {rate:,.0f} checks/s; with the same calls at {nominal:,.0f}/s: "
+        f"{other + collision_calls(gha_map) / nominal:.1f} s"
+    )
 
 
 def collision_calls(gha_map) -> int:
@@ -75,14 +78,16 @@ def collision_calls(gha_map) -> int:
 
 def describe(label, gha_map, seconds):
     stats = gha_map.metadata["statistics"]
-    print(f"{label}: {seconds:.2f} s, R* {int(gha_map.region.sum())} / {gha_map.num_poses}, "
-          f"subspaces {gha_map.subspace_sizes()}, edges {len(gha_map.edges)}, collision calls "
-          f"{collision_calls(gha_map):,} ({stats['num_config_checks']:,} IK solutions + "
-          f"{stats['num_edge_checks']:,} edges = {stats['num_edge_sample_checks']:,} samples), "
-          f"wavefront runs {stats['num_runs']}, stages: IK+collision "
-          f"{stats['ik_seconds'] + stats['config_check_seconds']:.2f} s, pairs "
-          f"{stats['candidate_pair_seconds']:.2f} s, wavefronts {stats['wavefront_seconds']:.2f} s, "
-          f"edge checks {stats['edge_check_seconds']:.2f} s")
+    print(
+        f"{label}: {seconds:.2f} s, R* {int(gha_map.region.sum())} / {gha_map.num_poses}, "
+        f"subspaces {gha_map.subspace_sizes()}, edges {len(gha_map.edges)}, collision calls "
+        f"{collision_calls(gha_map):,} ({stats['num_config_checks']:,} IK solutions + "
+        f"{stats['num_edge_checks']:,} edges = {stats['num_edge_sample_checks']:,} samples), "
+        f"wavefront runs {stats['num_runs']}, stages: IK+collision "
+        f"{stats['ik_seconds'] + stats['config_check_seconds']:.2f} s, pairs "
+        f"{stats['candidate_pair_seconds']:.2f} s, wavefronts {stats['wavefront_seconds']:.2f} s, "
+        f"edge checks {stats['edge_check_seconds']:.2f} s"
+    )
 
 
 def naive_peer(scenario, num_runs_total, runs_to_time):
@@ -91,6 +96,7 @@ def naive_peer(scenario, num_runs_total, runs_to_time):
     Returns (seconds per run, collision calls per run) measured on `runs_to_time` runs of subspace 0.
     """
     from scipy.sparse.csgraph import dijkstra
+
     task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
     arm = make_ur_arm(scenario)
     checker = make_collision_checker(scenario)
@@ -106,9 +112,17 @@ def naive_peer(scenario, num_runs_total, runs_to_time):
     start = time.perf_counter()
     for root in roots:
         lifted = dijkstra(graph, directed=True, indices=int(root), limit=params.c_max)
-        result = _evaluate_run(pairs, lifted, int(candidates.node_pose[root]), int(root),
-                               candidates.node_config[root], arm.lower, arm.upper, params,
-                               int(candidates.has_candidate.sum()))
+        result = _evaluate_run(
+            pairs,
+            lifted,
+            int(candidates.node_pose[root]),
+            int(root),
+            candidates.node_config[root],
+            arm.lower,
+            arm.upper,
+            params,
+            int(candidates.has_candidate.sum()),
+        )
         q = np.full((task_space.num_poses, 6), np.nan)
         q[result.mapped] = result.configs
         a = candidates.node_pose[pairs.a[result.pair_index]]
@@ -129,21 +143,28 @@ def part_a(full_peer):
         print(f"  {projection(gha_map, seconds, checker_throughput(SCENES / scene, mapped_configs(gha_map)))}")
         if scene == "hap_reference.yaml":
             calls = collision_calls(gha_map)
-            print(f"  vs reference (published, no wall): time ratio {REFERENCE['seconds'] / seconds:.0f}x "
-                  f"faster, collision calls {REFERENCE['collision_calls'] / calls:.0f}x fewer, R* "
-                  f"{int(gha_map.region.sum())} vs {REFERENCE['region']}")
+            print(
+                f"  vs reference (published, no wall): time ratio {REFERENCE['seconds'] / seconds:.0f}x "
+                f"faster, collision calls {REFERENCE['collision_calls'] / calls:.0f}x fewer, R* "
+                f"{int(gha_map.region.sum())} vs {REFERENCE['region']}"
+            )
             start = time.perf_counter()
             full = GhaMap.build(SCENES / scene, progress=False, roadmap="all")
-            describe("  same, roadmap='all' (every kept pair checked, as the reference stores)", full,
-                     time.perf_counter() - start)
+            describe(
+                "  same, roadmap='all' (every kept pair checked, as the reference stores)",
+                full,
+                time.perf_counter() - start,
+            )
             runs = int(gha_map.metadata["statistics"]["num_runs"])
             runs_to_time = runs if full_peer else 3
             per_run, calls_per_run = naive_peer(load_scenario(SCENES / scene), runs, runs_to_time)
             total = per_run * runs
             label = "measured" if full_peer else f"extrapolated from {runs_to_time} runs"
-            print(f"  in-run peer, naive re-check of every edge in every run (same checker): "
-                  f"{per_run:.2f} s and {calls_per_run:,.0f} collision calls per run, x {runs} runs = "
-                  f"{total:.0f} s ({label}); ratio peer / ours = {total / seconds:.0f}x")
+            print(
+                f"  in-run peer, naive re-check of every edge in every run (same checker): "
+                f"{per_run:.2f} s and {calls_per_run:,.0f} collision calls per run, x {runs} runs = "
+                f"{total:.0f} s ({label}); ratio peer / ours = {total / seconds:.0f}x"
+            )
 
 
 def part_b():
@@ -152,8 +173,10 @@ def part_b():
     gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
     seconds = time.perf_counter() - start
     describe("workbench_wall.yaml", gha_map, seconds)
-    print(f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()}); "
-          f"{projection(gha_map, seconds, checker_throughput(configs=mapped_configs(gha_map)))}")
+    print(
+        f"  goal < 30 s: {'met' if seconds < 30 else 'NOT met'} ({load_note()}); "
+        f"{projection(gha_map, seconds, checker_throughput(configs=mapped_configs(gha_map)))}"
+    )
     return gha_map
 
 
@@ -163,8 +186,10 @@ def part_c():
     rows = []
     for step in (0.1, 0.08, 0.065, 0.05):
         scenario = dataclasses.replace(
-            base, task_space=dataclasses.replace(base.task_space, step=step),
-            map=dataclasses.replace(base.map, ball_radius=1.6 * step))
+            base,
+            task_space=dataclasses.replace(base.task_space, step=step),
+            map=dataclasses.replace(base.map, ball_radius=1.6 * step),
+        )
         scenario.path = base.path
         start = time.perf_counter()
         gha_map = GhaMap.build(scenario, progress=False)
@@ -173,18 +198,23 @@ def part_c():
     n0, t0 = rows[0][0], rows[0][1]
     for n, t, region, calls in rows:
         nlogn_ratio = (t / t0) / ((n * np.log(n)) / (n0 * np.log(n0)))
-        print(f"  {n:6d} poses: {t:6.2f} s, R* {region}, collision calls {calls:,}, "
-              f"(t/t0) / (n log n / n0 log n0) = {nlogn_ratio:.2f}")
+        print(
+            f"  {n:6d} poses: {t:6.2f} s, R* {region}, collision calls {calls:,}, "
+            f"(t/t0) / (n log n / n0 log n0) = {nlogn_ratio:.2f}"
+        )
     growth = np.polyfit(np.log([r[0] for r in rows]), np.log([r[1] for r in rows]), 1)[0]
     calls_growth = np.polyfit(np.log([r[0] for r in rows]), np.log([r[3] for r in rows]), 1)[0]
-    print(f"  fitted exponents: time t ~ n^{growth:.2f}, collision calls ~ n^{calls_growth:.2f} (the calls "
-          f"do not depend on the machine's load; {load_note()})")
+    print(
+        f"  fitted exponents: time t ~ n^{growth:.2f}, collision calls ~ n^{calls_growth:.2f} (the calls "
+        f"do not depend on the machine's load; {load_note()})"
+    )
 
 
 def part_d(gha_map=None):
     print("== (d) update_for_object: 0.2 m box on the default map ==")
     from pydrake.geometry import Box
     from pydrake.math import RigidTransform
+
     if gha_map is None:
         gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
     shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])
@@ -209,26 +239,35 @@ def part_d(gha_map=None):
     collision.configs_free(gha_map.configs[mapped])
     configs_only = time.perf_counter() - start
     start = time.perf_counter()
-    collision.edges_free(gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]],
-                         endpoints_known_free=True)
+    collision.edges_free(
+        gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]], endpoints_known_free=True
+    )
     edges_too = configs_only + time.perf_counter() - start
     collision.checker.RemoveAllAddedCollisionShapes("peer")
-    print(f"  ours: {1000 * ours:.1f} ms (median of 5; the first update on a map also builds its capsule "
-          f"cache: {warm_up.seconds:.2f} s), removed {len(update.removed)} poses from R* "
-          f"({len(update.removed_colliding)} colliding), {update.num_near_configs} configurations near the object, "
-          f"Drake queries: {update.num_config_checks} configurations (mapped ones, edge samples, other IK "
-          f"solutions), {update.num_edge_checks} of {update.num_bridging_edges} bridging edges checked "
-          f"({update.num_near_edges} edges uncertain)")
-    print(f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
-          f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
-          f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
-          f"{checker_throughput(configs=gha_map.configs[mapped]):,.0f} checks/s)")
-    print(f"  fast path (exact=False, undecided configurations and samples count as colliding): "
-          f"{1000 * fast_seconds:.1f} ms -> {configs_only / fast_seconds:.1f}x a configuration re-check, removed "
-          f"{len(fast.removed)} poses from R* ({len(fast.removed) - len(update.removed)} more than the exact "
-          f"update), {fast.num_config_checks} Drake queries")
-    print(f"  goals: < 50 ms {'met' if ours < 0.05 else 'NOT met'}, >= 20x a configuration re-check "
-          f"{'met' if configs_only / ours >= 20 else 'NOT met'}")
+    print(
+        f"  ours: {1000 * ours:.1f} ms (median of 5; the first update on a map also builds its capsule "
+        f"cache: {warm_up.seconds:.2f} s), removed {len(update.removed)} poses from R* "
+        f"({len(update.removed_colliding)} colliding), {update.num_near_configs} configurations near the object, "
+        f"Drake queries: {update.num_config_checks} configurations (mapped ones, edge samples, other IK "
+        f"solutions), {update.num_edge_checks} of {update.num_bridging_edges} bridging edges checked "
+        f"({update.num_near_edges} edges uncertain)"
+    )
+    print(
+        f"  full re-check of the {len(mapped)} mapped configurations: {1000 * configs_only:.1f} ms -> "
+        f"{configs_only / ours:.1f}x; of configurations and {len(gha_map.edges)} edges: "
+        f"{1000 * edges_too:.0f} ms -> {edges_too / ours:.0f}x ({load_note()}; checker throughput now "
+        f"{checker_throughput(configs=gha_map.configs[mapped]):,.0f} checks/s)"
+    )
+    print(
+        f"  fast path (exact=False, undecided configurations and samples count as colliding): "
+        f"{1000 * fast_seconds:.1f} ms -> {configs_only / fast_seconds:.1f}x a configuration re-check, removed "
+        f"{len(fast.removed)} poses from R* ({len(fast.removed) - len(update.removed)} more than the exact "
+        f"update), {fast.num_config_checks} Drake queries"
+    )
+    print(
+        f"  goals: < 50 ms {'met' if ours < 0.05 else 'NOT met'}, >= 20x a configuration re-check "
+        f"{'met' if configs_only / ours >= 20 else 'NOT met'}"
+    )
 
 
 def main():

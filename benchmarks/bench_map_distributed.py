@@ -43,10 +43,11 @@ from pathlib import Path
 
 def _measure(mode: str, scenario_path: str, pose_chunk_size: int, edge_chunk_size: int, repeat=True) -> dict:
     """One serial build in this (fresh) process: its peak RSS and the bytes of its biggest arrays."""
+    import tracemalloc
+
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.taskspace import TaskSpace
 
-    import tracemalloc
     if mode != "serial":
         raise ValueError(mode)
     rss_before_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -62,19 +63,37 @@ def _measure(mode: str, scenario_path: str, pose_chunk_size: int, edge_chunk_siz
     scenario = gha_map.scenario
     neighbors = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius).neighbors
     return dict(
-        mode=mode, seconds=seconds, num_poses=gha_map.num_poses, digest=_map_digest(gha_map),
+        mode=mode,
+        seconds=seconds,
+        num_poses=gha_map.num_poses,
+        digest=_map_digest(gha_map),
         driver_peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-        rss_before_build_mb=rss_before_mb, traced_peak_mb=traced_peak / 2**20,
-        map_array_bytes=int(sum(getattr(gha_map, name).nbytes for name in
-                                ("poses", "configs", "subspace", "region", "pose_class", "edges"))),
+        rss_before_build_mb=rss_before_mb,
+        traced_peak_mb=traced_peak / 2**20,
+        map_array_bytes=int(
+            sum(
+                getattr(gha_map, name).nbytes
+                for name in ("poses", "configs", "subspace", "region", "pose_class", "edges")
+            )
+        ),
         neighbor_graph_bytes=int(neighbors.data.nbytes + neighbors.indices.nbytes + neighbors.indptr.nbytes),
         candidate_pair_bytes=int(stats["num_candidate_pairs"]) * (8 + 8 + 8 + 2),  # a, b, w, checked/free
     )
 
 
 def _run_subprocess(mode, scenario_path, args, once=False) -> dict:
-    command = [sys.executable, __file__, "--measure", mode, "--scenario", str(scenario_path),
-               "--pose-chunk-size", str(args.pose_chunk_size), "--edge-chunk-size", str(args.edge_chunk_size)]
+    command = [
+        sys.executable,
+        __file__,
+        "--measure",
+        mode,
+        "--scenario",
+        str(scenario_path),
+        "--pose-chunk-size",
+        str(args.pose_chunk_size),
+        "--edge-chunk-size",
+        str(args.edge_chunk_size),
+    ]
     command += ["--once"] if once else []
     output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
     return json.loads(output.strip().splitlines()[-1])
@@ -85,6 +104,7 @@ def _sub_box_scenario(scenario_path, directory) -> Path:
     from pydrake.common.yaml import yaml_dump_typed
 
     from glfd_drake.scenario import _SCENARIO_KEY, load_scenario
+
     scenario = load_scenario(scenario_path)
     lower, upper, step = scenario.task_space.lower, scenario.task_space.upper, scenario.task_space.step
     count = int(round((upper[0] - lower[0]) / step)) + 1
@@ -105,6 +125,7 @@ def _makespan(durations, workers: int) -> float:
     """Wall time of chunks handed out in order to the first free of `workers` workers (a FIFO queue, as
     the process pool and Dask's scheduler do for equal-priority tasks)."""
     import heapq
+
     free_at = [0.0] * workers
     for duration in durations:
         heapq.heappush(free_at, heapq.heappop(free_at) + duration)
@@ -122,8 +143,10 @@ def _cluster_model(wall_seconds, stats, serial_seconds, worker_counts=(1, 2, 4, 
     barriers = [durations for stage in ("candidates", "edges") for durations in chunk_seconds.get(stage, [])]
     chunk_total = sum(sum(durations) for durations in barriers)
     driver = wall_seconds - chunk_total
-    print(f"cluster model (from the pool-1 build: {sum(len(b) for b in barriers)} chunks in {len(barriers)} "
-          f"barriers, {chunk_total:.2f} s of worker time, {driver:.2f} s serial in the driver):")
+    print(
+        f"cluster model (from the pool-1 build: {sum(len(b) for b in barriers)} chunks in {len(barriers)} "
+        f"barriers, {chunk_total:.2f} s of worker time, {driver:.2f} s serial in the driver):"
+    )
     one = driver + sum(_makespan(durations, 1) for durations in barriers)
     # Finer chunks (--chunk-poses 256 --chunk-edges 512) for many workers: a chunk's time is proportional
     # to its poses or edges, so each measured chunk becomes 8 of an eighth of its time.
@@ -132,9 +155,11 @@ def _cluster_model(wall_seconds, stats, serial_seconds, worker_counts=(1, 2, 4, 
     for workers in worker_counts:
         predicted = driver + sum(_makespan(durations, workers) for durations in barriers)
         predicted_finer = driver + sum(_makespan(durations, workers) for durations in finer)
-        print(f"  {workers:3d} workers: {predicted:7.2f} s  {one / predicted:5.2f}x vs 1 worker "
-              f"{serial_seconds / predicted:5.2f}x vs serial   {predicted_finer:7.2f} s  "
-              f"{one / predicted_finer:5.2f}x  {serial_seconds / predicted_finer:5.2f}x")
+        print(
+            f"  {workers:3d} workers: {predicted:7.2f} s  {one / predicted:5.2f}x vs 1 worker "
+            f"{serial_seconds / predicted:5.2f}x vs serial   {predicted_finer:7.2f} s  "
+            f"{one / predicted_finer:5.2f}x  {serial_seconds / predicted_finer:5.2f}x"
+        )
     print(f"  limit (driver part only): {one / driver:.2f}x vs 1 worker, {serial_seconds / driver:.2f}x vs serial")
 
 
@@ -153,11 +178,16 @@ def _interleaved_speed(scenario_path, args) -> int:
     from glfd_drake.gha.region import GhaMap
 
     options = ChunkOptions(pose_chunk_size=args.pose_chunk_size, edge_chunk_size=args.edge_chunk_size)
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=40)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+    )
     client = distributed.Client(cluster)
-    executors = {"serial": None, "pool-1": ProcessPoolMapExecutor(1), "pool-2": ProcessPoolMapExecutor(2),
-                 "dask-2": client}
+    executors = {
+        "serial": None,
+        "pool-1": ProcessPoolMapExecutor(1),
+        "pool-2": ProcessPoolMapExecutor(2),
+        "dask-2": client,
+    }
     times = {mode: [] for mode in executors}
     stage_times = {mode: {"ik_collision": [], "edges": [], "driver": []} for mode in executors}
     digests = {}
@@ -171,8 +201,7 @@ def _interleaved_speed(scenario_path, args) -> int:
                 if executor is None:
                     gha_map = GhaMap.build(scenario_path, progress=False)
                 else:
-                    gha_map = GhaMap.build(scenario_path, progress=False, executor=executor,
-                                           chunk_options=options)
+                    gha_map = GhaMap.build(scenario_path, progress=False, executor=executor, chunk_options=options)
                 seconds = time.perf_counter() - start
                 row.append(seconds)
                 digests.setdefault(mode, set()).add(_map_digest(gha_map))
@@ -186,8 +215,7 @@ def _interleaved_speed(scenario_path, args) -> int:
                     stage_times[mode]["driver"].append(seconds - ik_collision - stats["edge_check_seconds"])
             label = "cold" if round_index < 0 else str(round_index)
             print(f"{label:5s} " + " ".join(f"{value:8.2f}" for value in row), flush=True)
-        worker_peak_mb = max(client.run(
-            lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss).values()) / 1024.0
+        worker_peak_mb = max(client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss).values()) / 1024.0
     finally:
         for executor in executors.values():
             if executor is not None and not isinstance(executor, distributed.Client):
@@ -200,12 +228,18 @@ def _interleaved_speed(scenario_path, args) -> int:
         values = {mode: statistics.median(stage_times[mode][stage]) for mode in executors}
         print(f"  {stage:12s} " + " ".join(f"{values[mode]:8.2f}" for mode in executors))
     pool_ratio = median["pool-1"] / median["pool-2"]
-    stage_ratio = {stage: statistics.median(stage_times["pool-1"][stage]) / statistics.median(
-        stage_times["pool-2"][stage]) for stage in ("ik_collision", "edges")}
-    print(f"speed-up 1 -> 2 workers (pool-1 / pool-2, full build): {pool_ratio:.2f}x; chunked stages: "
-          f"IK+collision {stage_ratio['ik_collision']:.2f}x, edge checks {stage_ratio['edges']:.2f}x")
-    print(f"serial (in-process, Drake OpenMP on both cores) / pool-2: {median['serial'] / median['pool-2']:.2f}x, "
-          f"/ dask-2: {median['serial'] / median['dask-2']:.2f}x")
+    stage_ratio = {
+        stage: statistics.median(stage_times["pool-1"][stage]) / statistics.median(stage_times["pool-2"][stage])
+        for stage in ("ik_collision", "edges")
+    }
+    print(
+        f"speed-up 1 -> 2 workers (pool-1 / pool-2, full build): {pool_ratio:.2f}x; chunked stages: "
+        f"IK+collision {stage_ratio['ik_collision']:.2f}x, edge checks {stage_ratio['edges']:.2f}x"
+    )
+    print(
+        f"serial (in-process, Drake OpenMP on both cores) / pool-2: {median['serial'] / median['pool-2']:.2f}x, "
+        f"/ dask-2: {median['serial'] / median['dask-2']:.2f}x"
+    )
     print(f"Dask worker peak RSS: {worker_peak_mb:.0f} MB (chunk-sized, independent of the pose count)")
     _cluster_model(*last_stats["pool-1"], serial_seconds=median["serial"])
     serial_digest = digests["serial"]
@@ -225,10 +259,16 @@ def main(argv=None) -> int:
     parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     from glfd_drake.scenario import default_scenario_path
+
     scenario_path = Path(args.scenario) if args.scenario else default_scenario_path()
     if args.measure:
-        print(json.dumps(_measure(args.measure, str(scenario_path), args.pose_chunk_size,
-                                  args.edge_chunk_size, repeat=not args.once)))
+        print(
+            json.dumps(
+                _measure(
+                    args.measure, str(scenario_path), args.pose_chunk_size, args.edge_chunk_size, repeat=not args.once
+                )
+            )
+        )
         return 0
 
     print(f"scenario: {scenario_path}  (cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.1f})")
@@ -238,18 +278,26 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as directory:
             small = _run_subprocess("serial", _sub_box_scenario(scenario_path, directory), args, once=True)
         big = _run_subprocess("serial", scenario_path, args, once=True)
-        for key, label in (("traced_peak_mb", "traced peak (arrays + Python objects)"),
-                           ("driver_peak_rss_mb", "driver peak RSS")):
+        for key, label in (
+            ("traced_peak_mb", "traced peak (arrays + Python objects)"),
+            ("driver_peak_rss_mb", "driver peak RSS"),
+        ):
             slope = (big[key] - small[key]) / (big["num_poses"] - small["num_poses"])
             intercept = big[key] - slope * big["num_poses"]
-            print(f"memory, {label}: {small[key]:.0f} MB at {small['num_poses']} poses, {big[key]:.0f} MB at "
-                  f"{big['num_poses']} poses -> {slope * 1e6 / 1024:.2f} GB per million poses "
-                  f"(+ {intercept:.0f} MB fixed)")
-        per_pose = {key: big[key] / big["num_poses"] for key in
-                    ("map_array_bytes", "neighbor_graph_bytes", "candidate_pair_bytes")}
-        print("arrays per pose: " + ", ".join(f"{key.replace('_bytes', '')} {value:.0f} B" for key, value in
-                                              per_pose.items())
-              + f" -> {sum(per_pose.values()) * 1e6 / 2**30:.2f} GiB per million poses in these arrays")
+            print(
+                f"memory, {label}: {small[key]:.0f} MB at {small['num_poses']} poses, {big[key]:.0f} MB at "
+                f"{big['num_poses']} poses -> {slope * 1e6 / 1024:.2f} GB per million poses "
+                f"(+ {intercept:.0f} MB fixed)"
+            )
+        per_pose = {
+            key: big[key] / big["num_poses"]
+            for key in ("map_array_bytes", "neighbor_graph_bytes", "candidate_pair_bytes")
+        }
+        print(
+            "arrays per pose: "
+            + ", ".join(f"{key.replace('_bytes', '')} {value:.0f} B" for key, value in per_pose.items())
+            + f" -> {sum(per_pose.values()) * 1e6 / 2**30:.2f} GiB per million poses in these arrays"
+        )
     return status
 
 

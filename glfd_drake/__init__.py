@@ -1,6 +1,7 @@
 """glfd_drake: guided learning from demonstration for robust transfer onto a 6-DOF UR5, on Drake."""
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
     __version__ = _version("glfd_drake")

@@ -141,7 +141,8 @@ def pose_to_position_quaternion(pose) -> tuple[np.ndarray, np.ndarray]:
         norm = np.linalg.norm(pose[3:])
         if not np.isfinite(pose).all() or abs(norm - 1.0) > 1e-2:
             raise GlfdInputError(
-                f"pose (x,y,z,qw,qx,qy,qz) needs finite values and a unit quaternion, got {pose.tolist()}")
+                f"pose (x,y,z,qw,qx,qy,qz) needs finite values and a unit quaternion, got {pose.tolist()}"
+            )
         return pose[:3].copy(), pose[3:] / norm
     raise GlfdInputError(f"a pose must be a RigidTransform, a 4x4 matrix or 7 numbers, got shape {pose.shape}")
 
@@ -165,8 +166,9 @@ def _scaling_matrix(kind: str, demo_delta: np.ndarray, new_delta: np.ndarray, mi
     if kind == "none":
         return np.eye(3)
     if kind == "per_axis":
-        ratio = np.where(np.abs(demo_delta) >= min_norm,
-                         new_delta / np.where(np.abs(demo_delta) >= min_norm, demo_delta, 1.0), 1.0)
+        ratio = np.where(
+            np.abs(demo_delta) >= min_norm, new_delta / np.where(np.abs(demo_delta) >= min_norm, demo_delta, 1.0), 1.0
+        )
         return np.diag(ratio)
     demo_norm = np.linalg.norm(demo_delta)
     new_norm = np.linalg.norm(new_delta)
@@ -231,22 +233,37 @@ class CartesianDmp:
         exponential_alpha: a_x of the exponential phase (default: x = 0.01 at the end).
     """
 
-    def __init__(self, n_kernels: int = 50, alpha: float = 20.0, beta: float | None = None,
-                 phase: str = "sigmoid", weight_method: str = "least_squares",
-                 position_scaling: str = "global", orientation_scaling: str = "global",
-                 kernel_width: float = 1.0, regularization: float = 1e-10,
-                 gate_steepness: float = 20.0, gate_center: float = 1.0,
-                 exponential_alpha: float = float(np.log(100.0))):
+    def __init__(
+        self,
+        n_kernels: int = 50,
+        alpha: float = 20.0,
+        beta: float | None = None,
+        phase: str = "sigmoid",
+        weight_method: str = "least_squares",
+        position_scaling: str = "global",
+        orientation_scaling: str = "global",
+        kernel_width: float = 1.0,
+        regularization: float = 1e-10,
+        gate_steepness: float = 20.0,
+        gate_center: float = 1.0,
+        exponential_alpha: float = float(np.log(100.0)),
+    ):
         if int(n_kernels) < 2:
             raise GlfdInputError(f"n_kernels must be at least 2, got {n_kernels}")
-        for name, value, allowed in (("phase", phase, _PHASES),
-                                     ("weight_method", weight_method, _WEIGHT_METHODS),
-                                     ("position_scaling", position_scaling, _SCALINGS),
-                                     ("orientation_scaling", orientation_scaling, _SCALINGS)):
+        for name, value, allowed in (
+            ("phase", phase, _PHASES),
+            ("weight_method", weight_method, _WEIGHT_METHODS),
+            ("position_scaling", position_scaling, _SCALINGS),
+            ("orientation_scaling", orientation_scaling, _SCALINGS),
+        ):
             if value not in allowed:
                 raise GlfdInputError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
-        for name, value in (("alpha", alpha), ("kernel_width", kernel_width),
-                            ("gate_steepness", gate_steepness), ("exponential_alpha", exponential_alpha)):
+        for name, value in (
+            ("alpha", alpha),
+            ("kernel_width", kernel_width),
+            ("gate_steepness", gate_steepness),
+            ("exponential_alpha", exponential_alpha),
+        ):
             if not float(value) > 0.0:
                 raise GlfdInputError(f"{name} must be positive, got {value}")
         self.n_kernels = int(n_kernels)
@@ -341,7 +358,7 @@ class CartesianDmp:
         return self.basis(s) @ self.weights
 
     # ---------------------------------------------------------------------------------- fit
-    def fit(self, demo: Demonstration, n_kernels: int | None = None) -> "CartesianDmp":
+    def fit(self, demo: Demonstration, n_kernels: int | None = None) -> CartesianDmp:
         """Learns the weights from one demonstration.
 
         Velocities and accelerations come from second-order finite differences (smooth noisy data
@@ -417,17 +434,17 @@ class CartesianDmp:
         if start is None and goal is None:
             e_start = self.e_start.copy()  # keeps a demonstrated rotation beyond pi
         else:
-            e_start = quaternions.log(quaternions.shortest(
-                quaternions.product(q_goal, quaternions.conjugate(q_start))))
+            e_start = quaternions.log(quaternions.shortest(quaternions.product(q_goal, quaternions.conjugate(q_start))))
         K = np.zeros((6, 6))
-        K[:3, :3] = _scaling_matrix(self.position_scaling, self.p_goal - self.p_start,
-                                    p_goal - p_start, _MIN_SCALED_POSITION_DISTANCE)
+        K[:3, :3] = _scaling_matrix(
+            self.position_scaling, self.p_goal - self.p_start, p_goal - p_start, _MIN_SCALED_POSITION_DISTANCE
+        )
         # The orientation error runs from e_start to 0, so its "start-to-goal" vector is -e_start.
-        K[3:, 3:] = _scaling_matrix(self.orientation_scaling, -self.e_start, -e_start,
-                                    _MIN_SCALED_ROTATION_ANGLE)
+        K[3:, 3:] = _scaling_matrix(self.orientation_scaling, -self.e_start, -e_start, _MIN_SCALED_ROTATION_ANGLE)
         z_start = np.zeros(6) if start_at_rest else K @ self.z_start
-        return DmpAnchor(np.asarray(p_start, float), np.asarray(p_goal, float),
-                         np.asarray(q_goal, float), e_start, z_start, K)
+        return DmpAnchor(
+            np.asarray(p_start, float), np.asarray(p_goal, float), np.asarray(q_goal, float), e_start, z_start, K
+        )
 
     def _transition(self, tau: float, h: float):
         """Exact discretisation (Phi, B0, Bm, B1) of one channel over a step h.
@@ -464,8 +481,9 @@ class CartesianDmp:
         z (zI - Phi)^-1, applied to all 6 channels at once by scipy.signal.lfilter.
         """
         Phi, B0, Bm, B1 = self._transition(tau, h)
-        drive = (B0[:, None, None] * F[None, :-1] + Bm[:, None, None] * F_half[None]
-                 + B1[:, None, None] * F[None, 1:])  # (2, M-1, 6)
+        drive = (
+            B0[:, None, None] * F[None, :-1] + Bm[:, None, None] * F_half[None] + B1[:, None, None] * F[None, 1:]
+        )  # (2, M-1, 6)
         E = np.concatenate([np.stack([u0, z0])[:, None, :], drive], axis=1)  # (2, M, 6)
         outputs = [np.zeros_like(F), np.zeros_like(F)]
         for j in range(2):
@@ -498,9 +516,16 @@ class CartesianDmp:
         w = -np.einsum("nij,nj->ni", quaternions.right_jacobian(e), e_dot)
         return p, q, v, w
 
-    def rollout(self, dt: float = 0.001, duration: float | None = None, start=None, goal=None,
-                settle_time: float = 0.0, start_at_rest: bool = False,
-                integrator: str = "exact") -> CartesianTrajectory:
+    def rollout(
+        self,
+        dt: float = 0.001,
+        duration: float | None = None,
+        start=None,
+        goal=None,
+        settle_time: float = 0.0,
+        start_at_rest: bool = False,
+        integrator: str = "exact",
+    ) -> CartesianTrajectory:
         """Generates the motion from `start` to `goal` over `duration`.
 
         Args:
@@ -559,31 +584,55 @@ class CartesianDmp:
 
         trajectory = self.rollout(dt=dt, **rollout_kwargs)
         positions = PiecewisePolynomial.CubicHermite(trajectory.t, trajectory.p.T, trajectory.v.T)
-        orientations = PiecewiseQuaternionSlerp(
-            list(trajectory.t), [Quaternion(q) for q in trajectory.q])
+        orientations = PiecewiseQuaternionSlerp(list(trajectory.t), [Quaternion(q) for q in trajectory.q])
         return PiecewisePose(positions, orientations)
 
     # ---------------------------------------------------------------------------------- files
     def _settings(self) -> dict:
-        return {name: getattr(self, name) for name in (
-            "n_kernels", "alpha", "beta", "phase", "weight_method", "position_scaling",
-            "orientation_scaling", "kernel_width", "regularization", "gate_steepness", "gate_center",
-            "exponential_alpha")}
+        return {
+            name: getattr(self, name)
+            for name in (
+                "n_kernels",
+                "alpha",
+                "beta",
+                "phase",
+                "weight_method",
+                "position_scaling",
+                "orientation_scaling",
+                "kernel_width",
+                "regularization",
+                "gate_steepness",
+                "gate_center",
+                "exponential_alpha",
+            )
+        }
 
     def save(self, path) -> None:
         """Writes the learnt model to `.npz` atomically (plain arrays + a JSON `metadata` string)."""
         self._require_fitted()
         from glfd_drake import __version__
 
-        metadata = {"format": "glfd_drake.CartesianDmp", "format_version": MODEL_FORMAT_VERSION,
-                    "package_version": __version__, "settings": self._settings()}
-        savez_atomically(path, metadata=np.array(json.dumps(metadata)), weights=self.weights,
-                         tau=np.array(self.tau), p_start=self.p_start, p_goal=self.p_goal,
-                         q_start=self.q_start, q_goal=self.q_goal, e_start=self.e_start,
-                         z_start=self.z_start)
+        metadata = {
+            "format": "glfd_drake.CartesianDmp",
+            "format_version": MODEL_FORMAT_VERSION,
+            "package_version": __version__,
+            "settings": self._settings(),
+        }
+        savez_atomically(
+            path,
+            metadata=np.array(json.dumps(metadata)),
+            weights=self.weights,
+            tau=np.array(self.tau),
+            p_start=self.p_start,
+            p_goal=self.p_goal,
+            q_start=self.q_start,
+            q_goal=self.q_goal,
+            e_start=self.e_start,
+            z_start=self.z_start,
+        )
 
     @classmethod
-    def load(cls, path) -> "CartesianDmp":
+    def load(cls, path) -> CartesianDmp:
         """Reads a model written by `save` (allow_pickle=False); bad files raise GlfdInputError."""
         path = Path(path)
         expected = {"weights", "tau", "p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start"}
@@ -601,11 +650,21 @@ class CartesianDmp:
         if metadata.get("format") != "glfd_drake.CartesianDmp":
             raise GlfdInputError(f"{path}: not a CartesianDmp model (format {metadata.get('format')!r})")
         if metadata.get("format_version", 0) > MODEL_FORMAT_VERSION:
-            raise GlfdInputError(f"{path}: model format version {metadata['format_version']} is newer than "
-                                 f"this package understands ({MODEL_FORMAT_VERSION})")
+            raise GlfdInputError(
+                f"{path}: model format version {metadata['format_version']} is newer than "
+                f"this package understands ({MODEL_FORMAT_VERSION})"
+            )
         model = cls(**metadata["settings"])
-        shapes = {"weights": (model.n_kernels, 6), "tau": (), "p_start": (3,), "p_goal": (3,),
-                  "q_start": (4,), "q_goal": (4,), "e_start": (3,), "z_start": (6,)}
+        shapes = {
+            "weights": (model.n_kernels, 6),
+            "tau": (),
+            "p_start": (3,),
+            "p_goal": (3,),
+            "q_start": (4,),
+            "q_goal": (4,),
+            "e_start": (3,),
+            "z_start": (6,),
+        }
         for name, shape in shapes.items():
             if arrays[name].shape != shape or not np.isfinite(arrays[name]).all():
                 raise GlfdInputError(f"{path}: array '{name}' must be finite with shape {shape}")

@@ -15,19 +15,28 @@ from glfd_drake.errors import GlfdInputError
 
 def _add_demo_parser(subparsers):
     parser = subparsers.add_parser(
-        "demo", help="run the main job on the embedded default scene",
+        "demo",
+        help="run the main job on the embedded default scene",
         description="Map (cached per scenario hash under the user cache dir) -> validation (a)/(b) around the "
-                    "wall -> CDMP fit and UR5 reproduction -> voxel-classes figure -> a short simulated user "
-                    "study; prints a summary table and the paths of the figures and replay pages. Exit code "
-                    "0, or 3 when the validation effect does not hold.")
-    parser.add_argument("--scenario", default=None,
-                        help="scenario YAML (default: the embedded workbench_wall scene)")
-    parser.add_argument("--out", default=None, metavar="DIR",
-                        help="output directory (default ./glfd_demo_output)")
-    parser.add_argument("--cache-dir", default=None, metavar="DIR",
-                        help="map cache (default $GLFD_CACHE_DIR, $XDG_CACHE_HOME/glfd_drake or ~/.cache/glfd_drake)")
-    parser.add_argument("--participants", type=int, default=None, metavar="N",
-                        help="synthetic participants of the study run (default 9, as in the paper; about 2-3 s each; 0 skips it)")
+        "wall -> CDMP fit and UR5 reproduction -> voxel-classes figure -> a short simulated user "
+        "study; prints a summary table and the paths of the figures and replay pages. Exit code "
+        "0, or 3 when the validation effect does not hold.",
+    )
+    parser.add_argument("--scenario", default=None, help="scenario YAML (default: the embedded workbench_wall scene)")
+    parser.add_argument("--out", default=None, metavar="DIR", help="output directory (default ./glfd_demo_output)")
+    parser.add_argument(
+        "--cache-dir",
+        default=None,
+        metavar="DIR",
+        help="map cache (default $GLFD_CACHE_DIR, $XDG_CACHE_HOME/glfd_drake or ~/.cache/glfd_drake)",
+    )
+    parser.add_argument(
+        "--participants",
+        type=int,
+        default=None,
+        metavar="N",
+        help="synthetic participants of the study run (default 9, as in the paper; about 2-3 s each; 0 skips it)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the study run (default 0)")
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -36,21 +45,30 @@ def _add_demo_parser(subparsers):
 
 def _run_demo(args) -> int:
     from glfd_drake.experiments.main_job import DEFAULT_STUDY_PARTICIPANTS, run_main_job
+
     participants = DEFAULT_STUDY_PARTICIPANTS if args.participants is None else args.participants
     if participants < 0:
         raise GlfdInputError(f"--participants must be >= 0, got {participants}")
-    return run_main_job(scenario_path=args.scenario, out_dir=args.out, cache_dir=args.cache_dir,
-                        progress=not args.quiet, study_participants=participants, study_seed=args.seed,
-                        html=not args.no_html)
+    return run_main_job(
+        scenario_path=args.scenario,
+        out_dir=args.out,
+        cache_dir=args.cache_dir,
+        progress=not args.quiet,
+        study_participants=participants,
+        study_seed=args.seed,
+        html=not args.no_html,
+    )
 
 
 def _add_validate_parser(subparsers):
     parser = subparsers.add_parser(
-        "validate", help="the validation experiment alone: around the wall, tool down vs pitched back",
+        "validate",
+        help="the validation experiment alone: around the wall, tool down vs pitched back",
         description="Sawyer demonstrations (Drake IK) around the wall with the tool down (a) and pitched back "
-                    "(b); guidance along each; reproduction on the UR5. Writes validation.json, figures and "
-                    "replay pages. Exit code 0 when (a) fails with a large configuration change and (b) "
-                    "reproduces, 3 when not.")
+        "(b); guidance along each; reproduction on the UR5. Writes validation.json, figures and "
+        "replay pages. Exit code 0 when (a) fails with a large configuration change and (b) "
+        "reproduces, 3 when not.",
+    )
     parser.add_argument("--out", default=None, metavar="DIR", help="output directory (default ./glfd_demo_output)")
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the embedded default scene)")
     parser.add_argument("--map", default=None, help="map .npz to use (default: the cached map of the scenario)")
@@ -62,49 +80,88 @@ def _add_validate_parser(subparsers):
 
 def _run_validate(args) -> int:
     from glfd_drake.experiments.main_job import run_validate
-    return run_validate(scenario_path=args.scenario, map_path=args.map, out_dir=args.out,
-                        cache_dir=args.cache_dir, progress=not args.quiet, html=not args.no_html)
+
+    return run_validate(
+        scenario_path=args.scenario,
+        map_path=args.map,
+        out_dir=args.out,
+        cache_dir=args.cache_dir,
+        progress=not args.quiet,
+        html=not args.no_html,
+    )
 
 
 def _add_map_parser(subparsers):
-    parser = subparsers.add_parser(
-        "map", help="build the epsilon-GHA map (R*) of a scenario and save it as .npz")
+    parser = subparsers.add_parser("map", help="build the epsilon-GHA map (R*) of a scenario and save it as .npz")
     parser.add_argument("scenario", help="scenario YAML (e.g. models/scenes/workbench_wall.yaml)")
     parser.add_argument("-o", "--output", required=True, help="map file to write (.npz)")
     parser.add_argument("--seed", type=int, default=None, help="root-draw seed (default: the scenario's map.seed)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="run the IK + collision and edge-check chunks in N local worker processes")
-    where.add_argument("--scheduler", default=None, metavar="ADDR",
-                       help="run the chunks on a Dask cluster (scheduler address, e.g. tcp://HOST:8786)")
-    parser.add_argument("--resume", default=None, metavar="DIR",
-                        help="keep finished chunks in DIR; running the same command again after an "
-                             "interruption recomputes only the missing chunks")
-    parser.add_argument("--chunk-poses", type=int, default=None, metavar="K",
-                        help="poses per IK + collision chunk (default 2048; part of the --resume key)")
-    parser.add_argument("--chunk-edges", type=int, default=None, metavar="K",
-                        help="edges per edge-check chunk (default 4096; part of the --resume key)")
+    where.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the IK + collision and edge-check chunks in N local worker processes",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="run the chunks on a Dask cluster (scheduler address, e.g. tcp://HOST:8786)",
+    )
+    parser.add_argument(
+        "--resume",
+        default=None,
+        metavar="DIR",
+        help="keep finished chunks in DIR; running the same command again after an "
+        "interruption recomputes only the missing chunks",
+    )
+    parser.add_argument(
+        "--chunk-poses",
+        type=int,
+        default=None,
+        metavar="K",
+        help="poses per IK + collision chunk (default 2048; part of the --resume key)",
+    )
+    parser.add_argument(
+        "--chunk-edges",
+        type=int,
+        default=None,
+        metavar="K",
+        help="edges per edge-check chunk (default 4096; part of the --resume key)",
+    )
     return parser
 
 
 def _run_map(args) -> int:
     from glfd_drake.gha.region import GhaMap
+
     executor = chunk_options = None
     if args.chunk_poses is not None or args.chunk_edges is not None:
         from glfd_drake.gha.map_chunks import ChunkOptions
+
         defaults = ChunkOptions()
         chunk_options = ChunkOptions(
             pose_chunk_size=args.chunk_poses if args.chunk_poses is not None else defaults.pose_chunk_size,
-            edge_chunk_size=args.chunk_edges if args.chunk_edges is not None else defaults.edge_chunk_size)
+            edge_chunk_size=args.chunk_edges if args.chunk_edges is not None else defaults.edge_chunk_size,
+        )
     if args.workers is not None or args.scheduler is not None:
         from glfd_drake.gha.executors import as_map_executor
+
         executor = as_map_executor(workers=args.workers, scheduler=args.scheduler)
     elif chunk_options is not None and args.resume is None:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
     try:
-        gha_map = GhaMap.build(args.scenario, progress=not args.quiet, seed=args.seed, executor=executor,
-                               resume_dir=args.resume, chunk_options=chunk_options)
+        gha_map = GhaMap.build(
+            args.scenario,
+            progress=not args.quiet,
+            seed=args.seed,
+            executor=executor,
+            resume_dir=args.resume,
+            chunk_options=chunk_options,
+        )
     finally:
         if executor is not None:
             executor.close()
@@ -112,8 +169,10 @@ def _run_map(args) -> int:
     print(gha_map.summary())
     distributed = gha_map.metadata["statistics"].get("distributed")
     if distributed:
-        print(f"chunks: {distributed['executor']}; computed {distributed['chunks_computed']}, "
-              f"resumed {distributed['chunks_loaded']}")
+        print(
+            f"chunks: {distributed['executor']}; computed {distributed['chunks_computed']}, "
+            f"resumed {distributed['chunks_loaded']}"
+        )
     print(f"wrote {path}")
     return 0
 
@@ -128,6 +187,7 @@ def _run_inspect(args) -> int:
     from pathlib import Path
 
     from glfd_drake.gha.region import GhaMap, StaleMapError
+
     if not Path(args.map).exists():
         raise GlfdInputError(f"{args.map}: no such map file")
     try:
@@ -145,39 +205,68 @@ def _run_inspect(args) -> int:
 
 def _add_guide_parser(subparsers):
     parser = subparsers.add_parser(
-        "guide", help="guided demonstration: live guidance voxels in Meshcat for a pose source",
+        "guide",
+        help="guided demonstration: live guidance voxels in Meshcat for a pose source",
         description="Shows, in a Meshcat page (URL printed, localhost only), the red voxels of the poses "
-                    "outside R* for the current tool orientation, the tool arrow and the status, while a "
-                    "demonstration source plays. Runs until the source ends or Ctrl-C.")
+        "outside R* for the current tool orientation, the tool arrow and the status, while a "
+        "demonstration source plays. Runs until the source ends or Ctrl-C.",
+    )
     parser.add_argument("map", help="map file (.npz) written by `glfd map`")
-    parser.add_argument("--source", required=True,
-                        help="replay:FILE (demonstration CSV/NPZ), sawyer:FILE (Sawyer joint CSV t,q0..q6), "
-                             "teleop (Meshcat sliders/keys/gamepad) or udp:PORT (tracker datagrams)")
-    parser.add_argument("--scenario", default=None,
-                        help="scenario YAML (default: the one recorded in the map)")
-    parser.add_argument("--record", metavar="OUT.csv", default=None,
-                        help="save what the source produced as a demonstration CSV")
-    parser.add_argument("--object", action="append", default=[], metavar="SPEC",
-                        help="place an object and update R*: box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW "
-                             "or sphere:R@X,Y,Z (m, yaw in degrees; boxes/cylinders stand on X,Y,Z); "
-                             "repeatable")
-    parser.add_argument("--html", metavar="OUT.html", default=None,
-                        help="write a self-contained replay page (opens with no server)")
-    parser.add_argument("--realtime", type=float, default=1.0, metavar="R",
-                        help="target realtime rate (default 1; replay/sawyer only: 0 = as fast as possible)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="stop after this many seconds of simulated time (default: the source's end, "
-                             "or Ctrl-C for teleop/udp)")
-    parser.add_argument("--ghost", action="store_true",
-                        help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)")
+    parser.add_argument(
+        "--source",
+        required=True,
+        help="replay:FILE (demonstration CSV/NPZ), sawyer:FILE (Sawyer joint CSV t,q0..q6), "
+        "teleop (Meshcat sliders/keys/gamepad) or udp:PORT (tracker datagrams)",
+    )
+    parser.add_argument("--scenario", default=None, help="scenario YAML (default: the one recorded in the map)")
+    parser.add_argument(
+        "--record", metavar="OUT.csv", default=None, help="save what the source produced as a demonstration CSV"
+    )
+    parser.add_argument(
+        "--object",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="place an object and update R*: box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW "
+        "or sphere:R@X,Y,Z (m, yaw in degrees; boxes/cylinders stand on X,Y,Z); "
+        "repeatable",
+    )
+    parser.add_argument(
+        "--html", metavar="OUT.html", default=None, help="write a self-contained replay page (opens with no server)"
+    )
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=1.0,
+        metavar="R",
+        help="target realtime rate (default 1; replay/sawyer only: 0 = as fast as possible)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="stop after this many seconds of simulated time (default: the source's end, or Ctrl-C for teleop/udp)",
+    )
+    parser.add_argument(
+        "--ghost", action="store_true", help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)"
+    )
     return parser
 
 
 def _run_guide(args) -> int:
     from glfd_drake.experiments.guide import run_guide
-    return run_guide(map_path=args.map, source_spec=args.source, scenario_path=args.scenario,
-                     record_path=args.record, object_specs=args.object, html_path=args.html,
-                     realtime_rate=args.realtime, duration=args.duration, ghost=args.ghost)
+
+    return run_guide(
+        map_path=args.map,
+        source_spec=args.source,
+        scenario_path=args.scenario,
+        record_path=args.record,
+        object_specs=args.object,
+        html_path=args.html,
+        realtime_rate=args.realtime,
+        duration=args.duration,
+        ghost=args.ghost,
+    )
 
 
 def _parse_pose_argument(text: str, option: str):
@@ -200,14 +289,25 @@ def _parse_pose_argument(text: str, option: str):
 
 def _add_learn_parser(subparsers):
     parser = subparsers.add_parser(
-        "learn", help="fit a Cartesian DMP to a demonstration (CSV or NPZ) and save the model")
+        "learn", help="fit a Cartesian DMP to a demonstration (CSV or NPZ) and save the model"
+    )
     parser.add_argument("demo", help="demonstration .csv (t,x,y,z,qw,qx,qy,qz) or .npz (t, p, q)")
     parser.add_argument("-o", "--output", required=True, help="model .npz to write")
     parser.add_argument("--kernels", type=int, default=50, help="Gaussian kernels per channel (default 50)")
-    parser.add_argument("--resample", type=float, default=None, metavar="HZ",
-                        help="resample the demonstration to this uniform rate first")
-    parser.add_argument("--smooth", type=float, default=None, metavar="HZ",
-                        help="zero-phase low-pass cutoff for noisy tracker data (applied after --resample)")
+    parser.add_argument(
+        "--resample",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="resample the demonstration to this uniform rate first",
+    )
+    parser.add_argument(
+        "--smooth",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="zero-phase low-pass cutoff for noisy tracker data (applied after --resample)",
+    )
     parser.add_argument("--phase", choices=["sigmoid", "exponential"], default="sigmoid")
     parser.add_argument("--weights", choices=["least_squares", "lwr"], default="least_squares")
     return parser
@@ -233,26 +333,44 @@ def _run_learn(args) -> int:
         if len(reproduction.t) == demo.num_samples:
             position = np.linalg.norm(reproduction.p - demo.p, axis=1)
             dot = np.abs(np.einsum("ij,ij->i", reproduction.q, demo.q)).clip(max=1.0)
-            message += (f"; reproduction RMSE {1e3 * np.sqrt(np.mean(position ** 2)):.3g} mm, "
-                        f"{np.degrees(np.sqrt(np.mean((2 * np.arccos(dot)) ** 2))):.3g} deg")
+            message += (
+                f"; reproduction RMSE {1e3 * np.sqrt(np.mean(position**2)):.3g} mm, "
+                f"{np.degrees(np.sqrt(np.mean((2 * np.arccos(dot)) ** 2))):.3g} deg"
+            )
     print(f"{message} -> {args.output}")
     return 0
 
 
 def _add_rollout_parser(subparsers):
     parser = subparsers.add_parser(
-        "rollout", help="generate a motion from a learnt DMP model and write it as a demonstration CSV")
+        "rollout", help="generate a motion from a learnt DMP model and write it as a demonstration CSV"
+    )
     parser.add_argument("model", help="model .npz written by `glfd learn`")
     parser.add_argument("-o", "--output", required=True, help="trajectory .csv (or .npz) to write")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="duration of the motion (temporal scaling; default: demonstrated)")
-    parser.add_argument("--goal", default=None, metavar="x,y,z,qw,qx,qy,qz",
-                        help="new goal pose of the tool in the world (default: demonstrated)")
-    parser.add_argument("--start", default=None, metavar="x,y,z,qw,qx,qy,qz",
-                        help="new start pose (default: demonstrated)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="duration of the motion (temporal scaling; default: demonstrated)",
+    )
+    parser.add_argument(
+        "--goal",
+        default=None,
+        metavar="x,y,z,qw,qx,qy,qz",
+        help="new goal pose of the tool in the world (default: demonstrated)",
+    )
+    parser.add_argument(
+        "--start", default=None, metavar="x,y,z,qw,qx,qy,qz", help="new start pose (default: demonstrated)"
+    )
     parser.add_argument("--dt", type=float, default=0.001, help="sample period, s (default 0.001)")
-    parser.add_argument("--settle", type=float, default=0.0, metavar="S",
-                        help="extra time after the motion while the DMP settles at the goal")
+    parser.add_argument(
+        "--settle",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="extra time after the motion while the DMP settles at the goal",
+    )
     return parser
 
 
@@ -263,8 +381,7 @@ def _run_rollout(args) -> int:
     model = CartesianDmp.load(args.model)
     goal = None if args.goal is None else _parse_pose_argument(args.goal, "--goal")
     start = None if args.start is None else _parse_pose_argument(args.start, "--start")
-    trajectory = model.rollout(dt=args.dt, duration=args.duration, start=start, goal=goal,
-                               settle_time=args.settle)
+    trajectory = model.rollout(dt=args.dt, duration=args.duration, start=start, goal=goal, settle_time=args.settle)
     result = Demonstration(trajectory.t, trajectory.p, trajectory.q)
     if str(args.output).lower().endswith(".npz"):
         result.to_npz(args.output)
@@ -276,11 +393,13 @@ def _run_rollout(args) -> int:
 
 def _add_reproduce_parser(subparsers):
     parser = subparsers.add_parser(
-        "reproduce", help="reproduce a demonstration (or its DMP rollout) on the UR5 and say whether it worked",
+        "reproduce",
+        help="reproduce a demonstration (or its DMP rollout) on the UR5 and say whether it worked",
         description="Maps every tool pose to a UR5 configuration (gha: nearest the map's R* configurations; "
-                    "naive: nearest the previous configuration; optimal: ladder graph), then checks joint "
-                    "steps, speeds, tracking, collisions and R* membership. Exit code 0 when the motion is "
-                    "reproducible, 3 when it is not, 2 on bad input.")
+        "naive: nearest the previous configuration; optimal: ladder graph), then checks joint "
+        "steps, speeds, tracking, collisions and R* membership. Exit code 0 when the motion is "
+        "reproducible, 3 when it is not, 2 on bad input.",
+    )
     parser.add_argument("map", help="map .npz written by `glfd map`")
     parser.add_argument("demo", help="demonstration .csv (t,x,y,z,qw,qx,qy,qz) or .npz (t, p, q)")
     source = parser.add_mutually_exclusive_group()
@@ -288,15 +407,25 @@ def _add_reproduce_parser(subparsers):
     source.add_argument("--fit", action="store_true", help="fit a DMP to the demonstration and reproduce its rollout")
     parser.add_argument("--kernels", type=int, default=50, help="kernels per channel for --fit (default 50)")
     parser.add_argument("--dt", type=float, default=0.01, help="rollout sample period, s (default 0.01)")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="rollout duration (temporal scaling; default: demonstrated)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="rollout duration (temporal scaling; default: demonstrated)",
+    )
     parser.add_argument("-o", "--output", default=None, help="joint trajectory .csv (t,q0,...,q5) to write")
     parser.add_argument("--report", default=None, help="reproduction report .json to write")
-    parser.add_argument("--method", choices=["gha", "naive", "optimal"], default="gha",
-                        help="gha (the map, default), naive (nearest previous IK) or optimal (ladder graph)")
+    parser.add_argument(
+        "--method",
+        choices=["gha", "naive", "optimal"],
+        default="gha",
+        help="gha (the map, default), naive (nearest previous IK) or optimal (ladder graph)",
+    )
     parser.add_argument("-k", type=int, default=5, help="nearest R* poses compared with (gha, default 5)")
-    parser.add_argument("--scenario", default=None,
-                        help="scenario YAML of the map (default: the one recorded in the map)")
+    parser.add_argument(
+        "--scenario", default=None, help="scenario YAML of the map (default: the one recorded in the map)"
+    )
     parser.add_argument("--meshcat", action="store_true", help="play the joint trajectory in Meshcat")
     return parser
 
@@ -318,12 +447,14 @@ def _run_reproduce(args) -> int:
     gha_map = GhaMap.load(args.map, scenario=args.scenario)
     scenario = gha_map.scenario
     if scenario is None:
-        raise GlfdInputError(f"{args.map}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; "
-                             f"pass --scenario")
+        raise GlfdInputError(
+            f"{args.map}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; pass --scenario"
+        )
     demo = Demonstration.load(args.demo)
     trajectory = demo
     if args.model is not None or args.fit:
         from glfd_drake.cdmp import CartesianDmp
+
         if args.model is not None:
             if not Path(args.model).exists():
                 raise GlfdInputError(f"{args.model}: no such model file")
@@ -337,8 +468,7 @@ def _run_reproduce(args) -> int:
     elif args.method == "naive":
         joints, report = reproduction.reproduce_naive(scenario, trajectory, gha_map=gha_map, k=args.k, robot=robot)
     else:
-        joints, report = reproduction.reproduce_optimal(scenario, trajectory, gha_map=gha_map, k=args.k,
-                                                        robot=robot)
+        joints, report = reproduction.reproduce_optimal(scenario, trajectory, gha_map=gha_map, k=args.k, robot=robot)
     print(report.describe())
     if args.output:
         joints.to_csv(args.output)
@@ -350,6 +480,7 @@ def _run_reproduce(args) -> int:
         from pydrake.geometry import StartMeshcat
 
         from glfd_drake.diagrams import play_joint_trajectory
+
         meshcat = StartMeshcat()
         play_joint_trajectory(scenario, joints, meshcat)
         print(f"Meshcat: {meshcat.web_url()} (the reproduction is published as an animation)")
@@ -363,16 +494,19 @@ def _load_map_for_experiment(map_path, scenario_path, progress=True):
     from pathlib import Path
 
     from glfd_drake.gha.region import GhaMap
+
     if map_path is not None:
         if not Path(map_path).is_file():
             raise GlfdInputError(f"{map_path}: no such map file")
         gha_map = GhaMap.load(map_path, scenario=scenario_path)
         if gha_map.scenario is None:
-            raise GlfdInputError(f"{map_path}: its scenario file {gha_map.metadata.get('scenario_path')!r} is "
-                                 f"gone; pass --scenario")
+            raise GlfdInputError(
+                f"{map_path}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; pass --scenario"
+            )
         return gha_map
     from glfd_drake.experiments.map_cache import cached_map
     from glfd_drake.scenario import load_scenario
+
     cached = cached_map(load_scenario(scenario_path), progress=progress)
     print(f"map: {cached.path} ({'built' if cached.built else 'loaded'} in {cached.seconds:.1f} s)")
     return cached.gha_map
@@ -380,10 +514,12 @@ def _load_map_for_experiment(map_path, scenario_path, progress=True):
 
 def _add_study_parser(subparsers):
     parser = subparsers.add_parser(
-        "study", help="simulated user study: synthetic demonstrators weld with and without guidance",
+        "study",
+        help="simulated user study: synthetic demonstrators weld with and without guidance",
         description="Runs the paper's mock-weld study with seeded synthetic participants (three attempts "
-                    "each, unguided then guided; every attempt is fitted with a CDMP and reproduced on the "
-                    "UR5 with the weld object in the scene) and writes DIR/study.json and the plots.")
+        "each, unguided then guided; every attempt is fitted with a CDMP and reproduced on the "
+        "UR5 with the weld object in the scene) and writes DIR/study.json and the plots.",
+    )
     parser.add_argument("--participants", type=int, default=9, help="synthetic participants (default 9)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the participants (default 0)")
     parser.add_argument("--out", required=True, metavar="DIR", help="directory for study.json and the plots")
@@ -395,12 +531,16 @@ def _add_study_parser(subparsers):
 
 def _run_study(args) -> int:
     from glfd_drake.experiments.user_study import run_user_study
+
     gha_map = _load_map_for_experiment(args.map, args.scenario)
-    result = run_user_study(gha_map, participants=args.participants, seed=args.seed, out_dir=args.out,
-                            attempts=args.attempts, progress=True)
+    result = run_user_study(
+        gha_map, participants=args.participants, seed=args.seed, out_dir=args.out, attempts=args.attempts, progress=True
+    )
     print(result.summary_table())
-    print(f"{result.participants} participants in {result.seconds:.1f} s "
-          f"({result.object_updates} object placements updated R*)")
+    print(
+        f"{result.participants} participants in {result.seconds:.1f} s "
+        f"({result.object_updates} object placements updated R*)"
+    )
     for name, path in result.files.items():
         print(f"{name}: {path}")
     return 0
@@ -408,29 +548,60 @@ def _run_study(args) -> int:
 
 def _add_suggest_parser(subparsers):
     parser = subparsers.add_parser(
-        "suggest", help="suggest where to place a weld object so that its seam lies inside R*",
+        "suggest",
+        help="suggest where to place a weld object so that its seam lies inside R*",
         description="Ranks placements (x, y, yaw) of a box on the workbench by the fraction of its seam "
-                    "inside R* with margin, R* updated for the box itself. The seam's endpoints are in the "
-                    "object frame: origin at the centre of the box's bottom face, z up, x along LX (the "
-                    "frame of --object). The tool is expected to point at the seam along the bisector of "
-                    "the box faces the seam lies on.")
+        "inside R* with margin, R* updated for the box itself. The seam's endpoints are in the "
+        "object frame: origin at the centre of the box's bottom face, z up, x along LX (the "
+        "frame of --object). The tool is expected to point at the seam along the bisector of "
+        "the box faces the seam lies on.",
+    )
     parser.add_argument("map", help="map .npz written by `glfd map`")
-    parser.add_argument("--object", required=True, metavar="box:LX,LY,LZ[@X,Y,Z,YAW]",
-                        help="the box (sizes in m); a pose, if given, is ignored (placements are searched)")
-    parser.add_argument("--seam", required=True, metavar="x,y,z:x,y,z",
-                        help="seam endpoints in the object frame (m); write --seam=... when it starts with a minus, e.g. --seam=-0.15,-0.075,0.1:0.15,-0.075,0.1")
+    parser.add_argument(
+        "--object",
+        required=True,
+        metavar="box:LX,LY,LZ[@X,Y,Z,YAW]",
+        help="the box (sizes in m); a pose, if given, is ignored (placements are searched)",
+    )
+    parser.add_argument(
+        "--seam",
+        required=True,
+        metavar="x,y,z:x,y,z",
+        help="seam endpoints in the object frame (m); write --seam=... when it starts with a minus, "
+        "e.g. --seam=-0.15,-0.075,0.1:0.15,-0.075,0.1",
+    )
     parser.add_argument("--count", type=int, default=5, help="how many placements to list (default 5)")
-    parser.add_argument("--yaw-step", type=float, default=90.0, metavar="DEG",
-                        help="candidate yaws every DEG degrees (default 90)")
-    parser.add_argument("--step", type=float, default=None, metavar="M",
-                        help="x/y grid step of the candidates (default half the map's grid step)")
-    parser.add_argument("--margin", type=float, default=None, metavar="M",
-                        help="clearance a seam sample needs (default a quarter of the map's grid step)")
-    parser.add_argument("--standoff", type=float, default=0.015, metavar="M",
-                        help="TCP distance from the seam along the tool axis (default 0.015)")
+    parser.add_argument(
+        "--yaw-step", type=float, default=90.0, metavar="DEG", help="candidate yaws every DEG degrees (default 90)"
+    )
+    parser.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        metavar="M",
+        help="x/y grid step of the candidates (default half the map's grid step)",
+    )
+    parser.add_argument(
+        "--margin",
+        type=float,
+        default=None,
+        metavar="M",
+        help="clearance a seam sample needs (default a quarter of the map's grid step)",
+    )
+    parser.add_argument(
+        "--standoff",
+        type=float,
+        default=0.015,
+        metavar="M",
+        help="TCP distance from the seam along the tool axis (default 0.015)",
+    )
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the one recorded in the map)")
-    parser.add_argument("--html", metavar="OUT.html", default=None,
-                        help="write a self-contained Meshcat page of the scene with the ghost placements")
+    parser.add_argument(
+        "--html",
+        metavar="OUT.html",
+        default=None,
+        help="write a self-contained Meshcat page of the scene with the ghost placements",
+    )
     return parser
 
 
@@ -439,6 +610,7 @@ def _run_suggest(args) -> int:
 
     from glfd_drake.experiments.placement import parse_seam_spec, suggest_placements
     from glfd_drake.visualization.guidance_meshcat import parse_object_spec
+
     spec = args.object if "@" in args.object else args.object + "@0,0,0"
     placed = parse_object_spec(spec)
     seam = parse_seam_spec(args.seam)
@@ -448,8 +620,16 @@ def _run_suggest(args) -> int:
         raise GlfdInputError(f"--yaw-step must be in (0, 360], got {args.yaw_step}")
     gha_map = _load_map_for_experiment(args.map, args.scenario)
     yaws = np.arange(0.0, 360.0 - 1e-9, args.yaw_step)
-    result = suggest_placements(gha_map, placed.shape, seam, count=args.count, yaws_deg=yaws, step=args.step,
-                                required_margin=args.margin, standoff=args.standoff)
+    result = suggest_placements(
+        gha_map,
+        placed.shape,
+        seam,
+        count=args.count,
+        yaws_deg=yaws,
+        step=args.step,
+        required_margin=args.margin,
+        standoff=args.standoff,
+    )
     print(result.describe())
     size = [placed.shape.width(), placed.shape.depth(), placed.shape.height()]
     for rank, suggestion in enumerate(result.suggestions, start=1):
@@ -481,8 +661,7 @@ _SUBCOMMANDS = [
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="glfd", description="Guided learning from demonstration for a UR5 on Drake.")
+    parser = argparse.ArgumentParser(prog="glfd", description="Guided learning from demonstration for a UR5 on Drake.")
     subparsers = parser.add_subparsers(dest="command", required=True)
     for add_parser, run in _SUBCOMMANDS:
         add_parser(subparsers).set_defaults(_run=run)

@@ -73,8 +73,7 @@ def _validated_arrays(t, p, q, source=None, line_numbers=None):
     if q.shape != (n, 4):
         raise GlfdInputError(f"{where_file}field 'q' must have shape ({n}, 4), got {q.shape}")
     if n < MIN_SAMPLES:
-        raise GlfdInputError(
-            f"{where_file}a demonstration needs at least {MIN_SAMPLES} samples, got {n}")
+        raise GlfdInputError(f"{where_file}a demonstration needs at least {MIN_SAMPLES} samples, got {n}")
     for name, values in (("t", t[:, None]), ("p", p), ("q", q)):
         bad = ~np.isfinite(values).all(axis=1)
         if bad.any():
@@ -85,7 +84,8 @@ def _validated_arrays(t, p, q, source=None, line_numbers=None):
         i = int(np.argmax(steps <= 0.0)) + 1
         raise GlfdInputError(
             f"{_where(source, i, line_numbers)}: time must be strictly increasing "
-            f"(t = {t[i]:.9g} s after {t[i - 1]:.9g} s)")
+            f"(t = {t[i]:.9g} s after {t[i - 1]:.9g} s)"
+        )
     norms = np.linalg.norm(q, axis=1)
     bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
     if bad.any():
@@ -93,7 +93,8 @@ def _validated_arrays(t, p, q, source=None, line_numbers=None):
         kind = "zero" if norms[i] < 1e-9 else "not a unit quaternion"
         raise GlfdInputError(
             f"{_where(source, i, line_numbers)}: quaternion (qw,qx,qy,qz) is {kind} "
-            f"(norm {norms[i]:.6g}; within {QUATERNION_NORM_TOLERANCE:g} of 1 is normalised)")
+            f"(norm {norms[i]:.6g}; within {QUATERNION_NORM_TOLERANCE:g} of 1 is normalised)"
+        )
     # Rows already unit to rounding are kept bit for bit, so that write/read round trips are exact.
     q = np.where(np.abs(norms - 1.0)[:, None] > 1e-15, q / norms[:, None], q)
     q = quaternions.make_continuous(q)
@@ -119,7 +120,7 @@ class Demonstration:
         object.__setattr__(self, "q", q)
 
     @classmethod
-    def _from_checked(cls, t, p, q, source=None, line_numbers=None) -> "Demonstration":
+    def _from_checked(cls, t, p, q, source=None, line_numbers=None) -> Demonstration:
         """Validates with file/line context, then builds without validating a second time."""
         t, p, q = _validated_arrays(t, p, q, source, line_numbers)
         demo = object.__new__(cls)
@@ -151,7 +152,7 @@ class Demonstration:
         return X
 
     @classmethod
-    def from_poses(cls, t, X_WT) -> "Demonstration":
+    def from_poses(cls, t, X_WT) -> Demonstration:
         """Builds a demonstration from times (N,) and homogeneous poses (N,4,4)."""
         X_WT = np.asarray(X_WT, dtype=float)
         if X_WT.ndim != 3 or X_WT.shape[1:] != (4, 4):
@@ -178,7 +179,7 @@ class Demonstration:
         return 2.0 * vector
 
     # ----------------------------------------------------------------------------------------------
-    def resampled(self, rate_hz: float | None = None, dt: float | None = None) -> "Demonstration":
+    def resampled(self, rate_hz: float | None = None, dt: float | None = None) -> Demonstration:
         """Resamples to a uniform rate over the same time span.
 
         Positions use a cubic spline and orientations scipy's C2 `RotationSpline`, so that the velocities
@@ -206,13 +207,14 @@ class Demonstration:
         q_new = RotationSpline(self.t, self.rotations())(t_new).as_quat(scalar_first=True)
         return Demonstration(t_new, p_new, q_new)
 
-    def smoothed(self, cutoff_hz: float, order: int = 4) -> "Demonstration":
+    def smoothed(self, cutoff_hz: float, order: int = 4) -> Demonstration:
         """Zero-phase low-pass filtered copy, for noisy tracker data (e.g. VICON at 100 Hz, mm noise).
 
         A Butterworth filter runs forward and backward (scipy `sosfiltfilt`), so the motion is not
         delayed. Positions are filtered directly; orientations are filtered as rotation vectors
         (quaternion logarithms) relative to the middle sample, which stay continuous through 180
-        degrees; the result is mapped back to unit quaternions. The samples must be (nearly) uniform in time: resample first otherwise.
+        degrees; the result is mapped back to unit quaternions. The samples must be (nearly) uniform in time:
+        resample first otherwise.
 
         Args:
             cutoff_hz: -3 dB frequency, Hz; must be below the Nyquist frequency.
@@ -230,8 +232,8 @@ class Demonstration:
         nyquist = 0.5 / dt
         if not 0.0 < cutoff_hz < nyquist:
             raise GlfdInputError(
-                f"cutoff_hz must be in (0, {nyquist:g}) Hz for this {1.0 / dt:g} Hz demonstration, "
-                f"got {cutoff_hz}")
+                f"cutoff_hz must be in (0, {nyquist:g}) Hz for this {1.0 / dt:g} Hz demonstration, got {cutoff_hz}"
+            )
         sos = butter(order, cutoff_hz / nyquist, output="sos")
         padlen = min(3 * (2 * len(sos) + 1), self.num_samples - 1)
         p = sosfiltfilt(sos, self.p, axis=0, padlen=padlen)
@@ -245,7 +247,7 @@ class Demonstration:
 
     # ----------------------------------------------------------------------------------------------
     @classmethod
-    def from_csv(cls, path) -> "Demonstration":
+    def from_csv(cls, path) -> Demonstration:
         """Reads a demonstration CSV (header ``t,x,y,z,qw,qx,qy,qz``, columns in any order).
 
         Raises:
@@ -278,12 +280,12 @@ class Demonstration:
                 if problems:
                     raise GlfdInputError(
                         f"{path}, line {line_number}: {'; '.join(problems)} "
-                        f"(the header must be {','.join(CSV_COLUMNS)})")
+                        f"(the header must be {','.join(CSV_COLUMNS)})"
+                    )
                 order = [header.index(name) for name in CSV_COLUMNS]
                 continue
             if len(cells) != len(header):
-                raise GlfdInputError(
-                    f"{path}, line {line_number}: expected {len(header)} values, got {len(cells)}")
+                raise GlfdInputError(f"{path}, line {line_number}: expected {len(header)} values, got {len(cells)}")
             values = []
             for name in CSV_COLUMNS:
                 cell = cells[order[CSV_COLUMNS.index(name)]]
@@ -298,19 +300,17 @@ class Demonstration:
         if header is None:
             raise GlfdInputError(f"{path}: empty file, expected the header {','.join(CSV_COLUMNS)}")
         data = np.array(rows, dtype=float).reshape(-1, len(CSV_COLUMNS))
-        return cls._from_checked(data[:, 0], data[:, 1:4], data[:, 4:8], str(path),
-                                 np.array(line_numbers))
+        return cls._from_checked(data[:, 0], data[:, 1:4], data[:, 4:8], str(path), np.array(line_numbers))
 
     def to_csv(self, path) -> None:
         """Writes the DESIGN.md CSV atomically (temporary file in the same folder, then rename)."""
         data = np.column_stack([self.t, self.p, self.q])
         buffer = io.StringIO()
-        np.savetxt(buffer, data, delimiter=",", fmt="%.12g", header=",".join(CSV_COLUMNS),
-                   comments="")
+        np.savetxt(buffer, data, delimiter=",", fmt="%.12g", header=",".join(CSV_COLUMNS), comments="")
         write_text_atomically(path, buffer.getvalue())
 
     @classmethod
-    def from_npz(cls, path) -> "Demonstration":
+    def from_npz(cls, path) -> Demonstration:
         """Reads a demonstration `.npz` with arrays t, p, q (loaded with allow_pickle=False)."""
         path = Path(path)
         try:
@@ -333,7 +333,7 @@ class Demonstration:
         savez_atomically(path, t=self.t, p=self.p, q=self.q)
 
     @classmethod
-    def load(cls, path) -> "Demonstration":
+    def load(cls, path) -> Demonstration:
         """Reads a `.csv` or `.npz` demonstration, chosen by the file suffix."""
         suffix = Path(path).suffix.lower()
         if suffix == ".npz":
@@ -341,4 +341,3 @@ class Demonstration:
         if suffix == ".csv":
             return cls.from_csv(path)
         raise GlfdInputError(f"{path}: unknown demonstration format (expected .csv or .npz)")
-

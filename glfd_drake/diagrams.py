@@ -83,8 +83,11 @@ def _add_sawyer_models(plant, parser, X_W_SawyerBase):
     parser.SetAutoRenaming(True)
     (tool,) = parser.AddModels(str(models / "tools" / "weld_tool.sdf"))
     parser.SetAutoRenaming(False)
-    base_body = (plant.GetBodyByName("base", sawyer) if plant.HasBodyNamed("base", sawyer)
-                 else plant.get_body(plant.GetBodyIndices(sawyer)[0]))
+    base_body = (
+        plant.GetBodyByName("base", sawyer)
+        if plant.HasBodyNamed("base", sawyer)
+        else plant.get_body(plant.GetBodyIndices(sawyer)[0])
+    )
     plant.WeldFrames(plant.world_frame(), base_body.body_frame(), X_W_SawyerBase)
     plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer), plant.GetFrameByName("body", tool))
     return sawyer
@@ -113,8 +116,7 @@ def _add_optional_visualizer(builder, scene_graph, meshcat, prefix: str):
         return None
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
-    visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
+    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(prefix=prefix))
     visualizer.set_name("meshcat_visualizer")
     return visualizer
 
@@ -135,8 +137,9 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
     sawyer_X = sawyer_source.X_W_SawyerBase if sawyer_source is not None else None
     plant, to_pose, sawyer = _add_display_plant(builder, scene_graph, scenario.directives, "plant", sawyer_X)
     robot = robot_model_instance_index(scenario, plant)
-    home = builder.AddNamedSystem("home_configuration",
-                                  ConstantVectorSource(np.asarray(scenario.home_configuration, float)))
+    home = builder.AddNamedSystem(
+        "home_configuration", ConstantVectorSource(np.asarray(scenario.home_configuration, float))
+    )
     parts = [(robot, plant.num_positions(robot))]
     if sawyer is not None:
         parts.append((sawyer, plant.num_positions(sawyer)))
@@ -190,24 +193,36 @@ def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str
         number += 1
         prefix = f"{base_prefix}_{number}"
     scene_graph = builder.AddNamedSystem("ghost_scene_graph", SceneGraph())
-    plant, to_pose, _ = _add_display_plant(builder, scene_graph, _robot_and_carried_directives(scenario),
-                                           "ghost_plant")
+    plant, to_pose, _ = _add_display_plant(builder, scene_graph, _robot_and_carried_directives(scenario), "ghost_plant")
     robot = robot_model_instance_index(scenario, plant)
     selector = builder.AddNamedSystem(
-        "ghost_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))])))
+        "ghost_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))]))
+    )
     builder.Connect(selector.get_output_port(), to_pose.get_input_port())
     visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat, MeshcatVisualizerParams(
-            prefix=prefix, enable_alpha_slider=True, initial_alpha_slider_value=float(opacity)))
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(prefix=prefix, enable_alpha_slider=True, initial_alpha_slider_value=float(opacity)),
+    )
     visualizer.set_name("ghost_meshcat_visualizer")
-    return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer,
-                q_input=selector.get_input_port())
+    return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, q_input=selector.get_input_port())
 
 
-def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = False,
-                           ghost_follows_controller: bool = False, controller_period: float = 0.02,
-                           record: bool = False, record_period: float = 0.01,
-                           filter_options: dict | None = None, gui_options: dict | None = None):
+def build_guidance_diagram(
+    scenario,
+    gha_map,
+    source,
+    meshcat,
+    *,
+    ghost: bool = False,
+    ghost_follows_controller: bool = False,
+    controller_period: float = 0.02,
+    record: bool = False,
+    record_period: float = 0.01,
+    filter_options: dict | None = None,
+    gui_options: dict | None = None,
+):
     """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
     the scene (UR5, tool, workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
 
@@ -245,8 +260,7 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
     builder.AddSystem(source)
     guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, **(filter_options or {})))
     builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
-    AddGuidanceScene(builder, scenario, meshcat,
-                     sawyer_source=source if isinstance(source, SawyerPoseSource) else None)
+    AddGuidanceScene(builder, scenario, meshcat, sawyer_source=source if isinstance(source, SawyerPoseSource) else None)
     if meshcat is not None:
         from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat
 
@@ -260,9 +274,15 @@ def build_guidance_diagram(scenario, gha_map, source, meshcat, *, ghost: bool = 
                 from glfd_drake.reproduction import ReproductionRobot
                 from glfd_drake.systems.gha_ik_controller import GhaIkController
 
-                controller = builder.AddNamedSystem("gha_ik_controller", GhaIkController(
-                    gha_map, ReproductionRobot.from_scenario(scenario), controller_period,
-                    scenario.home_configuration))
+                controller = builder.AddNamedSystem(
+                    "gha_ik_controller",
+                    GhaIkController(
+                        gha_map,
+                        ReproductionRobot.from_scenario(scenario),
+                        controller_period,
+                        scenario.home_configuration,
+                    ),
+                )
                 builder.Connect(source.get_X_WT_output_port(), controller.get_X_WT_input_port())
                 builder.Connect(controller.get_q_desired_output_port(), ghost_parts["q_input"])
                 builder.ExportOutput(controller.get_q_desired_output_port(), "ghost_q")
@@ -304,16 +324,29 @@ def AddPlaybackRobot(builder, scenario, meshcat=None, prefix: str = "reproductio
     plant, to_pose, _ = _add_display_plant(builder, scene_graph, scenario.directives, "plant")
     robot = robot_model_instance_index(scenario, plant)
     selector = builder.AddNamedSystem(
-        "robot_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))])))
+        "robot_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))]))
+    )
     builder.Connect(selector.get_output_port(), to_pose.get_input_port())
     visualizer = _add_optional_visualizer(builder, scene_graph, meshcat, prefix)
     return dict(scene_graph=scene_graph, plant=plant, visualizer=visualizer, q_input=selector.get_input_port())
 
 
-def build_reproduction_diagram(scenario, gha_map, model, meshcat=None, *, period: float = 0.01,
-                               duration: float | None = None, X_WS=None, X_WG=None, robot=None, k: int = 5,
-                               thresholds=None, continuity_weight: float | None = None,
-                               avoid_collisions: bool = True):
+def build_reproduction_diagram(
+    scenario,
+    gha_map,
+    model,
+    meshcat=None,
+    *,
+    period: float = 0.01,
+    duration: float | None = None,
+    X_WS=None,
+    X_WG=None,
+    robot=None,
+    k: int = 5,
+    thresholds=None,
+    continuity_weight: float | None = None,
+    avoid_collisions: bool = True,
+):
     """The reproduction diagram: CdmpRollout -> GhaIkController -> the UR5 (kinematic playback).
 
     Named systems: ``cdmp_rollout``, ``gha_ik_controller``, ``scene_graph``, ``plant_to_pose``,
@@ -347,10 +380,19 @@ def build_reproduction_diagram(scenario, gha_map, model, meshcat=None, *, period
     robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
     builder = DiagramBuilder()
     rollout = builder.AddNamedSystem("cdmp_rollout", CdmpRollout(model, duration=duration, X_WS=X_WS, X_WG=X_WG))
-    controller = builder.AddNamedSystem("gha_ik_controller", GhaIkController(
-        gha_map, robot, period, scenario.home_configuration, k=k,
-        continuity_weight=DEFAULT_CONTINUITY_WEIGHT if continuity_weight is None else continuity_weight,
-        thresholds=thresholds, avoid_collisions=avoid_collisions))
+    controller = builder.AddNamedSystem(
+        "gha_ik_controller",
+        GhaIkController(
+            gha_map,
+            robot,
+            period,
+            scenario.home_configuration,
+            k=k,
+            continuity_weight=DEFAULT_CONTINUITY_WEIGHT if continuity_weight is None else continuity_weight,
+            thresholds=thresholds,
+            avoid_collisions=avoid_collisions,
+        ),
+    )
     X_WT = rollout.GetOutputPort("X_WT")
     builder.Connect(X_WT, controller.get_X_WT_input_port())
     playback = AddPlaybackRobot(builder, scenario, meshcat)
@@ -408,9 +450,12 @@ def simulate_reproduction(diagram, duration: float | None = None, realtime_rate:
     status_log = diagram.GetSubsystemByName("status_logger").FindLog(context)
     pose_log = diagram.GetSubsystemByName("X_WT_logger").FindLog(context)
     t = pose_log.sample_times()[:num_samples]
-    joints = JointTrajectory(t, q_log.data()[:, 1:num_samples + 1].T)
-    return dict(joints=joints, X_WT=matrices_from_vectors(pose_log.data()[:, :num_samples]),
-                status=status_log.data()[0, 1:num_samples + 1].astype(int))
+    joints = JointTrajectory(t, q_log.data()[:, 1 : num_samples + 1].T)
+    return dict(
+        joints=joints,
+        X_WT=matrices_from_vectors(pose_log.data()[:, :num_samples]),
+        status=status_log.data()[0, 1 : num_samples + 1].astype(int),
+    )
 
 
 def play_joint_trajectory(scenario, joints, meshcat, prefix: str = "reproduction") -> None:
@@ -432,8 +477,9 @@ def play_joint_trajectory(scenario, joints, meshcat, prefix: str = "reproduction
     q = np.asarray(joints.q, dtype=float)
     if t.size == 1:
         t, q = np.array([t[0], t[0] + 1e-3]), np.repeat(q, 2, axis=0)
-    source = builder.AddNamedSystem("joint_trajectory", TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold(t - t[0], q.T)))
+    source = builder.AddNamedSystem(
+        "joint_trajectory", TrajectorySource(PiecewisePolynomial.FirstOrderHold(t - t[0], q.T))
+    )
     builder.Connect(source.get_output_port(), playback["q_input"])
     diagram = builder.Build()
     simulator = Simulator(diagram)

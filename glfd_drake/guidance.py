@@ -96,10 +96,13 @@ class GuidanceVoxels:
             return "inside R*"
         return f"outside R*: {PoseClass(self.tool_class).reason.replace('_', ' ')}"
 
-    def same_voxels_as(self, other: "GuidanceVoxels | None") -> bool:
+    def same_voxels_as(self, other: GuidanceVoxels | None) -> bool:
         """True when `other` shows the same voxels with the same classes (opacity may differ)."""
-        return (other is not None and np.array_equal(self.indices, other.indices)
-                and np.array_equal(self.classes, other.classes))
+        return (
+            other is not None
+            and np.array_equal(self.indices, other.indices)
+            and np.array_equal(self.classes, other.classes)
+        )
 
 
 def axis_similarity_threshold_for(tool_axes, overlap_deg: float = 2.5) -> float:
@@ -249,8 +252,7 @@ def visible_voxels(
     horizontal_distance = np.hypot(*(voxel_positions[:, :2] - column_xy).T)
     hidden = (offsets[:, 2] > hide_height_margin) & (horizontal_distance <= hide_radius + 1e-9)
     distance = np.linalg.norm(offsets, axis=1)
-    nearness = np.clip(1.0 - distance / near_distance, 0.0, 1.0) if near_distance > 0 else \
-        np.zeros(len(distance))
+    nearness = np.clip(1.0 - distance / near_distance, 0.0, 1.0) if near_distance > 0 else np.zeros(len(distance))
     opacity = far_opacity + (near_opacity - far_opacity) * nearness
 
     shown = ~hidden

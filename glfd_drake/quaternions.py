@@ -47,8 +47,9 @@ def log(q: np.ndarray) -> np.ndarray:
     angle = 2.0 * np.arctan2(sin_half, w)
     # angle / sin_half -> 2 / w as sin_half -> 0 (w -> +1).
     with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(sin_half > 1e-12, angle / np.where(sin_half > 1e-12, sin_half, 1.0),
-                         2.0 / np.where(np.abs(w) > 0.5, w, 1.0))
+        scale = np.where(
+            sin_half > 1e-12, angle / np.where(sin_half > 1e-12, sin_half, 1.0), 2.0 / np.where(np.abs(w) > 0.5, w, 1.0)
+        )
     return scale * v
 
 

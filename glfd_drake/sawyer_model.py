@@ -57,10 +57,8 @@ def AddSawyerWithTool(plant, X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sd
         (sawyer_instance, tool_instance), named ``sawyer`` and ``sawyer_weld_tool``; the TCP is the tool
         instance's frame ``tcp``.
     """
-    sawyer_urdf = (Path(sawyer_urdf) if sawyer_urdf is not None
-                   else models_directory() / "sawyer" / "sawyer.urdf")
-    weld_tool_sdf = (Path(weld_tool_sdf) if weld_tool_sdf is not None
-                     else models_directory() / "tools" / "weld_tool.sdf")
+    sawyer_urdf = Path(sawyer_urdf) if sawyer_urdf is not None else models_directory() / "sawyer" / "sawyer.urdf"
+    weld_tool_sdf = Path(weld_tool_sdf) if weld_tool_sdf is not None else models_directory() / "tools" / "weld_tool.sdf"
     for model_path in (sawyer_urdf, weld_tool_sdf):
         if not model_path.is_file():
             raise GlfdInputError(f"model file {str(model_path)!r} does not exist")
@@ -72,11 +70,17 @@ def AddSawyerWithTool(plant, X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sd
         plant.RenameModelInstance(sawyer_instance, "sawyer")
     (tool_instance,) = parser.AddModels(str(weld_tool_sdf))
     plant.RenameModelInstance(tool_instance, "sawyer_weld_tool")
-    base_body = (plant.GetBodyByName("base", sawyer_instance) if plant.HasBodyNamed("base", sawyer_instance)
-                 else plant.get_body(plant.GetBodyIndices(sawyer_instance)[0]))
+    base_body = (
+        plant.GetBodyByName("base", sawyer_instance)
+        if plant.HasBodyNamed("base", sawyer_instance)
+        else plant.get_body(plant.GetBodyIndices(sawyer_instance)[0])
+    )
     plant.WeldFrames(plant.world_frame(), base_body.body_frame(), as_rigid_transform(X_W_SawyerBase))
-    plant.WeldFrames(plant.GetFrameByName("right_hand", sawyer_instance),
-                     plant.GetFrameByName("body", tool_instance), as_rigid_transform(X_HandTool))
+    plant.WeldFrames(
+        plant.GetFrameByName("right_hand", sawyer_instance),
+        plant.GetFrameByName("body", tool_instance),
+        as_rigid_transform(X_HandTool),
+    )
     return sawyer_instance, tool_instance
 
 
@@ -90,10 +94,10 @@ def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None
         GlfdInputError: when a model file is missing or the Sawyer does not have 7 joints.
     """
     plant = MultibodyPlant(time_step=0.0)
-    sawyer_instance, tool_instance = AddSawyerWithTool(plant, X_W_SawyerBase, sawyer_urdf, weld_tool_sdf,
-                                                       X_HandTool)
+    sawyer_instance, tool_instance = AddSawyerWithTool(plant, X_W_SawyerBase, sawyer_urdf, weld_tool_sdf, X_HandTool)
     plant.Finalize()
     if plant.num_positions() != SAWYER_NUM_JOINTS:
-        raise GlfdInputError(f"the Sawyer and tool have {plant.num_positions()} positions; expected "
-                             f"{SAWYER_NUM_JOINTS} revolute joints")
+        raise GlfdInputError(
+            f"the Sawyer and tool have {plant.num_positions()} positions; expected {SAWYER_NUM_JOINTS} revolute joints"
+        )
     return plant, sawyer_instance, tool_instance, plant.GetFrameByName("tcp", tool_instance)

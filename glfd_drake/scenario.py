@@ -75,11 +75,9 @@ class TaskSpaceParams:
     lower: list[float] = dataclasses.field(default_factory=lambda: [0.25, -0.40, 0.05])
     upper: list[float] = dataclasses.field(default_factory=lambda: [0.85, 0.40, 0.50])
     step: float = 0.05
-    nominal_axes: list[list[float]] = dataclasses.field(
-        default_factory=lambda: [[0.0, 0.0, -1.0]])
+    nominal_axes: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0.0, -1.0]])
     tilt_angles_deg: list[float] = dataclasses.field(default_factory=lambda: [45.0])
-    tilt_azimuths_deg: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0, 90.0, 180.0, 270.0])
+    tilt_azimuths_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 90.0, 180.0, 270.0])
     include_nominal: bool = True
 
     def grid_axes(self) -> list[np.ndarray]:
@@ -151,19 +149,21 @@ class Scenario:
     robot_model_instance: str = "ur5"
     tcp_frame: str = "tcp"
     home_configuration: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0, -math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0])
+        default_factory=lambda: [0.0, -math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0]
+    )
     task_space: TaskSpaceParams = dataclasses.field(default_factory=TaskSpaceParams)
     map: MapParams = dataclasses.field(default_factory=MapParams)
 
     # Not YAML fields (ClassVar is invisible to dataclasses and hence to yaml_load_typed); load_scenario
     # sets them on the instance.
-    path: typing.ClassVar[typing.Optional[Path]] = None
-    content_hash: typing.ClassVar[typing.Optional[str]] = None
+    path: typing.ClassVar[Path | None] = None
+    content_hash: typing.ClassVar[str | None] = None
 
 
 # --------------------------------------------------------------------------------------------------
 # Models directory and package map
 # --------------------------------------------------------------------------------------------------
+
 
 def models_directory() -> Path:
     """The directory that package://glfd_drake/ resolves to.
@@ -177,12 +177,14 @@ def models_directory() -> Path:
             return candidate
     raise GlfdInputError(
         f"cannot find the glfd_drake models directory (looked in {package_dir / 'models'} and "
-        f"{package_dir.parent / 'models'})")
+        f"{package_dir.parent / 'models'})"
+    )
 
 
 def glfd_package_map():
     """A Drake PackageMap with exactly the package ``glfd_drake`` -> `models_directory()`."""
     from pydrake.multibody.parsing import PackageMap
+
     package_map = PackageMap.MakeEmpty()
     package_map.Add(_GLFD_PACKAGE, str(models_directory()))
     return package_map
@@ -197,6 +199,7 @@ def default_scenario_path() -> Path:
 # Loading and validation
 # --------------------------------------------------------------------------------------------------
 
+
 def _schema_fields(schema) -> dict | None:
     """Field name -> type of a dataclass or a pydrake serializable class, else None."""
     if isinstance(schema, type) and dataclasses.is_dataclass(schema):
@@ -207,8 +210,12 @@ def _schema_fields(schema) -> dict | None:
     return None
 
 
-_SCALAR_KINDS = {float: ((int, float), "a number"), int: ((int,), "an integer"), bool: ((bool,), "true or false"),
-                 str: ((str,), "a string")}
+_SCALAR_KINDS = {
+    float: ((int, float), "a number"),
+    int: ((int,), "an integer"),
+    bool: ((bool,), "true or false"),
+    str: ((str,), "a string"),
+}
 
 
 def _check_yaml_against_schema(value, schema, where: str, file_name: str) -> None:
@@ -244,8 +251,7 @@ def _check_yaml_against_schema(value, schema, where: str, file_name: str) -> Non
     for key, sub_value in value.items():
         if key not in fields:
             known = ", ".join(sorted(fields))
-            raise GlfdInputError(
-                f"{file_name}: unknown key '{where}.{key}' (known keys of {where}: {known})")
+            raise GlfdInputError(f"{file_name}: unknown key '{where}.{key}' (known keys of {where}: {known})")
         _check_yaml_against_schema(sub_value, fields[key], f"{where}.{key}", file_name)
 
 
@@ -271,19 +277,21 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
     for index, axis in enumerate(task_space.nominal_axes):
         norm = float(np.linalg.norm(axis)) if len(axis) == 3 else 0.0
         if len(axis) != 3 or not math.isfinite(norm) or norm < 1e-9:
-            _fail(file_name, f"scenario.task_space.nominal_axes[{index}] must be a non-zero 3-vector, "
-                             f"got {axis}")
+            _fail(file_name, f"scenario.task_space.nominal_axes[{index}] must be a non-zero 3-vector, got {axis}")
         normalized_axes.append([float(v) / norm for v in axis])
     task_space.nominal_axes = normalized_axes
     for index, angle in enumerate(task_space.tilt_angles_deg):
         if not (0.0 < angle < 180.0):
             _fail(file_name, f"scenario.task_space.tilt_angles_deg[{index}] must be in (0, 180), got {angle}")
-    for name, values, period in (("tilt_angles_deg", task_space.tilt_angles_deg, None),
-                                 ("tilt_azimuths_deg", task_space.tilt_azimuths_deg, 360.0)):
+    for name, values, period in (
+        ("tilt_angles_deg", task_space.tilt_angles_deg, None),
+        ("tilt_azimuths_deg", task_space.tilt_azimuths_deg, 360.0),
+    ):
         keys = [round(v % period if period else v, 9) for v in values]
         if len(set(keys)) != len(keys):
-            _fail(file_name, f"scenario.task_space.{name} repeats a value ({values}); every orientation "
-                             f"must be distinct")
+            _fail(
+                file_name, f"scenario.task_space.{name} repeats a value ({values}); every orientation must be distinct"
+            )
     if len({tuple(round(v, 9) for v in axis) for axis in normalized_axes}) != len(normalized_axes):
         _fail(file_name, "scenario.task_space.nominal_axes repeats a direction")
     if task_space.tilt_angles_deg and not task_space.tilt_azimuths_deg:
@@ -291,8 +299,11 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
     if task_space.num_orientations() == 0:
         _fail(file_name, "scenario.task_space has no orientation (include_nominal is false and no tilts)")
     if task_space.num_poses() > _MAX_TASK_SPACE_POSES:
-        _fail(file_name, f"scenario.task_space has {task_space.num_poses():,} poses (more than "
-                         f"{_MAX_TASK_SPACE_POSES:,}); check its bounds and step")
+        _fail(
+            file_name,
+            f"scenario.task_space has {task_space.num_poses():,} poses (more than "
+            f"{_MAX_TASK_SPACE_POSES:,}); check its bounds and step",
+        )
 
     parameters = scenario.map
     for name in ("epsilon", "ball_radius", "c_max", "zeta", "edge_step"):
@@ -305,13 +316,16 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
     if parameters.seed < 0:
         _fail(file_name, f"scenario.map.seed must be non-negative, got {parameters.seed}")
     if parameters.ball_radius < task_space.step:
-        _fail(file_name, f"scenario.map.ball_radius {parameters.ball_radius} is smaller than the grid step "
-                         f"{task_space.step}: no pose would have a neighbour at another position")
+        _fail(
+            file_name,
+            f"scenario.map.ball_radius {parameters.ball_radius} is smaller than the grid step "
+            f"{task_space.step}: no pose would have a neighbour at another position",
+        )
 
-    if len(scenario.home_configuration) != 6 or not all(
-            math.isfinite(v) for v in scenario.home_configuration):
-        _fail(file_name, f"scenario.home_configuration must be 6 finite joint angles, "
-                         f"got {scenario.home_configuration}")
+    if len(scenario.home_configuration) != 6 or not all(math.isfinite(v) for v in scenario.home_configuration):
+        _fail(
+            file_name, f"scenario.home_configuration must be 6 finite joint angles, got {scenario.home_configuration}"
+        )
     if not scenario.robot_model_instance:
         _fail(file_name, "scenario.robot_model_instance must not be empty")
     if not scenario.tcp_frame:
@@ -330,10 +344,12 @@ def _resolve_model_url(url: str, package_map, file_name: str, where: str) -> Pat
     return resolved
 
 
-def _referenced_model_files(directives, package_map, file_name: str, where: str = "scenario.directives",
-                            _depth: int = 0) -> list[tuple[str, Path]]:
+def _referenced_model_files(
+    directives, package_map, file_name: str, where: str = "scenario.directives", _depth: int = 0
+) -> list[tuple[str, Path]]:
     """(url, path) of every model and nested directives file the directives use, in order."""
     from pydrake.multibody.parsing import LoadModelDirectives
+
     if _depth > 16:
         raise GlfdInputError(f"{file_name}: {where}: add_directives nest deeper than 16 levels")
     files = []
@@ -350,8 +366,7 @@ def _referenced_model_files(directives, package_map, file_name: str, where: str 
                 nested = LoadModelDirectives(str(path)).directives
             except Exception as error:
                 raise GlfdInputError(f"{file_name}: {here}.add_directives: {url}: {error}") from None
-            files.extend(_referenced_model_files(nested, package_map, str(path), f"{url}:directives",
-                                                 _depth + 1))
+            files.extend(_referenced_model_files(nested, package_map, str(path), f"{url}:directives", _depth + 1))
     return files
 
 
@@ -386,8 +401,7 @@ def load_scenario(path=None) -> Scenario:
         raise GlfdInputError(f"{file_name}: expected a top-level '{_SCENARIO_KEY}:' mapping")
     unknown_top = [key for key in document if key != _SCENARIO_KEY]
     if unknown_top:
-        raise GlfdInputError(f"{file_name}: unknown top-level key(s) {unknown_top}; only "
-                             f"'{_SCENARIO_KEY}:' is allowed")
+        raise GlfdInputError(f"{file_name}: unknown top-level key(s) {unknown_top}; only '{_SCENARIO_KEY}:' is allowed")
     if not isinstance(document[_SCENARIO_KEY], dict):
         raise GlfdInputError(f"{file_name}: '{_SCENARIO_KEY}:' must be a mapping")
     _check_yaml_against_schema(document[_SCENARIO_KEY], Scenario, _SCENARIO_KEY, file_name)
@@ -411,6 +425,7 @@ def scenario_hash(scenario: Scenario) -> str:
     directives reference (so editing a URDF/SDF, e.g. the wall's size, invalidates maps).
     """
     from pydrake.common.yaml import yaml_dump_typed
+
     digest = hashlib.sha256()
     digest.update(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY).encode())
     file_name = str(scenario.path) if scenario.path is not None else "<scenario>"
@@ -424,12 +439,14 @@ def scenario_hash(scenario: Scenario) -> str:
 # Plants, diagrams, collision checker, analytic arm
 # --------------------------------------------------------------------------------------------------
 
+
 def _file_label(scenario: Scenario) -> str:
     return str(scenario.path) if scenario.path is not None else "<scenario>"
 
 
 def _process_directives(scenario: Scenario, plant, parser, extra_directives=None) -> None:
     from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+
     parser.package_map().AddMap(glfd_package_map())
     directives = list(scenario.directives) + list(extra_directives or [])
     try:
@@ -443,13 +460,16 @@ def robot_model_instance_index(scenario: Scenario, plant):
     name = scenario.robot_model_instance
     if not plant.HasModelInstanceNamed(name):
         instances = _model_instance_names(plant)
-        raise GlfdInputError(f"{_file_label(scenario)}: scenario.robot_model_instance '{name}' is not a "
-                             f"model instance of the plant (instances: {instances})")
+        raise GlfdInputError(
+            f"{_file_label(scenario)}: scenario.robot_model_instance '{name}' is not a "
+            f"model instance of the plant (instances: {instances})"
+        )
     return plant.GetModelInstanceByName(name)
 
 
 def _model_instance_names(plant) -> list[str]:
     from pydrake.multibody.tree import ModelInstanceIndex
+
     return [plant.GetModelInstanceName(ModelInstanceIndex(i)) for i in range(plant.num_model_instances())]
 
 
@@ -464,12 +484,22 @@ def tcp_frame(scenario: Scenario, plant):
                 return plant.GetFrameByName(frame_name, instance)
         raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{name}' is not a frame of the plant")
     from pydrake.multibody.tree import ModelInstanceIndex
-    owners = [ModelInstanceIndex(i) for i in range(plant.num_model_instances())
-              if plant.HasFrameNamed(name, ModelInstanceIndex(i))]
+
+    owners = [
+        ModelInstanceIndex(i)
+        for i in range(plant.num_model_instances())
+        if plant.HasFrameNamed(name, ModelInstanceIndex(i))
+    ]
     if len(owners) != 1:
-        problem = "is not a frame of the plant" if not owners else (
-            "is ambiguous (in " + ", ".join(plant.GetModelInstanceName(i) for i in owners)
-            + "); scope it as 'instance::frame'")
+        problem = (
+            "is not a frame of the plant"
+            if not owners
+            else (
+                "is ambiguous (in "
+                + ", ".join(plant.GetModelInstanceName(i) for i in owners)
+                + "); scope it as 'instance::frame'"
+            )
+        )
         raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{name}' {problem}")
     return plant.GetFrameByName(name, owners[0])
 
@@ -482,6 +512,7 @@ def make_plant(scenario: Scenario, extra_directives=None):
     """
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
+
     plant = MultibodyPlant(time_step=0.0)
     parser = Parser(plant)
     _process_directives(scenario, plant, parser, extra_directives)
@@ -492,8 +523,11 @@ def make_plant(scenario: Scenario, extra_directives=None):
 def _validate_with_plant(scenario: Scenario, file_name: str) -> None:
     plant, robot = make_plant(scenario)
     if plant.num_positions(robot) != 6:
-        _fail(file_name, f"scenario.robot_model_instance '{scenario.robot_model_instance}' has "
-                         f"{plant.num_positions(robot)} joint positions; a UR arm has 6")
+        _fail(
+            file_name,
+            f"scenario.robot_model_instance '{scenario.robot_model_instance}' has "
+            f"{plant.num_positions(robot)} joint positions; a UR arm has 6",
+        )
     tcp_frame(scenario, plant)
     for frame_name in ("base_link", "tool0"):
         if not plant.HasFrameNamed(frame_name, robot):
@@ -528,6 +562,7 @@ def make_robot_diagram(scenario: Scenario, extra_directives=None, time_step: flo
         ModelInstanceIndex.
     """
     from pydrake.planning import RobotDiagramBuilder
+
     builder = RobotDiagramBuilder(time_step=time_step)
     _process_directives(scenario, builder.plant(), builder.parser(), extra_directives)
     robot = robot_model_instance_index(scenario, builder.plant())
@@ -578,12 +613,15 @@ def make_collision_checker(scenario: Scenario, parallelize: bool = True, extra_d
     """
     from pydrake.common import Parallelism
     from pydrake.planning import LinearDistanceAndInterpolationProvider, SceneGraphCollisionChecker
+
     robot_diagram = make_robot_diagram(scenario, extra_directives)
     plant = robot_diagram.plant()
     robot = robot_diagram.robot_model_instance
     if plant.num_positions() != plant.num_positions(robot):
-        raise GlfdInputError(f"{_file_label(scenario)}: the plant has degrees of freedom outside the robot "
-                             f"'{scenario.robot_model_instance}'; weld every other model")
+        raise GlfdInputError(
+            f"{_file_label(scenario)}: the plant has degrees of freedom outside the robot "
+            f"'{scenario.robot_model_instance}'; weld every other model"
+        )
     provider = LinearDistanceAndInterpolationProvider(plant)
     return SceneGraphCollisionChecker(
         model=robot_diagram,
@@ -612,6 +650,7 @@ def make_ur_arm(scenario: Scenario, params=None):
         A glfd_drake.kinematics.ur.UrArm.
     """
     from glfd_drake.kinematics import ur
+
     params = ur.UR5 if params is None else params
     plant, robot = make_plant(scenario)
     context = plant.CreateDefaultContext()
@@ -637,16 +676,23 @@ def make_ur_arm(scenario: Scenario, params=None):
         X_WT_plant = tcp.CalcPoseInWorld(context).GetAsMatrix4()
         X_FT_here = plant.CalcRelativeTransform(context, flange_frame, tcp).GetAsMatrix4()
         if not np.allclose(X_FT_here, X_FT, atol=1e-9):
-            raise GlfdInputError(f"{_file_label(scenario)}: scenario.tcp_frame '{scenario.tcp_frame}' is not "
-                                 f"rigidly attached to the robot's tool0")
+            raise GlfdInputError(
+                f"{_file_label(scenario)}: scenario.tcp_frame '{scenario.tcp_frame}' is not "
+                f"rigidly attached to the robot's tool0"
+            )
         if not np.allclose(arm.fk_world(q), X_WT_plant, atol=1e-9):
-            raise GlfdInputError(f"{_file_label(scenario)}: the plant's kinematics of "
-                                 f"'{scenario.robot_model_instance}' do not match the {params.name} DH model")
+            raise GlfdInputError(
+                f"{_file_label(scenario)}: the plant's kinematics of "
+                f"'{scenario.robot_model_instance}' do not match the {params.name} DH model"
+            )
     return arm
 
 
 def robot_joint_limits(plant, robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lower, upper, velocity) limits (6,) of the robot's joints as the plant has them."""
     indices = _robot_position_indices(plant, robot)
-    return (plant.GetPositionLowerLimits()[indices], plant.GetPositionUpperLimits()[indices],
-            plant.GetVelocityUpperLimits()[indices])
+    return (
+        plant.GetPositionLowerLimits()[indices],
+        plant.GetPositionUpperLimits()[indices],
+        plant.GetVelocityUpperLimits()[indices],
+    )

@@ -92,8 +92,9 @@ def orientation_set(nominal_axes, tilt_angles_deg, tilt_azimuths_deg, include_no
         if not any(np.abs(R - other).max() < 1e-9 for other in unique):
             unique.append(R)
     if not unique:
-        raise GlfdInputError("task_space: the orientation set is empty (no nominal axes, or "
-                             "include_nominal false and no tilts)")
+        raise GlfdInputError(
+            "task_space: the orientation set is empty (no nominal axes, or include_nominal false and no tilts)"
+        )
     return np.array(unique)
 
 
@@ -188,7 +189,7 @@ class TaskSpace:
         return self.poses[:, :3, 2]
 
     @staticmethod
-    def from_grid(lower, upper, step, orientations, ball_radius) -> "TaskSpace":
+    def from_grid(lower, upper, step, orientations, ball_radius) -> TaskSpace:
         """Builds the task space from grid bounds and an explicit orientation set.
 
         Args:
@@ -218,7 +219,7 @@ class TaskSpace:
         )
 
     @staticmethod
-    def from_params(task_space_params, ball_radius) -> "TaskSpace":
+    def from_params(task_space_params, ball_radius) -> TaskSpace:
         """Builds the task space from a scenario's `TaskSpaceParams` (or any object with its fields).
 
         Args:
@@ -227,6 +228,7 @@ class TaskSpace:
             ball_radius: neighbour radius r (m), the scenario's `map.ball_radius`.
         """
         params = task_space_params
-        orientations = orientation_set(params.nominal_axes, params.tilt_angles_deg,
-                                       params.tilt_azimuths_deg, params.include_nominal)
+        orientations = orientation_set(
+            params.nominal_axes, params.tilt_angles_deg, params.tilt_azimuths_deg, params.include_nominal
+        )
         return TaskSpace.from_grid(params.lower, params.upper, params.step, orientations, ball_radius)

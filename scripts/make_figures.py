@@ -22,8 +22,13 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     parser.add_argument("--no-screenshot", action="store_true", help="skip the Chromium GUI screenshot")
     args = parser.parse_args(argv)
-    make_readme_figures(args.out, cache_dir=args.cache_dir, participants=args.participants, seed=args.seed,
-                        screenshot=not args.no_screenshot)
+    make_readme_figures(
+        args.out,
+        cache_dir=args.cache_dir,
+        participants=args.participants,
+        seed=args.seed,
+        screenshot=not args.no_screenshot,
+    )
     return 0
 
 

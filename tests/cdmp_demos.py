@@ -20,8 +20,9 @@ def minimum_jerk(s):
 def weld_seam_poses(t, duration=2.0):
     """A 0.4 m curved weld seam with a ~150 degree wrist rotation, rest to rest: (p (N,3), q (N,4))."""
     s = minimum_jerk(np.asarray(t) / duration)
-    p = np.stack([0.4 + 0.3 * s, -0.2 + 0.25 * s + 0.02 * np.sin(2 * np.pi * s),
-                  0.3 + 0.05 * np.sin(np.pi * s)], axis=1)
+    p = np.stack(
+        [0.4 + 0.3 * s, -0.2 + 0.25 * s + 0.02 * np.sin(2 * np.pi * s), 0.3 + 0.05 * np.sin(np.pi * s)], axis=1
+    )
     R = Rotation.from_euler("xyz", np.stack([np.pi + 0.3 * np.sin(np.pi * s), 0.2 * s, 2.6 * s], 1))
     return p, R.as_quat(scalar_first=True)
 
@@ -38,15 +39,15 @@ def rotation_170_poses(t, duration=2.0):
 def moving_ends_poses(t, duration=2.0):
     """A motion that starts and ends moving (about 0.1 m/s and 1 rad/s at the ends)."""
     s = np.asarray(t) / duration
-    p = np.stack([0.3 + 0.2 * s + 0.03 * np.sin(3 * np.pi * s),
-                  0.1 * s**2 - 0.05 * np.sin(2 * np.pi * s), 0.35 + 0.1 * s], axis=1)
-    R = Rotation.from_euler("zyx", np.stack([1.2 * s + 0.2 * np.sin(2 * np.pi * s), 0.3 * s,
-                                             np.pi - 0.4 * s], 1))
+    p = np.stack(
+        [0.3 + 0.2 * s + 0.03 * np.sin(3 * np.pi * s), 0.1 * s**2 - 0.05 * np.sin(2 * np.pi * s), 0.35 + 0.1 * s],
+        axis=1,
+    )
+    R = Rotation.from_euler("zyx", np.stack([1.2 * s + 0.2 * np.sin(2 * np.pi * s), 0.3 * s, np.pi - 0.4 * s], 1))
     return p, R.as_quat(scalar_first=True)
 
 
-DEMOS = {"weld_seam": weld_seam_poses, "rotation_170": rotation_170_poses,
-         "moving_ends": moving_ends_poses}
+DEMOS = {"weld_seam": weld_seam_poses, "rotation_170": rotation_170_poses, "moving_ends": moving_ends_poses}
 
 
 def make_demo(kind: str, duration: float = 2.0, rate_hz: float = 1000.0) -> Demonstration:

@@ -16,7 +16,7 @@ def map_cache_directory(pytestconfig) -> Path:
     return Path(pytestconfig.cache.mkdir("glfd_map_cache"))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _default_map(cache_directory: str):
     from glfd_drake.experiments.map_cache import cached_map
     from glfd_drake.scenario import load_scenario

@@ -17,8 +17,7 @@ from glfd_drake.gha.pose_class import PoseClass
 # The filter options the oracle reproduces (the filter's defaults).
 NEAR, FAR_OPACITY, NEAR_OPACITY, HIDE_RADIUS = 0.15, 0.15, 0.9, 0.10
 # The documented priority, written out independently: collision > large configuration change > unreachable.
-PRIORITY = {int(PoseClass.COLLISION): 3, int(PoseClass.LARGE_CONFIGURATION_CHANGE): 2,
-            int(PoseClass.UNREACHABLE): 1}
+PRIORITY = {int(PoseClass.COLLISION): 3, int(PoseClass.LARGE_CONFIGURATION_CHANGE): 2, int(PoseClass.UNREACHABLE): 1}
 NO_VOXEL = -1
 
 
@@ -32,8 +31,7 @@ def default_orientation_rotations():
     return Rotation.concatenate(rotations)
 
 
-def make_synthetic_map_arrays(step=0.05, shape=(8, 7, 5), lower=(0.3, -0.15, 0.05), seed=0,
-                              fraction_in_region=0.5):
+def make_synthetic_map_arrays(step=0.05, shape=(8, 7, 5), lower=(0.3, -0.15, 0.05), seed=0, fraction_in_region=0.5):
     """Returns dict(poses (N,4,4), pose_class (N,), region (N,), positions, tool_axes, grid_resolution)."""
     rng = np.random.default_rng(seed)
     axes_ranges = [lower[i] + step * np.arange(shape[i]) for i in range(3)]
@@ -44,11 +42,15 @@ def make_synthetic_map_arrays(step=0.05, shape=(8, 7, 5), lower=(0.3, -0.15, 0.0
     poses[:, :3, :3] = np.tile(rotations, (num_positions, 1, 1))
     poses[:, :3, 3] = np.repeat(grid, num_orientations, axis=0)
     n = len(poses)
-    pose_class = np.where(rng.random(n) < fraction_in_region, 0,
-                          rng.integers(1, 4, size=n)).astype(np.int8)
-    return dict(poses=poses, pose_class=pose_class, region=pose_class == PoseClass.REPRODUCIBLE,
-                positions=poses[:, :3, 3].copy(), tool_axes=poses[:, :3, 2].copy(),
-                grid_resolution=step)
+    pose_class = np.where(rng.random(n) < fraction_in_region, 0, rng.integers(1, 4, size=n)).astype(np.int8)
+    return dict(
+        poses=poses,
+        pose_class=pose_class,
+        region=pose_class == PoseClass.REPRODUCIBLE,
+        positions=poses[:, :3, 3].copy(),
+        tool_axes=poses[:, :3, 2].copy(),
+        grid_resolution=step,
+    )
 
 
 def random_tool_poses(rng, count, lower, upper, max_tilt_deg=60.0):
@@ -76,8 +78,7 @@ def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
         by_position.setdefault(key, []).append(i)
     shown, tool_class, best_tool_distance = {}, NO_VOXEL, math.inf
     for key, members in by_position.items():
-        similar = [i for i in members
-                   if sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis)) > threshold]
+        similar = [i for i in members if sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis)) > threshold]
         if not similar:
             continue
         centre = [float(v) for v in poses[similar[0]][:3, 3]]
@@ -88,19 +89,21 @@ def brute_force_voxels(X_WT, poses, pose_class, threshold, step):
             if distance < best_tool_distance:
                 best_tool_distance = distance
                 if red:
-                    tool_class = max((PRIORITY[int(pose_class[i])], int(pose_class[i]))
-                                     for i in red)[1]
+                    tool_class = max((PRIORITY[int(pose_class[i])], int(pose_class[i])) for i in red)[1]
                 else:
                     tool_class = 0
         if not red:
             continue
-        best = max(red, key=lambda i: (PRIORITY[int(pose_class[i])],
-                                       sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis))))
+        best = max(
+            red, key=lambda i: (PRIORITY[int(pose_class[i])], sum(a * b for a, b in zip(poses[i][:3, 2], tool_axis)))
+        )
         distance = math.dist(centre, tool)
         opacity = FAR_OPACITY + (NEAR_OPACITY - FAR_OPACITY) * max(0.0, 1.0 - distance / NEAR)
         column = [low + round((t - low) / step) * step for t, low in zip(tool[:2], lower[:2])]
-        hidden = centre[2] - tool[2] > step / 2 and math.hypot(centre[0] - column[0],
-                                                                centre[1] - column[1]) <= HIDE_RADIUS + 1e-9
+        hidden = (
+            centre[2] - tool[2] > step / 2
+            and math.hypot(centre[0] - column[0], centre[1] - column[1]) <= HIDE_RADIUS + 1e-9
+        )
         shown[key] = (best, int(pose_class[best]), opacity, hidden)
     return shown, tool_class
 

@@ -19,14 +19,14 @@ from glfd_drake.kinematics.poses import interpolate_poses
 SCENE = Path(__file__).parent / "data" / "reproduction_scene.yaml"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reproduction_map():
     from glfd_drake.gha.region import GhaMap
 
     return GhaMap.build(str(SCENE), progress=False)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reproduction_robot():
     from glfd_drake.reproduction import ReproductionRobot
 
@@ -46,8 +46,8 @@ def _edge_graph(gha_map, max_axis_angle_deg):
     weight = np.linalg.norm(gha_map.positions[edges[:, 0]] - gha_map.positions[edges[:, 1]], axis=1) + 1e-3
     n = gha_map.num_poses
     return scipy.sparse.coo_matrix(
-        (np.r_[weight, weight], (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-        shape=(n, n)).tocsr()
+        (np.r_[weight, weight], (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n)
+    ).tocsr()
 
 
 def random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg, max_attempts=None):
@@ -76,8 +76,9 @@ def random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg, ma
     return paths
 
 
-def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seconds_per_edge=1.0,
-                    max_axis_angle_deg=46.0):
+def edge_path_demos(
+    gha_map, count, seed, min_edges=3, samples_per_edge=50, seconds_per_edge=1.0, max_axis_angle_deg=46.0
+):
     """Demos that follow R* roadmap edges: shortest edge paths between random R* poses, interpolated.
 
     Every consecutive pair of path poses is a map edge (configurations within epsilon, motion
@@ -89,11 +90,12 @@ def edge_path_demos(gha_map, count, seed, min_edges=3, samples_per_edge=50, seco
         list of (t, X, path) with path the pose indices.
     """
     demos = []
-    for path in random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg,
-                                     max_attempts=50 * count):
+    for path in random_roadmap_paths(gha_map, count, seed, min_edges, max_axis_angle_deg, max_attempts=50 * count):
         s = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)
-        X = np.concatenate([interpolate_poses(gha_map.poses[a], gha_map.poses[b], s)
-                            for a, b in zip(path[:-1], path[1:])] + [gha_map.poses[path[-1]][None]])
+        X = np.concatenate(
+            [interpolate_poses(gha_map.poses[a], gha_map.poses[b], s) for a, b in zip(path[:-1], path[1:])]
+            + [gha_map.poses[path[-1]][None]]
+        )
         t = np.arange(len(X)) * (seconds_per_edge / samples_per_edge)
         demos.append((t, X, path))
     return demos

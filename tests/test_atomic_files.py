@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from glfd_drake.atomic_files import (atomic_output, savez_atomically, save_figure_atomically,
-                                     write_text_atomically)
+from glfd_drake.atomic_files import atomic_output, save_figure_atomically, savez_atomically, write_text_atomically
 
 
 def test_failed_write_keeps_the_previous_file_and_leaves_no_temporary(tmp_path):

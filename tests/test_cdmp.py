@@ -3,11 +3,11 @@ and the Koutras orientation formulation against movement_primitives' Ude formula
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
+from cdmp_demos import DEMOS, make_demo, orientation_errors_rad, rmse_mm_deg
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform
 from scipy.spatial.transform import Rotation
 
-from cdmp_demos import DEMOS, make_demo, orientation_errors_rad, rmse_mm_deg
 from glfd_drake import quaternions
 from glfd_drake.cdmp import CartesianDmp
 from glfd_drake.demo import Demonstration
@@ -102,7 +102,8 @@ def test_global_scaling_reproduces_a_rotated_and_scaled_copy_of_the_demo(demos, 
     start = demo.p[0] + [0.1, 0.2, -0.05]
     goal = start + 1.5 * Rotation.from_euler("z", 70, degrees=True).apply(demo.p[-1] - demo.p[0])
     trajectory = models["weld_seam"].rollout(
-        dt=0.001, start=np.concatenate([start, demo.q[0]]), goal=np.concatenate([goal, demo.q[-1]]))
+        dt=0.001, start=np.concatenate([start, demo.q[0]]), goal=np.concatenate([goal, demo.q[-1]])
+    )
     # Oracle: scipy's minimal rotation between the start-to-goal directions.
     d_demo, d_new = demo.p[-1] - demo.p[0], goal - start
     R, _ = Rotation.align_vectors(d_new[None], d_demo[None])
@@ -164,7 +165,7 @@ def test_koutras_orientation_is_more_accurate_than_ude_on_the_170_degree_demo(de
     demo = demos["rotation_170"]
     ude = _ude_cartesian_dmp(demo)
     _, Y = ude.open_loop()
-    ude_error = np.degrees(np.sqrt(np.mean(orientation_errors_rad(Y[:demo.num_samples, 3:], demo.q) ** 2)))
+    ude_error = np.degrees(np.sqrt(np.mean(orientation_errors_rad(Y[: demo.num_samples, 3:], demo.q) ** 2)))
     ours = models["rotation_170"].rollout(dt=0.001)
     _, our_error = rmse_mm_deg(demo, ours)
     assert our_error < ude_error
@@ -202,12 +203,14 @@ def test_bad_parameters_are_named():
         model.rollout(goal=[0, 0, 0, 2, 0, 0, 0])
 
 
-@pytest.mark.parametrize("options, position_goal_mm, orientation_goal_deg", [
-    ({"weight_method": "lwr"}, 1.0, 0.5),  # Schaal's LWR: local fits, just inside the goals
-    ({"phase": "exponential"}, 0.01, 0.005),  # classic exponential phase and gate
-])
-def test_weight_and_phase_options_reproduce_the_weld_seam(demos, options, position_goal_mm,
-                                                          orientation_goal_deg):
+@pytest.mark.parametrize(
+    "options, position_goal_mm, orientation_goal_deg",
+    [
+        ({"weight_method": "lwr"}, 1.0, 0.5),  # Schaal's LWR: local fits, just inside the goals
+        ({"phase": "exponential"}, 0.01, 0.005),  # classic exponential phase and gate
+    ],
+)
+def test_weight_and_phase_options_reproduce_the_weld_seam(demos, options, position_goal_mm, orientation_goal_deg):
     demo = demos["weld_seam"]
     trajectory = CartesianDmp(N_KERNELS, **options).fit(demo).rollout(dt=0.001)
     position_mm, orientation_deg = rmse_mm_deg(demo, trajectory)

@@ -3,6 +3,7 @@ scaling and a reset that re-anchors start and goal."""
 
 import numpy as np
 import pytest
+from cdmp_demos import make_demo, orientation_errors_rad
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -11,7 +12,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 from scipy.spatial.transform import Rotation
 
-from cdmp_demos import make_demo, orientation_errors_rad
 from glfd_drake.cdmp import CartesianDmp
 from glfd_drake.systems.cdmp_rollout import CdmpRollout
 
@@ -47,8 +47,7 @@ def _sample(system, simulator, times):
 
 def _rollout_at(model, times, **kwargs):
     """The numeric rollout (1 kHz grid) at the sample times."""
-    trajectory = model.rollout(dt=0.001, settle_time=max(0.0, times[-1] - kwargs.get("duration", model.tau)),
-                               **kwargs)
+    trajectory = model.rollout(dt=0.001, settle_time=max(0.0, times[-1] - kwargs.get("duration", model.tau)), **kwargs)
     index = np.rint(np.asarray(times) / (trajectory.t[1] - trajectory.t[0])).astype(int)
     return trajectory.p[index], trajectory.q[index], trajectory.spatial_velocities()[index]
 
@@ -63,8 +62,7 @@ def _assert_matches(actual, expected, position_tol=1e-7, angle_tol=5e-7, velocit
 
 def test_ports_are_named_and_typed(model):
     system = CdmpRollout(model)
-    assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == [
-        "reset", "X_WS", "X_WG"]
+    assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == ["reset", "X_WS", "X_WG"]
     assert system.GetOutputPort("V_WT").size() == 6
     context = system.CreateDefaultContext()
     X = system.GetOutputPort("X_WT").Eval(context)
@@ -116,6 +114,5 @@ def test_reset_re_anchors_start_and_goal_in_a_diagram(model):
     simulator.AdvanceTo(t_reset + model.tau + 1.0)
     X = system.GetOutputPort("X_WT").Eval(system.GetMyContextFromRoot(simulator.get_context()))
     assert np.linalg.norm(X.translation() - X_WG.translation()) < 1e-4
-    angle = orientation_errors_rad(X.rotation().ToQuaternion().wxyz()[None],
-                                   R_goal.as_quat(scalar_first=True)[None])[0]
+    angle = orientation_errors_rad(X.rotation().ToQuaternion().wxyz()[None], R_goal.as_quat(scalar_first=True)[None])[0]
     assert angle < 1e-3

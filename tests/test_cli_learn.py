@@ -5,8 +5,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from cdmp_demos import make_demo, orientation_errors_rad
+
 from glfd_drake.cdmp import CartesianDmp
 from glfd_drake.cli import main
 from glfd_drake.demo import Demonstration
@@ -35,8 +35,10 @@ def test_rollout_to_a_new_goal_with_temporal_scaling(demo_csv, tmp_path):
     model_path, out_path = tmp_path / "model.npz", tmp_path / "out.csv"
     assert main(["learn", str(demo_csv), "-o", str(model_path)]) == 0
     goal = [0.75, 0.1, 0.35, 0.0, 1.0, 0.0, 0.0]
-    assert main(["rollout", str(model_path), "-o", str(out_path), "--duration", "3",
-                 "--goal", ",".join(map(str, goal))]) == 0
+    assert (
+        main(["rollout", str(model_path), "-o", str(out_path), "--duration", "3", "--goal", ",".join(map(str, goal))])
+        == 0
+    )
     trajectory = Demonstration.from_csv(out_path)
     assert trajectory.t[-1] == pytest.approx(3.0)
     np.testing.assert_allclose(trajectory.p[-1], goal[:3], atol=1e-5)
@@ -61,7 +63,11 @@ def test_bad_inputs_exit_2_with_a_message_naming_the_place(demo_csv, tmp_path, c
 
 def test_console_script_learns_a_model(demo_csv, tmp_path):
     model_path = tmp_path / "model.npz"
-    result = subprocess.run([sys.executable, "-m", "glfd_drake.cli", "learn", str(demo_csv), "-o",
-                             str(model_path)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-m", "glfd_drake.cli", "learn", str(demo_csv), "-o", str(model_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert model_path.exists()

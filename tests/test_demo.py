@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from cdmp_demos import make_demo, orientation_errors_rad, weld_seam_poses
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 
-from cdmp_demos import make_demo, orientation_errors_rad, weld_seam_poses
 from glfd_drake.demo import CSV_COLUMNS, MIN_SAMPLES, Demonstration
 from glfd_drake.errors import GlfdInputError
 
@@ -49,8 +49,11 @@ def test_npz_round_trip_and_load_by_suffix(tmp_path):
 
 
 def test_csv_columns_may_come_in_any_order_and_comments_are_skipped(tmp_path):
-    text = "# exported by a tracker\nqw,qx,qy,qz,t,x,y,z\n" + "\n".join(
-        f"1,0,0,0,{0.01 * i},{i},2,3" for i in range(6)) + "\n\n"
+    text = (
+        "# exported by a tracker\nqw,qx,qy,qz,t,x,y,z\n"
+        + "\n".join(f"1,0,0,0,{0.01 * i},{i},2,3" for i in range(6))
+        + "\n\n"
+    )
     demo = Demonstration.from_csv(_write(tmp_path, text))
     np.testing.assert_allclose(demo.p[:, 0], np.arange(6))
     np.testing.assert_allclose(demo.t[-1], 0.05)
@@ -67,17 +70,20 @@ def test_poses_agree_with_drake_rigid_transforms():
     np.testing.assert_allclose(back.p, demo.p, atol=1e-15)
 
 
-@pytest.mark.parametrize("text_lines, expected", [
-    ([HEADER.replace(",qz", "")] + ["0,0,0,0,1,0,0"] * 6, "line 1: missing column(s) qz"),
-    ([HEADER + ",speed"] + ["0,0,0,0,1,0,0,0,1"] * 6, "line 1: unexpected column(s) speed"),
-    (_rows()[:4] + ["0.04,0.4,abc,0.3,1,0,0,0"] + _rows()[5:], "line 5: column 'y' is not a number: 'abc'"),
-    (_rows()[:3] + ["0.02,nan,0.2,0.3,1,0,0,0"] + _rows()[4:], "line 4: field 'p' is NaN or infinite"),
-    (_rows()[:3] + ["0.01,0.3,0.2,0.3,1,0,0,0"] + _rows()[4:], "line 4: time must be strictly increasing"),
-    (_rows()[:MIN_SAMPLES], f"at least {MIN_SAMPLES} samples"),
-    (_rows()[:3] + ["0.02,0.3,0.2,0.3,0,0,0,0"] + _rows()[4:], "line 4: quaternion (qw,qx,qy,qz) is zero"),
-    (_rows()[:6] + ["0.05,0.3,0.2,0.3,1.5,0,0,0"], "line 7: quaternion (qw,qx,qy,qz) is not a unit"),
-    (_rows()[:2] + ["0.01,0.3,0.2"] + _rows()[3:], "line 3: expected 8 values, got 3"),
-])
+@pytest.mark.parametrize(
+    "text_lines, expected",
+    [
+        ([HEADER.replace(",qz", "")] + ["0,0,0,0,1,0,0"] * 6, "line 1: missing column(s) qz"),
+        ([HEADER + ",speed"] + ["0,0,0,0,1,0,0,0,1"] * 6, "line 1: unexpected column(s) speed"),
+        (_rows()[:4] + ["0.04,0.4,abc,0.3,1,0,0,0"] + _rows()[5:], "line 5: column 'y' is not a number: 'abc'"),
+        (_rows()[:3] + ["0.02,nan,0.2,0.3,1,0,0,0"] + _rows()[4:], "line 4: field 'p' is NaN or infinite"),
+        (_rows()[:3] + ["0.01,0.3,0.2,0.3,1,0,0,0"] + _rows()[4:], "line 4: time must be strictly increasing"),
+        (_rows()[:MIN_SAMPLES], f"at least {MIN_SAMPLES} samples"),
+        (_rows()[:3] + ["0.02,0.3,0.2,0.3,0,0,0,0"] + _rows()[4:], "line 4: quaternion (qw,qx,qy,qz) is zero"),
+        (_rows()[:6] + ["0.05,0.3,0.2,0.3,1.5,0,0,0"], "line 7: quaternion (qw,qx,qy,qz) is not a unit"),
+        (_rows()[:2] + ["0.01,0.3,0.2"] + _rows()[3:], "line 3: expected 8 values, got 3"),
+    ],
+)
 def test_bad_csv_files_are_rejected_with_file_and_line(tmp_path, text_lines, expected):
     path = _write(tmp_path, "\n".join(text_lines) + "\n")
     with pytest.raises(GlfdInputError) as error:
@@ -124,8 +130,9 @@ def test_resampling_100hz_tracker_data_to_1khz_follows_the_true_motion():
 def test_low_pass_smoothing_removes_tracker_noise_without_lag():
     rng = np.random.default_rng(0)
     clean = make_demo("weld_seam", duration=2.0, rate_hz=100.0)
-    noisy = Demonstration(clean.t, clean.p + rng.normal(0.0, 1e-3, clean.p.shape),
-                          clean.q + rng.normal(0.0, 2e-3, clean.q.shape))
+    noisy = Demonstration(
+        clean.t, clean.p + rng.normal(0.0, 1e-3, clean.p.shape), clean.q + rng.normal(0.0, 2e-3, clean.q.shape)
+    )
     smooth = noisy.smoothed(cutoff_hz=5.0)
     noisy_error = np.sqrt(np.mean(np.sum((noisy.p - clean.p) ** 2, axis=1)))
     smooth_error = np.sqrt(np.mean(np.sum((smooth.p - clean.p) ** 2, axis=1)))
@@ -145,6 +152,7 @@ def test_finite_difference_velocities_match_a_constant_twist():
     v_true = np.array([0.1, 0.0, -0.05])
     R = [RotationMatrix.MakeXRotation(0.2) for _ in t]
     from scipy.spatial.transform import Rotation
+
     rot = Rotation.from_rotvec(t[:, None] * w_true) * Rotation.from_matrix(R[0].matrix())
     demo = Demonstration(t, t[:, None] * v_true, rot.as_quat(scalar_first=True))
     np.testing.assert_allclose(demo.linear_velocity(), np.tile(v_true, (len(t), 1)), atol=1e-12)

@@ -68,6 +68,7 @@ def demo() -> Demonstration:
 
 # ---- replay ---------------------------------------------------------------------------------------------
 
+
 def test_replay_reproduces_samples_and_slerps_between(demo):
     source = DemoPoseSource.replay(demo)
     simulator, context, _ = _build(source)
@@ -171,8 +172,7 @@ def test_sawyer_fk_matches_separately_built_plant(oracle_sawyer_plant, sawyer_tr
     plant, tcp = oracle_sawyer_plant
     plant_context = plant.CreateDefaultContext()
     t, q = sawyer_trajectory
-    source = DemoPoseSource.sawyer(_write_sawyer_csv(tmp_path / "sawyer.csv", t, q),
-                                   X_W_SawyerBase=X_W_SAWYER_BASE)
+    source = DemoPoseSource.sawyer(_write_sawyer_csv(tmp_path / "sawyer.csv", t, q), X_W_SawyerBase=X_W_SAWYER_BASE)
     simulator, context, _ = _build(source)
     for k in range(len(t)):
         for s in (0.0, 0.3) if k < len(t) - 1 else (0.0,):
@@ -181,8 +181,7 @@ def test_sawyer_fk_matches_separately_built_plant(oracle_sawyer_plant, sawyer_tr
             simulator.AdvanceTo(t_query)
             X_WT, valid, t_sample = _outputs(source, context)
             assert valid == 1.0 and t_sample == pytest.approx(t_query, abs=1e-12)
-            np.testing.assert_allclose(source.get_sawyer_positions_output_port().Eval(context), q_expected,
-                                       atol=1e-12)
+            np.testing.assert_allclose(source.get_sawyer_positions_output_port().Eval(context), q_expected, atol=1e-12)
             plant.SetPositions(plant_context, q_expected)
             X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(), tcp)
             np.testing.assert_allclose(X_WT.GetAsMatrix4(), X_expected.GetAsMatrix4(), atol=1e-12)
@@ -196,6 +195,7 @@ def _published_sawyer_tcp_pose(q: np.ndarray, X_W_Base: np.ndarray) -> np.ndarra
     """Rethink Robotics' published Sawyer joint origins (sawyer_description), chained by hand: each joint is
     a fixed origin (xyz, rpy = Rz(y) Ry(p) Rx(r)) followed by a rotation q_i about its z axis; then the fixed
     right_hand frame and the weld tool's tcp 0.20 m along the hand's z."""
+
     def origin(xyz, rpy):
         X = np.eye(4)
         X[:3, :3] = Rotation.from_euler("ZYX", rpy[::-1]).as_matrix()
@@ -207,13 +207,15 @@ def _published_sawyer_tcp_pose(q: np.ndarray, X_W_Base: np.ndarray) -> np.ndarra
         X[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
         return X
 
-    joints = [([0, 0, 0.08], [0, 0, 0]),
-              ([0.081, 0.05, 0.237], [-np.pi / 2, np.pi / 2, 0]),
-              ([0, -0.14, 0.1425], [np.pi / 2, 0, 0]),
-              ([0, -0.042, 0.26], [-np.pi / 2, 0, 0]),
-              ([0, -0.125, -0.1265], [np.pi / 2, 0, 0]),
-              ([0, 0.031, 0.275], [-np.pi / 2, 0, 0]),
-              ([0, -0.11, 0.1053], [-np.pi / 2, -0.17453, np.pi])]
+    joints = [
+        ([0, 0, 0.08], [0, 0, 0]),
+        ([0.081, 0.05, 0.237], [-np.pi / 2, np.pi / 2, 0]),
+        ([0, -0.14, 0.1425], [np.pi / 2, 0, 0]),
+        ([0, -0.042, 0.26], [-np.pi / 2, 0, 0]),
+        ([0, -0.125, -0.1265], [np.pi / 2, 0, 0]),
+        ([0, 0.031, 0.275], [-np.pi / 2, 0, 0]),
+        ([0, -0.11, 0.1053], [-np.pi / 2, -0.17453, np.pi]),
+    ]
     X = X_W_Base.copy()
     for (xyz, rpy), q_i in zip(joints, q):
         X = X @ origin(xyz, rpy) @ rot_z(q_i)
@@ -262,38 +264,46 @@ def test_sawyer_added_to_the_scenario_scene_draws_where_the_source_says(sawyer_t
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     parser = Parser(plant)
     parser.package_map().AddMap(glfd_package_map())
-    ProcessModelDirectives(ModelDirectives(directives=load_scenario(default_scenario_path()).directives),
-                           plant, parser)
+    ProcessModelDirectives(ModelDirectives(directives=load_scenario(default_scenario_path()).directives), plant, parser)
     sawyer, tool = AddSawyerWithTool(plant, X_W_SAWYER_BASE)
     plant.Finalize()
     assert plant.GetModelInstanceName(sawyer) == "sawyer"
     assert plant.HasModelInstanceNamed("weld_tool")  # the UR5's tool keeps its name
-    assert len(scene_graph.model_inspector().GetGeometries(plant.GetBodyFrameIdOrThrow(
-        plant.GetBodyByName("right_l3", sawyer).index()))) > 0
+    assert (
+        len(
+            scene_graph.model_inspector().GetGeometries(
+                plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("right_l3", sawyer).index())
+            )
+        )
+        > 0
+    )
     source = builder.AddSystem(DemoPoseSource.sawyer((t, q), X_W_SawyerBase=X_W_SAWYER_BASE))
     diagram = builder.Build()
     # Evaluated, not simulated: the drawing plant is continuous and would fall under gravity.
     context = diagram.CreateDefaultContext()
     context.SetTime(t[2] + 0.3 * (t[3] - t[2]))
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, sawyer,
-                       source.get_sawyer_positions_output_port().Eval(source.GetMyContextFromRoot(context)))
-    X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(),
-                                             plant.GetFrameByName("tcp", tool))
+    plant.SetPositions(
+        plant_context, sawyer, source.get_sawyer_positions_output_port().Eval(source.GetMyContextFromRoot(context))
+    )
+    X_expected = plant.CalcRelativeTransform(plant_context, plant.world_frame(), plant.GetFrameByName("tcp", tool))
     X_WT = source.get_X_WT_output_port().Eval(source.GetMyContextFromRoot(context))
     np.testing.assert_allclose(X_WT.GetAsMatrix4(), X_expected.GetAsMatrix4(), atol=1e-12)
 
 
-@pytest.mark.parametrize("content, message", [
-    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n", r"sawyer\.csv:1: header"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0\n", r"sawyer\.csv:3: 7 fields"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,zero,0,0,0\n", r"sawyer\.csv:2: q3 = 'zero' is not a number"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,nan\n", r"sawyer\.csv:2: q6 = 'nan' is not finite"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n\n0,0,0,0,0,0,0,0\n", r"sawyer\.csv:4: t = 0\.0 does not"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,9\n", r"sawyer\.csv:3: q6 = 9 rad is outside"),
-    ("t,q0,q1,q2,q3,q4,q5,q6\n", r"sawyer\.csv: no samples"),
-    ("", r"sawyer\.csv: empty file"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n", r"sawyer\.csv:1: header"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0\n", r"sawyer\.csv:3: 7 fields"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,zero,0,0,0\n", r"sawyer\.csv:2: q3 = 'zero' is not a number"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,nan\n", r"sawyer\.csv:2: q6 = 'nan' is not finite"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n\n0,0,0,0,0,0,0,0\n", r"sawyer\.csv:4: t = 0\.0 does not"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,9\n", r"sawyer\.csv:3: q6 = 9 rad is outside"),
+        ("t,q0,q1,q2,q3,q4,q5,q6\n", r"sawyer\.csv: no samples"),
+        ("", r"sawyer\.csv: empty file"),
+    ],
+)
 def test_sawyer_csv_errors_name_file_and_line(tmp_path, content, message):
     path = tmp_path / "sawyer.csv"
     path.write_text(content)
@@ -319,6 +329,7 @@ def test_sawyer_csv_reader_accepts_spaces_and_blank_lines(tmp_path):
 
 # ---- teleop ---------------------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def meshcat():
     return Meshcat()
@@ -341,28 +352,34 @@ def test_teleop_follows_slider_values(meshcat):
         np.testing.assert_allclose(X_WT.GetAsMatrix4(), expected.GetAsMatrix4(), atol=1e-9)
         assert valid == 1.0 and 0.0 < t_sample <= 0.05
         # What the browser sends when the user drags a slider (or presses its key): a websocket message.
-        meshcat._InjectWebsocketMessage(msgpack.packb(
-            {"type": "slider", "name": source.slider_names[2], "value": 0.2}))
+        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "slider", "name": source.slider_names[2], "value": 0.2}))
         simulator.AdvanceTo(0.1)
         assert _outputs(source, context)[0].translation()[2] == pytest.approx(0.2, abs=1e-12)
         # The reset button (key H) returns to the initial pose and moves the sliders there.
         meshcat._InjectWebsocketMessage(msgpack.packb({"type": "button", "name": source.reset_button_name}))
         simulator.AdvanceTo(0.15)
-        np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(),
-                                   X_WT_initial.GetAsMatrix4(), atol=1e-9)
+        np.testing.assert_allclose(_outputs(source, context)[0].GetAsMatrix4(), X_WT_initial.GetAsMatrix4(), atol=1e-9)
         assert meshcat.GetSliderValue(source.slider_names[0]) == pytest.approx(0.3)
     finally:
         source.DeleteControls()
 
 
 def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
-    source = DemoPoseSource.teleop(meshcat, X_WT_initial=RigidTransform([0.0, 0.0, 0.5]),
-                                   gamepad_linear_speed=0.2, name_prefix="B")
+    source = DemoPoseSource.teleop(
+        meshcat, X_WT_initial=RigidTransform([0.0, 0.0, 0.5]), gamepad_linear_speed=0.2, name_prefix="B"
+    )
     try:
         simulator, context, _ = _build(source)
         # Left stick fully right (+x) and a little up (-axis 1 -> +y), as the browser reports it.
-        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
-            "index": 0, "button_values": [0.0] * 16, "axes": [1.0, -0.5, 0.0, 0.0]}}))
+        meshcat._InjectWebsocketMessage(
+            msgpack.packb(
+                {
+                    "type": "gamepad",
+                    "name": "",
+                    "gamepad": {"index": 0, "button_values": [0.0] * 16, "axes": [1.0, -0.5, 0.0, 0.0]},
+                }
+            )
+        )
         t_start = simulator.get_context().get_time()
         simulator.AdvanceTo(t_start + 0.5)
         p = _outputs(source, context)[0].translation()
@@ -371,8 +388,15 @@ def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
         assert p[1] == pytest.approx(0.05, abs=0.02)
         assert p[2] == pytest.approx(0.5, abs=1e-9)
         assert meshcat.GetSliderValue(source.slider_names[0]) == pytest.approx(p[0], abs=1e-9)
-        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
-            "index": 0, "button_values": [0.0] * 16, "axes": [0.05, 0.0, 0.0, 0.0]}}))  # inside dead zone
+        meshcat._InjectWebsocketMessage(
+            msgpack.packb(
+                {
+                    "type": "gamepad",
+                    "name": "",
+                    "gamepad": {"index": 0, "button_values": [0.0] * 16, "axes": [0.05, 0.0, 0.0, 0.0]},
+                }
+            )
+        )  # inside dead zone
         simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
         p_rest = _outputs(source, context)[0].translation()
         simulator.AdvanceTo(simulator.get_context().get_time() + 0.2)
@@ -382,8 +406,15 @@ def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
         meshcat.SetSliderValue(roll_slider, 170.0)
         simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
         R_before = _outputs(source, context)[0].rotation().matrix()
-        meshcat._InjectWebsocketMessage(msgpack.packb({"type": "gamepad", "name": "", "gamepad": {
-            "index": 0, "button_values": [0.0] * 15 + [1.0], "axes": [0.0] * 4}}))
+        meshcat._InjectWebsocketMessage(
+            msgpack.packb(
+                {
+                    "type": "gamepad",
+                    "name": "",
+                    "gamepad": {"index": 0, "button_values": [0.0] * 15 + [1.0], "axes": [0.0] * 4},
+                }
+            )
+        )
         simulator.AdvanceTo(simulator.get_context().get_time() + 0.5)
         R_after = _outputs(source, context)[0].rotation().matrix()
         assert np.degrees(_rotation_angle(R_before, R_after)) == pytest.approx(22.5, abs=1.5)
@@ -393,8 +424,7 @@ def test_teleop_gamepad_stick_moves_tool_at_its_rate(meshcat):
 
 
 def test_teleop_recording_keeps_the_poses_the_user_set(meshcat, tmp_path):
-    source = DemoPoseSource.teleop(meshcat, X_WT_initial=RigidTransform([0.1, 0.0, 0.3]), period=0.02,
-                                   name_prefix="C")
+    source = DemoPoseSource.teleop(meshcat, X_WT_initial=RigidTransform([0.1, 0.0, 0.3]), period=0.02, name_prefix="C")
     try:
         simulator, _, recorder = _build(source, record_period=0.01)
         set_x = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
@@ -414,6 +444,7 @@ def test_teleop_recording_keeps_the_poses_the_user_set(meshcat, tmp_path):
 
 # ---- UDP ------------------------------------------------------------------------------------------------
 
+
 def _random_pose(rng):
     return rng.uniform(-1, 1, 3), Rotation.random(random_state=rng).as_quat(scalar_first=True)
 
@@ -427,9 +458,18 @@ def test_udp_datagram_formats_round_trip_and_reject_garbage():
         np.testing.assert_array_equal(p_out, p)
         np.testing.assert_allclose(q_out, q, atol=1e-15)
     assert parse_udp_datagram(b"1,2,3,4,1,0,0,0\r\n")[0] == 1.0
-    for bad in (b"", b"1,2,3", b"1,2,3,4,1,0,0,0,9", b"t,x,y,z,qw,qx,qy,qz", b"1,2,3,nan,1,0,0,0",
-                b"1,2,3,4,2,0,0,0", b"1,2,3,4,0,0,0,0", b"\xff\xfe", encode_udp_binary(1, p, q)[:-1],
-                b"GLP1" + b"\x00" * 10):
+    for bad in (
+        b"",
+        b"1,2,3",
+        b"1,2,3,4,1,0,0,0,9",
+        b"t,x,y,z,qw,qx,qy,qz",
+        b"1,2,3,nan,1,0,0,0",
+        b"1,2,3,4,2,0,0,0",
+        b"1,2,3,4,0,0,0,0",
+        b"\xff\xfe",
+        encode_udp_binary(1, p, q)[:-1],
+        b"GLP1" + b"\x00" * 10,
+    ):
         assert parse_udp_datagram(bad) is None, bad
 
 
@@ -450,8 +490,9 @@ def test_udp_stream_poses_validity_and_counters():
             return _outputs(source, context)
 
         def expected_X_WT(p, q):
-            return (X_WS @ RigidTransform(RotationMatrix(Rotation.from_quat(
-                q, scalar_first=True).as_matrix()), p) @ X_BT).GetAsMatrix4()
+            return (
+                X_WS @ RigidTransform(RotationMatrix(Rotation.from_quat(q, scalar_first=True).as_matrix()), p) @ X_BT
+            ).GetAsMatrix4()
 
         last_good = None
         for k, encode in enumerate([encode_udp_ascii, encode_udp_binary, encode_udp_ascii]):
@@ -486,8 +527,7 @@ def test_udp_stream_poses_validity_and_counters():
         simulator.AdvanceTo(next(step))
         expected = UdpPacketCounters(received=13, accepted=11, malformed=1, stale=1, timeouts=1)
         assert source.GetPacketCounters(context) == expected
-        np.testing.assert_array_equal(source.get_packet_counters_output_port().Eval(context),
-                                      expected.as_vector())
+        np.testing.assert_array_equal(source.get_packet_counters_output_port().Eval(context), expected.as_vector())
         p, q = _random_pose(rng)
         assert send_and_step(encode_udp_ascii(111.0, p, q))[1] == 1.0  # the stream comes back
     finally:
@@ -555,6 +595,7 @@ def test_udp_port_in_use_is_a_user_error_naming_the_address():
 
 # ---- recording ------------------------------------------------------------------------------------------
 
+
 def test_replay_recording_round_trips_through_csv(demo, tmp_path):
     source = DemoPoseSource.replay(demo, start_time=1.0)
     simulator, _, recorder = _build(source, record_period=0.1)
@@ -578,8 +619,9 @@ def test_udp_recording_keeps_tracker_timestamps_once_each(tmp_path):
             t, (p, q) = 50.0 + 0.01 * k, _random_pose(rng)
             sender.sendto(encode_udp_binary(t, p, q), source.address)
             sent_t.append(t)
-            sent_X.append(RigidTransform(RotationMatrix(Rotation.from_quat(
-                q, scalar_first=True).as_matrix()), p).GetAsMatrix4())
+            sent_X.append(
+                RigidTransform(RotationMatrix(Rotation.from_quat(q, scalar_first=True).as_matrix()), p).GetAsMatrix4()
+            )
             simulator.AdvanceTo(0.02 * (k + 1))  # the recorder looks 4 times per datagram
         sender.sendto(b"junk", source.address)
         simulator.AdvanceTo(0.2)
@@ -593,6 +635,7 @@ def test_udp_recording_keeps_tracker_timestamps_once_each(tmp_path):
 
 # ---- spec strings ---------------------------------------------------------------------------------------
 
+
 def test_from_spec_builds_sources_and_rejects_bad_specs(demo, tmp_path, meshcat):
     path = tmp_path / "demo.csv"
     demo.to_csv(path)
@@ -600,9 +643,14 @@ def test_from_spec_builds_sources_and_rejects_bad_specs(demo, tmp_path, meshcat)
     udp = DemoPoseSource.from_spec("udp:0")
     assert udp.port > 0
     udp.close()
-    for spec, message in [("replay", "needs a file"), (f"replay:{tmp_path / 'missing.csv'}", "does not exist"),
-                          ("udp:eighty", "not an integer"), ("udp:70000", "outside"),
-                          ("teleop", "Meshcat"), ("vicon:1", "unknown source")]:
+    for spec, message in [
+        ("replay", "needs a file"),
+        (f"replay:{tmp_path / 'missing.csv'}", "does not exist"),
+        ("udp:eighty", "not an integer"),
+        ("udp:70000", "outside"),
+        ("teleop", "Meshcat"),
+        ("vicon:1", "unknown source"),
+    ]:
         with pytest.raises(GlfdInputError, match=message):
             DemoPoseSource.from_spec(spec)
 
@@ -642,11 +690,27 @@ def test_the_first_import_path_still_names_every_public_object_of_the_new_homes(
     from glfd_drake.systems import pose_sources
 
     names_before_the_split = {
-        "PoseSample", "DemoPoseSource", "ReplayPoseSource", "SawyerPoseSource", "TeleopPoseSource",
-        "UdpPoseSource", "UdpPacketCounters", "UdpPoseSender", "UDP_BINARY_MAGIC", "encode_udp_ascii",
-        "encode_udp_binary", "parse_udp_datagram", "read_sawyer_trajectory_csv", "write_sawyer_trajectory_csv",
-        "build_sawyer_plant", "AddSawyerWithTool", "SAWYER_BASE_BESIDE_WORKBENCH", "DemoRecorder",
-        "AddDemoRecorder", "SAWYER_NUM_JOINTS"}
+        "PoseSample",
+        "DemoPoseSource",
+        "ReplayPoseSource",
+        "SawyerPoseSource",
+        "TeleopPoseSource",
+        "UdpPoseSource",
+        "UdpPacketCounters",
+        "UdpPoseSender",
+        "UDP_BINARY_MAGIC",
+        "encode_udp_ascii",
+        "encode_udp_binary",
+        "parse_udp_datagram",
+        "read_sawyer_trajectory_csv",
+        "write_sawyer_trajectory_csv",
+        "build_sawyer_plant",
+        "AddSawyerWithTool",
+        "SAWYER_BASE_BESIDE_WORKBENCH",
+        "DemoRecorder",
+        "AddDemoRecorder",
+        "SAWYER_NUM_JOINTS",
+    }
     assert names_before_the_split <= set(first_path.__all__)
     for name in names_before_the_split:
         home = pose_sources if name in pose_sources.__all__ else sawyer_model

@@ -18,6 +18,8 @@ from glfd_drake.gha.executors import ProcessPoolMapExecutor
 from glfd_drake.gha.map_chunks import CRASH_ONCE_ENVIRONMENT_VARIABLE, ChunkOptions
 from glfd_drake.gha.region import GhaMap
 
+pytestmark = pytest.mark.slow  # every test here builds maps with worker processes or a Dask cluster
+
 SMALL_SCENE = Path(__file__).parent / "data" / "small_scene.yaml"
 # Small chunks so that the 525-pose scene makes 9 IK + collision chunks and a few dozen edge chunks.
 OPTIONS = ChunkOptions(pose_chunk_size=64, edge_chunk_size=256)
@@ -50,8 +52,9 @@ def dask_client(crash_flag):
     # inside the lost-worker test.
     previous = os.environ.get(CRASH_ONCE_ENVIRONMENT_VARIABLE)
     os.environ[CRASH_ONCE_ENVIRONMENT_VARIABLE] = str(crash_flag)
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=40)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+    )
     client = distributed.Client(cluster)
     yield client
     client.close()
@@ -113,17 +116,27 @@ def test_interrupted_build_resumes_from_finished_chunks_only(serial_map, dask_cl
             raise _Interrupt
 
     with pytest.raises(_Interrupt):
-        GhaMap.build(SMALL_SCENE, progress=False, executor=dask_client, resume_dir=tmp_path,
-                     chunk_options=ChunkOptions(OPTIONS.pose_chunk_size, OPTIONS.edge_chunk_size, interrupt))
+        GhaMap.build(
+            SMALL_SCENE,
+            progress=False,
+            executor=dask_client,
+            resume_dir=tmp_path,
+            chunk_options=ChunkOptions(OPTIONS.pose_chunk_size, OPTIONS.edge_chunk_size, interrupt),
+        )
     (build_directory,) = [path for path in tmp_path.iterdir() if path.is_dir()]
     on_disk = sorted(path.stem for path in build_directory.glob("*.npz"))
     assert on_disk == sorted(finished_first)
     assert sum(name.startswith("edges-") for name in on_disk) == 3
 
     computed_on_resume = []
-    gha_map = GhaMap.build(SMALL_SCENE, progress=False, resume_dir=tmp_path,
-                           chunk_options=ChunkOptions(OPTIONS.pose_chunk_size, OPTIONS.edge_chunk_size,
-                                                      lambda stage, name: computed_on_resume.append(name)))
+    gha_map = GhaMap.build(
+        SMALL_SCENE,
+        progress=False,
+        resume_dir=tmp_path,
+        chunk_options=ChunkOptions(
+            OPTIONS.pose_chunk_size, OPTIONS.edge_chunk_size, lambda stage, name: computed_on_resume.append(name)
+        ),
+    )
     assert_same_map(gha_map, serial_map)
     assert not set(computed_on_resume) & set(finished_first), "a finished chunk was computed again"
     distributed_stats = gha_map.metadata["statistics"]["distributed"]
@@ -152,8 +165,18 @@ def test_chunk_store_keys_by_build_description_and_ignores_torn_files(tmp_path):
 
 def test_cli_map_resume_writes_the_serial_map_and_reuses_every_chunk(serial_map, tmp_path, capsys):
     from glfd_drake.cli import main
-    arguments = ["map", str(SMALL_SCENE), "--quiet", "--resume", str(tmp_path / "build"),
-                 "--chunk-poses", "128", "--chunk-edges", "1024"]
+
+    arguments = [
+        "map",
+        str(SMALL_SCENE),
+        "--quiet",
+        "--resume",
+        str(tmp_path / "build"),
+        "--chunk-poses",
+        "128",
+        "--chunk-edges",
+        "1024",
+    ]
     assert main(arguments + ["-o", str(tmp_path / "first.npz")]) == 0
     assert "computed {'candidates': 5" in capsys.readouterr().out  # ceil(525 / 128)
     assert main(arguments + ["-o", str(tmp_path / "second.npz")]) == 0
@@ -166,6 +189,7 @@ def test_worker_refuses_a_scenario_that_hashes_differently_on_its_machine():
     from glfd_drake.errors import GlfdInputError
     from glfd_drake.gha.map_chunks import ScenarioSpec, worker_context
     from glfd_drake.scenario import load_scenario
+
     spec = ScenarioSpec.of(load_scenario(SMALL_SCENE))
     forged = ScenarioSpec(spec.yaml_text, "0" * 64, spec.label)
     with pytest.raises(GlfdInputError, match="hashes to"):
@@ -175,8 +199,13 @@ def test_worker_refuses_a_scenario_that_hashes_differently_on_its_machine():
 def test_any_process_pool_executor_the_caller_owns_gives_the_same_map(serial_map):
     import concurrent.futures
     import multiprocessing
+
     with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        gha_map = GhaMap.build(SMALL_SCENE, progress=False, executor=pool,
-                               chunk_options=ChunkOptions(pose_chunk_size=256, edge_chunk_size=2048))
+        gha_map = GhaMap.build(
+            SMALL_SCENE,
+            progress=False,
+            executor=pool,
+            chunk_options=ChunkOptions(pose_chunk_size=256, edge_chunk_size=2048),
+        )
     assert_same_map(gha_map, serial_map)
     assert gha_map.metadata["statistics"]["distributed"]["executor"] == "ProcessPoolExecutor"

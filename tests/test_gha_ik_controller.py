@@ -8,13 +8,6 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
-
-from glfd_drake.cdmp import CartesianDmp
-from glfd_drake.demo import Demonstration
-from glfd_drake.diagrams import build_reproduction_diagram, simulate_reproduction
-from glfd_drake.kinematics.poses import make_pose
-from glfd_drake.reproduction import ReproductionStatus, per_sample_status, reproduce
-from glfd_drake.systems.gha_ik_controller import GhaIkController
 from reproduction_testing import (
     drake_tcp_poses,
     edge_path_demos,
@@ -22,6 +15,13 @@ from reproduction_testing import (
     reproduction_robot,
     straight_demo,
 )
+
+from glfd_drake.cdmp import CartesianDmp
+from glfd_drake.demo import Demonstration
+from glfd_drake.diagrams import build_reproduction_diagram, simulate_reproduction
+from glfd_drake.kinematics.poses import make_pose
+from glfd_drake.reproduction import ReproductionStatus, per_sample_status, reproduce
+from glfd_drake.systems.gha_ik_controller import GhaIkController
 
 
 class _SampleReplay(LeafSystem):
@@ -60,8 +60,8 @@ def _run_controller(gha_map, robot, X, period, initial):
     simulator.AdvanceTo(len(X) * period)
     context = simulator.get_context()
     # the log at t_(i+1) holds what the update at t_i commanded (publish precedes the update)
-    q = q_log.FindLog(context).data()[:, 1:len(X) + 1].T
-    status = status_log.FindLog(context).data()[0, 1:len(X) + 1].astype(int)
+    q = q_log.FindLog(context).data()[:, 1 : len(X) + 1].T
+    status = status_log.FindLog(context).data()[0, 1 : len(X) + 1].astype(int)
     return q, status
 
 
@@ -88,9 +88,12 @@ def test_controller_in_a_simulator_commands_what_reproduce_returns(gha_map, robo
     joints, report = reproduce(gha_map, (t, X), robot=robot, initial_configuration=home)
     np.testing.assert_allclose(q, joints.q, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(status, per_sample_status(report))
-    expected_reason = {"inside_map": None, "through_wall": ReproductionStatus.COLLISION,
-                       "out_of_reach": ReproductionStatus.UNREACHABLE,
-                       "from_out_of_reach": ReproductionStatus.UNREACHABLE}[case]
+    expected_reason = {
+        "inside_map": None,
+        "through_wall": ReproductionStatus.COLLISION,
+        "out_of_reach": ReproductionStatus.UNREACHABLE,
+        "from_out_of_reach": ReproductionStatus.UNREACHABLE,
+    }[case]
     if expected_reason is None:
         assert report.reproducible and np.all(status == ReproductionStatus.OK)
     else:
@@ -123,8 +126,9 @@ def test_reproduction_diagram_run_matches_reproduce_on_the_same_rollout_samples(
     recorded = simulate_reproduction(diagram)
     joints = recorded["joints"]
     assert len(joints) == 201 and joints.t[-1] == pytest.approx(2.0)
-    expected, report = reproduce(gha_map, (joints.t, recorded["X_WT"]), robot=robot,
-                                 initial_configuration=gha_map.scenario.home_configuration)
+    expected, report = reproduce(
+        gha_map, (joints.t, recorded["X_WT"]), robot=robot, initial_configuration=gha_map.scenario.home_configuration
+    )
     np.testing.assert_allclose(joints.q, expected.q, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(recorded["status"], per_sample_status(report))
     assert report.reproducible, report.describe()

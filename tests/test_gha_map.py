@@ -17,8 +17,7 @@ from glfd_drake import cli
 from glfd_drake.gha.candidates import RobotCollisionQueries
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION, GhaMap, StaleMapError
-from glfd_drake.scenario import (load_scenario, make_collision_checker, make_plant, make_ur_arm,
-                                 tcp_frame)
+from glfd_drake.scenario import load_scenario, make_collision_checker, make_plant, make_ur_arm, tcp_frame
 
 DATA = Path(__file__).parent / "data"
 SMALL_SCENE = DATA / "small_scene.yaml"
@@ -55,8 +54,7 @@ def assert_maps_equal(a, b):
         assert getattr(a, name).dtype == getattr(b, name).dtype, name
 
 
-def test_every_edge_is_shorter_than_epsilon_and_collision_free_for_a_fresh_checker(gha_map, scenario,
-                                                                                    unpadded_checker):
+def test_every_edge_is_shorter_than_epsilon_and_collision_free_for_a_fresh_checker(gha_map, scenario, unpadded_checker):
     edges = gha_map.edges
     assert len(edges) > 0
     q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
@@ -106,8 +104,11 @@ def test_classes_agree_with_a_brute_force_recount_of_candidates(gha_map, scenari
     arm = make_ur_arm(scenario)
     queries = fresh_queries(scenario, padded=True)
     Q, valid = arm.ik_world(gha_map.poses)
-    inside = valid & np.all((Q >= arm.lower) | (Q + 2 * np.pi <= arm.upper), axis=2) & \
-        np.all((Q <= arm.upper) | (Q - 2 * np.pi >= arm.lower), axis=2)
+    inside = (
+        valid
+        & np.all((Q >= arm.lower) | (Q + 2 * np.pi <= arm.upper), axis=2)
+        & np.all((Q <= arm.upper) | (Q - 2 * np.pi >= arm.lower), axis=2)
+    )
     free = np.zeros_like(valid)
     free[inside] = queries.configs_free(Q[inside])
     expected = np.where(gha_map.region, PoseClass.REPRODUCIBLE, PoseClass.LARGE_CONFIGURATION_CHANGE)
@@ -121,6 +122,7 @@ def test_classes_agree_with_a_brute_force_recount_of_candidates(gha_map, scenari
         assert np.abs(difference).max(axis=1).min() < 1e-9
 
 
+@pytest.mark.slow
 def test_same_seed_gives_an_identical_map_through_the_cli(gha_map, tmp_path, capsys):
     output = tmp_path / "small.npz"
     assert cli.main(["map", str(SMALL_SCENE), "-o", str(output), "--quiet"]) == 0
@@ -167,6 +169,7 @@ def test_a_map_of_one_scenario_is_refused_for_another(gha_map, tmp_path):
 
 def test_nearest_mapped_matches_brute_force_over_r_star(gha_map):
     from scipy.spatial.transform import Rotation
+
     rng = np.random.default_rng(5)
     queries = gha_map.poses[rng.choice(gha_map.num_poses, 20)].copy()
     queries[:, :3, 3] += rng.normal(0, 0.03, (20, 3))
@@ -177,17 +180,20 @@ def test_nearest_mapped_matches_brute_force_over_r_star(gha_map):
     relative = Rotation.from_matrix(gha_map.poses[members, :3, :3])
     for row in range(20):
         angle = (relative * Rotation.from_matrix(queries[row, :3, :3]).inv()).magnitude()
-        metric = np.hypot(np.linalg.norm(gha_map.positions[members] - queries[row, :3, 3], axis=1),
-                          rho * 4 * np.sin(angle / 4))
+        metric = np.hypot(
+            np.linalg.norm(gha_map.positions[members] - queries[row, :3, 3], axis=1), rho * 4 * np.sin(angle / 4)
+        )
         order = np.argsort(metric)[:3]
         np.testing.assert_array_equal(index[row], members[order])
         np.testing.assert_allclose(distance[row], metric[order], atol=1e-9)
     np.testing.assert_array_equal(configs, gha_map.configs[index])
 
 
+@pytest.mark.slow
 def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_removes(scenario):
     from pydrake.geometry import Box
     from pydrake.math import RigidTransform
+
     gha_map = GhaMap.build(scenario, progress=False)  # its own map: the update mutates it
     before = {name: getattr(gha_map, name).copy() for name in ARRAYS}
     shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.437, -0.213, 0.113])  # off-grid: no exact contacts
@@ -223,8 +229,10 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     assert np.isin(gha_map.classes[update.removed], [PoseClass.COLLISION, PoseClass.LARGE_CONFIGURATION_CHANGE]).all()
     # Class 2 exactly where every IK solution inside the limits now collides (brute force, with the box).
     # Here the box swallows the tool at those poses, so each of them is class 2.
-    np.testing.assert_array_equal(gha_map.classes[colliding] == PoseClass.COLLISION,
-                                  ~any_solution_free(scenario, queries, gha_map.poses[colliding]))
+    np.testing.assert_array_equal(
+        gha_map.classes[colliding] == PoseClass.COLLISION,
+        ~any_solution_free(scenario, queries, gha_map.poses[colliding]),
+    )
     assert update.num_near_configs < len(mapped)  # the pre-filter spared most exact checks
 
     gha_map.remove_object(update)
@@ -249,8 +257,10 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     mapped_now = gha_map.subspace >= 0
     assert queries.configs_free(gha_map.configs[mapped_now]).all()
     removed_now = both.removed_colliding
-    np.testing.assert_array_equal(gha_map.classes[removed_now] == PoseClass.COLLISION,
-                                  ~any_solution_free(scenario, queries, gha_map.poses[removed_now]))
+    np.testing.assert_array_equal(
+        gha_map.classes[removed_now] == PoseClass.COLLISION,
+        ~any_solution_free(scenario, queries, gha_map.poses[removed_now]),
+    )
     assert mapped_now.sum() < (before["subspace"] >= 0).sum()
     gha_map.remove_object("high")  # the older object: "box" is re-applied on the restored map
     assert [u.name for u in gha_map.objects] == ["box"]
@@ -274,6 +284,7 @@ def any_solution_free(scenario, queries, poses):
 def test_a_failing_update_leaves_neither_the_shape_nor_a_half_updated_map(gha_map):
     from pydrake.geometry import Sphere
     from pydrake.math import RigidTransform
+
     collision, _, _ = gha_map._ensure_collision()
     before = {name: getattr(gha_map, name) for name in ARRAYS}
     original = collision.configs_free
@@ -287,8 +298,9 @@ def test_a_failing_update_leaves_neither_the_shape_nor_a_half_updated_map(gha_ma
             gha_map.update_for_object(Sphere(0.1), RigidTransform([0.45, 0.0, 0.2]), name="ball")
     finally:
         collision.configs_free = original
-    assert collision.checker.GetAllAddedCollisionShapes() == {} or \
-        not any(collision.checker.GetAllAddedCollisionShapes().values())
+    assert collision.checker.GetAllAddedCollisionShapes() == {} or not any(
+        collision.checker.GetAllAddedCollisionShapes().values()
+    )
     assert gha_map.objects == []
     for name in ARRAYS:
         assert getattr(gha_map, name) is before[name]

@@ -73,8 +73,9 @@ def test_a_colliding_edge_is_never_stored_and_the_map_routes_around_it():
         return ~((low < 0.45) & (high > 0.45))  # branch A crosses joint 0 = 0.45 between poses 4 and 5
 
     params = PlannerParams(epsilon=0.5, c_max=50.0, num_roots=2, max_subspaces=2, seed=0)
-    result = plan_subspaces(node_pose, node_config, chain_neighbors(10), *LIMITS, params,
-                            branch_a_blocked_between_4_and_5)
+    result = plan_subspaces(
+        node_pose, node_config, chain_neighbors(10), *LIMITS, params, branch_a_blocked_between_4_and_5
+    )
     assert sum(calls) == result.stats["num_edge_checks"]  # every check went through the callback
     assert result.stats["num_colliding_edges"] >= 1
     region = result.subspace == result.region_id

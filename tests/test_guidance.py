@@ -2,15 +2,25 @@
 
 import numpy as np
 import pytest
+from guidance_testing import (
+    FAR_OPACITY,
+    HIDE_RADIUS,
+    NEAR,
+    NEAR_OPACITY,
+    brute_force_voxels,
+    make_synthetic_map_arrays,
+    random_tool_poses,
+)
 
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.guidance import (
-    DEFAULT_AXIS_SIMILARITY_THRESHOLD, NO_VOXEL, axis_similarity_threshold_for,
-    infer_voxel_size, position_ids, visible_voxels)
-
-from guidance_testing import (FAR_OPACITY, HIDE_RADIUS, NEAR, NEAR_OPACITY, brute_force_voxels,
-                              make_synthetic_map_arrays, random_tool_poses)
-
+    DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+    NO_VOXEL,
+    axis_similarity_threshold_for,
+    infer_voxel_size,
+    position_ids,
+    visible_voxels,
+)
 
 
 @pytest.fixture(scope="module")
@@ -36,18 +46,26 @@ def test_visible_voxels_match_brute_force_on_random_tool_poses(synthetic_map):
         X_WT[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     checked_red = checked_in_region = checked_hidden = 0
     for X_WT in tool_poses:
-        voxels = visible_voxels(X_WT, poses, pose_class, voxel_size=step, pose_position_ids=ids,
-                                near_distance=NEAR, far_opacity=FAR_OPACITY, near_opacity=NEAR_OPACITY,
-                                hide_radius=HIDE_RADIUS)
-        expected, expected_tool_class = brute_force_voxels(X_WT, poses, pose_class,
-                                                           DEFAULT_AXIS_SIMILARITY_THRESHOLD, step)
+        voxels = visible_voxels(
+            X_WT,
+            poses,
+            pose_class,
+            voxel_size=step,
+            pose_position_ids=ids,
+            near_distance=NEAR,
+            far_opacity=FAR_OPACITY,
+            near_opacity=NEAR_OPACITY,
+            hide_radius=HIDE_RADIUS,
+        )
+        expected, expected_tool_class = brute_force_voxels(
+            X_WT, poses, pose_class, DEFAULT_AXIS_SIMILARITY_THRESHOLD, step
+        )
         expected_shown = {k: v for k, v in expected.items() if not v[3]}
         expected_hidden = sorted(v[0] for v in expected.values() if v[3])
         assert sorted(voxels.indices.tolist()) == sorted(v[0] for v in expected_shown.values())
         assert sorted(voxels.hidden_indices.tolist()) == expected_hidden
         by_index = {v[0]: v for v in expected_shown.values()}
-        for index, cls, opacity, position in zip(voxels.indices, voxels.classes, voxels.opacity,
-                                                 voxels.positions):
+        for index, cls, opacity, position in zip(voxels.indices, voxels.classes, voxels.opacity, voxels.positions):
             assert cls == by_index[index][1]
             assert opacity == pytest.approx(by_index[index][2], abs=1e-12)
             np.testing.assert_allclose(position, poses[index][:3, 3], atol=0)
@@ -77,12 +95,13 @@ def test_default_threshold_shows_one_orientation_layer_at_a_time(synthetic_map):
 def _one_position_map(classes, step=0.05):
     """Poses at two positions (0,0,0) and (step,0,0), the given classes at the first, all tilts."""
     from guidance_testing import default_orientation_rotations
+
     R = default_orientation_rotations().as_matrix()
     poses = np.tile(np.eye(4), (2 * len(R), 1, 1))
     poses[:, :3, :3] = np.concatenate([R, R])
-    poses[len(R):, 0, 3] = step
+    poses[len(R) :, 0, 3] = step
     pose_class = np.zeros(2 * len(R), dtype=np.int8)
-    pose_class[:len(classes)] = classes
+    pose_class[: len(classes)] = classes
     return poses, pose_class
 
 
@@ -149,8 +168,9 @@ def test_opacity_rises_toward_the_tool():
 def test_positions_and_axes_input_equals_pose_input(synthetic_map):
     X_WT = synthetic_map["poses"][17]
     from_poses = visible_voxels(X_WT, synthetic_map["poses"], synthetic_map["pose_class"])
-    from_arrays = visible_voxels(X_WT, synthetic_map["positions"], synthetic_map["pose_class"],
-                                 tool_axes=synthetic_map["tool_axes"])
+    from_arrays = visible_voxels(
+        X_WT, synthetic_map["positions"], synthetic_map["pose_class"], tool_axes=synthetic_map["tool_axes"]
+    )
     assert np.array_equal(from_poses.indices, from_arrays.indices)
     assert from_poses.voxel_size == pytest.approx(infer_voxel_size(synthetic_map["positions"]))
     with pytest.raises(ValueError, match="tool_axes"):

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from chromium_cdp import CHROMIUM, HeadlessChromium
+from guidance_testing import cached_reference_map, map_cache_directory
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from scipy.spatial.transform import Rotation
@@ -23,11 +25,14 @@ from glfd_drake.guidance import visible_voxels
 from glfd_drake.systems.pose_sources import DemoPoseSource
 from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat, parse_object_spec, place_object
 
-from chromium_cdp import CHROMIUM, HeadlessChromium
-from guidance_testing import cached_reference_map, map_cache_directory
-
-pytestmark = [pytest.mark.browser,
-              pytest.mark.skipif(not os.path.exists(CHROMIUM), reason="needs /usr/bin/chromium")]
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not os.path.exists(CHROMIUM),
+        reason="needs Debian's Chromium at /usr/bin/chromium (install it: apt-get install -y chromium)",
+    ),
+]
 
 CAMERA_IN_WORLD = [1.45, -1.15, 1.15]
 CAMERA_TARGET = [0.55, 0.0, 0.25]
@@ -37,14 +42,18 @@ HUD_BOTTOM = 0.30  # fraction of the height: the head-up text lives above this l
 def _node_js(path: str) -> str:
     """JavaScript for the scene-tree node of a Drake Meshcat path (null if absent; never creates it)."""
     parts = json.dumps([p for p in path.split("/") if p])
-    return (f"(() => {{ let n = viewer.scene_tree; for (const p of {parts}) "
-            f"{{ n = n.children[p]; if (!n) return null; }} return n; }})()")
+    return (
+        f"(() => {{ let n = viewer.scene_tree; for (const p of {parts}) "
+        f"{{ n = n.children[p]; if (!n) return null; }} return n; }})()"
+    )
 
 
 def _mesh_count_js(path: str) -> str:
     """Vertex count of the mesh at `path` as the browser has it, or -1."""
-    return (f"(() => {{ const n = {_node_js(path + '/<object>')}; if (!n || !n.object.geometry) return -1; "
-            f"return n.object.geometry.attributes.position.count; }})()")
+    return (
+        f"(() => {{ const n = {_node_js(path + '/<object>')}; if (!n || !n.object.geometry) return -1; "
+        f"return n.object.geometry.attributes.position.count; }})()"
+    )
 
 
 def _project(browser, points) -> np.ndarray:
@@ -57,7 +66,8 @@ def _project(browser, points) -> np.ndarray:
         " const rootMatrix = root.matrixWorld;"
         f" return {json.dumps(np.asarray(points, float).tolist())}.map(p => {{"
         " const v = new V(p[0], p[1], p[2]).applyMatrix4(rootMatrix).project(cam);"
-        " return [rect.left + (v.x + 1) / 2 * rect.width, rect.top + (1 - v.y) / 2 * rect.height]; }); })()")
+        " return [rect.left + (v.x + 1) / 2 * rect.width, rect.top + (1 - v.y) / 2 * rect.height]; }); })()"
+    )
     return np.asarray(browser.evaluate(script), dtype=float).reshape(-1, 2)
 
 
@@ -68,15 +78,18 @@ def _reddish(rgb: np.ndarray) -> np.ndarray:
     chroma = top - bottom
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
-        hue = np.where(top == r, 60.0 * ((g - b) / chroma % 6.0),
-                       np.where(top == g, 60.0 * ((b - r) / chroma + 2.0), 60.0 * ((r - g) / chroma + 4.0)))
+        hue = np.where(
+            top == r,
+            60.0 * ((g - b) / chroma % 6.0),
+            np.where(top == g, 60.0 * ((b - r) / chroma + 2.0), 60.0 * ((r - g) / chroma + 4.0)),
+        )
         saturation = np.where(top > 0, chroma / top, 0.0)
     return (top > 0.15) & (saturation > 0.45) & ((hue <= 40.0) | (hue >= 290.0))
 
 
 def _patch(image, uv, radius=1):
     u, v = int(round(uv[0])), int(round(uv[1]))
-    return image[max(v - radius, 0):v + radius + 1, max(u - radius, 0):u + radius + 1].reshape(-1, 3)
+    return image[max(v - radius, 0) : v + radius + 1, max(u - radius, 0) : u + radius + 1].reshape(-1, 3)
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +119,13 @@ def guided(map_directory, browser):
     X[6:, :3, :3] = tilted.as_matrix()
     source = DemoPoseSource.replay(Demonstration.from_poses(t, X))
     diagram = build_guidance_diagram(
-        gha_map.scenario, gha_map, source, meshcat,
-        filter_options=dict(far_opacity=1.0, near_opacity=1.0), gui_options=dict(opacity_levels=(1.0,)))
+        gha_map.scenario,
+        gha_map,
+        source,
+        meshcat,
+        filter_options=dict(far_opacity=1.0, near_opacity=1.0),
+        gui_options=dict(opacity_levels=(1.0,)),
+    )
     simulator = Simulator(diagram)
     simulator.Initialize()
     for path in ("/drake/scene", "/Grid", "/Axes"):
@@ -115,15 +133,22 @@ def guided(map_directory, browser):
     meshcat.SetCameraPose(CAMERA_IN_WORLD, CAMERA_TARGET)
     browser.navigate(meshcat.web_url())
     browser.wait_for("typeof viewer !== 'undefined' && viewer.scene_tree !== undefined")
-    return dict(gha_map=gha_map, meshcat=meshcat, diagram=diagram, simulator=simulator,
-                gui=diagram.GetSubsystemByName("guidance_meshcat"))
+    return dict(
+        gha_map=gha_map,
+        meshcat=meshcat,
+        diagram=diagram,
+        simulator=simulator,
+        gui=diagram.GetSubsystemByName("guidance_meshcat"),
+    )
 
 
 def _wait_for_drawn_voxels(browser, gui):
     """Blocks until the browser holds exactly the meshes the GUI last sent (vertex counts match)."""
     meshes = gui.drawn_voxel_meshes()
-    checks = " && ".join(f"({_mesh_count_js(path)} === {24 * len(indices)}) && "
-                         f"{_node_js(path)}.object.visible" for path, indices in meshes.items())
+    checks = " && ".join(
+        f"({_mesh_count_js(path)} === {24 * len(indices)}) && {_node_js(path)}.object.visible"
+        for path, indices in meshes.items()
+    )
     browser.wait_for(checks or "true", timeout=30)
     return meshes
 
@@ -139,8 +164,7 @@ def _check_pixels(browser, guided, expected):
     tool_pixels = _project(browser, [X_WT[:3, 3] - s * X_WT[:3, 2] for s in np.linspace(0, 0.15, 8)])
 
     def usable(uv):
-        inside = (uv[:, 0] > 3) & (uv[:, 0] < width - 3) & (uv[:, 1] > HUD_BOTTOM * height) & \
-                 (uv[:, 1] < height - 3)
+        inside = (uv[:, 0] > 3) & (uv[:, 0] < width - 3) & (uv[:, 1] > HUD_BOTTOM * height) & (uv[:, 1] < height - 3)
         near_tool = np.min(np.linalg.norm(uv[:, None, :] - tool_pixels[None], axis=2), axis=1) < 14
         return inside & ~near_tool
 
@@ -161,8 +185,9 @@ def _check_pixels(browser, guided, expected):
     cube_uv = cube_uv.reshape(len(expected.positions), 8, 2)
     lower, upper = cube_uv.min(axis=1) - 4, cube_uv.max(axis=1) + 4
     empty_uv = _project(browser, empty)
-    covered = np.any(np.all((empty_uv[:, None, :] >= lower[None]) & (empty_uv[:, None, :] <= upper[None]),
-                            axis=2), axis=1)
+    covered = np.any(
+        np.all((empty_uv[:, None, :] >= lower[None]) & (empty_uv[:, None, :] <= upper[None]), axis=2), axis=1
+    )
     check = usable(empty_uv) & ~covered
     assert check.sum() >= 10, "too few empty positions in view to mean anything"
     red_empty = [np.mean(_reddish(_patch(image, uv))) > 0.5 for uv in empty_uv[check]]
@@ -174,15 +199,15 @@ def _check_pixels(browser, guided, expected):
 def _expected(guided):
     gha_map = guided["gha_map"]
     X_WT = guided["diagram"].GetOutputPort("X_WT").Eval(guided["simulator"].get_context()).GetAsMatrix4()
-    return visible_voxels(X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution,
-                          far_opacity=1.0, near_opacity=1.0)
+    return visible_voxels(
+        X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution, far_opacity=1.0, near_opacity=1.0
+    )
 
 
 def test_browser_shows_red_voxels_exactly_where_the_filter_says_for_two_orientations(browser, guided):
     guided["simulator"].AdvanceTo(0.5)
     nominal = _expected(guided)
-    assert nominal.same_voxels_as(guided["diagram"].GetOutputPort("voxels").Eval(
-        guided["simulator"].get_context()))
+    assert nominal.same_voxels_as(guided["diagram"].GetOutputPort("voxels").Eval(guided["simulator"].get_context()))
     _wait_for_drawn_voxels(browser, guided["gui"])
     _, shown, empty, _ = _check_pixels(browser, guided, nominal)
 
@@ -210,9 +235,13 @@ def test_placing_an_object_refreshes_the_voxels_in_the_browser(browser, guided):
     layer = np.flatnonzero((gha_map.tool_axes @ X_WT[:3, 2] > 0.99) & (gha_map.pose_class == 0))
     target = layer[np.argmin(np.linalg.norm(gha_map.positions[layer] - [0.4, -0.25, 0.25], axis=1))]
     x, y, z = gha_map.positions[target]
-    update = place_object(gha_map, guided["diagram"].GetSubsystemByName("guidance_voxel_filter"),
-                          root_context, guided["meshcat"],
-                          parse_object_spec(f"box:0.16,0.16,{z + 0.02:.3f}@{x:.3f},{y:.3f},0.0,0"))
+    update = place_object(
+        gha_map,
+        guided["diagram"].GetSubsystemByName("guidance_voxel_filter"),
+        root_context,
+        guided["meshcat"],
+        parse_object_spec(f"box:0.16,0.16,{z + 0.02:.3f}@{x:.3f},{y:.3f},0.0,0"),
+    )
     guided["meshcat"].SetProperty("/guidance/objects", "visible", False)  # keep only voxels coloured
     assert len(update.removed) > 0
     guided["simulator"].AdvanceTo(1.7)
@@ -234,8 +263,23 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
     Demonstration.from_poses(t, X).to_csv(demo_path)
     html_path = tmp_path / "replay.html"
     record_path = tmp_path / "recorded.csv"
-    assert main(["guide", str(map_path), "--source", f"replay:{demo_path}", "--html", str(html_path),
-                 "--record", str(record_path), "--realtime", "0"]) == 0
+    assert (
+        main(
+            [
+                "guide",
+                str(map_path),
+                "--source",
+                f"replay:{demo_path}",
+                "--html",
+                str(html_path),
+                "--record",
+                str(record_path),
+                "--realtime",
+                "0",
+            ]
+        )
+        == 0
+    )
     recorded = Demonstration.from_csv(record_path)
     np.testing.assert_allclose(recorded.p[-1], X[-1, :3, 3], atol=1e-9)
     browser.navigate(html_path.as_uri())
@@ -243,12 +287,15 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
     # The recorded voxel sets, the tool and the head-up status arrived with the page (no server).
     browser.wait_for(f"{_mesh_count_js('/guidance/tool/shaft')} > 0")
     count = browser.wait_for(
-        f"(() => {{ const n = {_node_js('/guidance/recorded')}; return n ? Object.keys(n.children).length : 0; }})()")
+        f"(() => {{ const n = {_node_js('/guidance/recorded')}; return n ? Object.keys(n.children).length : 0; }})()"
+    )
     assert count >= 2  # the line crosses several voxel sets
     # Paused at a moment of the replay, the page shows exactly the voxels the filter gave at that moment.
     gha_map = cached_reference_map(map_directory)
-    ids_of = lambda X_WT: visible_voxels(X_WT, gha_map.poses, gha_map.pose_class,  # noqa: E731
-                                         voxel_size=gha_map.grid_resolution)
+
+    def ids_of(X_WT):
+        return visible_voxels(X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution)
+
     grouping = GuidanceMeshcat(Meshcat(MeshcatParams(host="localhost")), show_hud=False)
 
     def pose_at(moment):  # the demo is a straight line at a constant orientation
@@ -268,12 +315,16 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
             " for (const k in root.children) { const group = root.children[k]; if (!group.object.visible) continue;"
             " for (const c in group.children) { const o = group.children[c].children['<object>'];"
             " if (o && o.object.geometry) total += o.object.geometry.attributes.position.count; } }"
-            f" return total === {expected_vertices} ? total : 0; }})()", timeout=10)
+            f" return total === {expected_vertices} ? total : 0; }})()",
+            timeout=10,
+        )
         assert visible_vertices == expected_vertices
         checked += 1
     assert checked >= 1
-    browser.call("Runtime.evaluate", expression="viewer.set_property(['Cameras','default','rotated','<object>'],"
-                 "'position', [1.9, 1.45, 1.5])")  # three.js y-up camera coordinates
+    browser.call(
+        "Runtime.evaluate",
+        expression="viewer.set_property(['Cameras','default','rotated','<object>'],'position', [1.9, 1.45, 1.5])",
+    )  # three.js y-up camera coordinates
     time.sleep(0.5)
     image = browser.screenshot()
     assert np.mean(_reddish(image)) > 0.002, "no voxel colour in the rendered replay page"
@@ -281,10 +332,12 @@ def test_html_replay_page_renders_without_a_server(browser, map_directory, tmp_p
 
 def _click_meshcat_button(browser, name: str):
     """Clicks a Meshcat control-panel button the way a user does (dat.gui's click handler)."""
-    script = ("(() => { const names = [...document.querySelectorAll('.dg li.function .property-name')];"
-              f" const label = names.find(e => e.textContent === {json.dumps(name)});"
-              " if (!label) return false;"
-              " label.click(); return true; })()")
+    script = (
+        "(() => { const names = [...document.querySelectorAll('.dg li.function .property-name')];"
+        f" const label = names.find(e => e.textContent === {json.dumps(name)});"
+        " if (!label) return false;"
+        " label.click(); return true; })()"
+    )
     assert browser.wait_for(script, timeout=10)
 
 

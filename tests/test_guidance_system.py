@@ -6,6 +6,7 @@ import types
 
 import numpy as np
 import pytest
+from guidance_testing import brute_force_voxels, cached_reference_map, map_cache_directory, random_tool_poses
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
@@ -15,11 +16,9 @@ from glfd_drake.diagrams import build_guidance_diagram
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD, visible_voxels
 from glfd_drake.kinematics.ur import UR5, fk
-from glfd_drake.systems.pose_sources import DemoPoseSource
 from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
+from glfd_drake.systems.pose_sources import DemoPoseSource
 from glfd_drake.visualization.guidance_meshcat import parse_object_spec
-
-from guidance_testing import brute_force_voxels, cached_reference_map, map_cache_directory, random_tool_poses
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +33,7 @@ def meshcat():
 
 def _quaternion_wxyz(R):
     from scipy.spatial.transform import Rotation
+
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     return [w, x, y, z]
 
@@ -62,8 +62,9 @@ def test_filter_system_matches_brute_force_on_a_real_map(reference_map):
     for X_WT in tool_poses:
         guidance_filter.get_X_WT_input_port().FixValue(context, RigidTransform(X_WT))
         voxels = guidance_filter.get_voxels_output_port().Eval(context)
-        expected, tool_class = brute_force_voxels(X_WT, reference_map.poses, reference_map.pose_class,
-                                                  DEFAULT_AXIS_SIMILARITY_THRESHOLD, step)
+        expected, tool_class = brute_force_voxels(
+            X_WT, reference_map.poses, reference_map.pose_class, DEFAULT_AXIS_SIMILARITY_THRESHOLD, step
+        )
         shown = {v[0]: v for v in expected.values() if not v[3]}
         assert sorted(voxels.indices.tolist()) == sorted(shown)
         np.testing.assert_allclose(voxels.opacity, [shown[i][2] for i in voxels.indices], atol=1e-12)
@@ -84,9 +85,12 @@ def test_set_gha_map_invalidates_the_cached_voxels_and_copies_the_map(reference_
         guidance_filter.get_X_WT_input_port().FixValue(c, X_WT)
     before = guidance_filter.get_voxels_output_port().Eval(context)
     assert before.tool_inside_red and len(before) > 0
-    cleared = types.SimpleNamespace(positions=reference_map.positions, tool_axes=reference_map.tool_axes,
-                                    pose_class=np.zeros_like(reference_map.pose_class),
-                                    grid_resolution=reference_map.grid_resolution)
+    cleared = types.SimpleNamespace(
+        positions=reference_map.positions,
+        tool_axes=reference_map.tool_axes,
+        pose_class=np.zeros_like(reference_map.pose_class),
+        grid_resolution=reference_map.grid_resolution,
+    )
     guidance_filter.SetGhaMap(context, cleared)
     after = guidance_filter.get_voxels_output_port().Eval(context)
     assert len(after) == 0 and not after.tool_inside_red and after.tool_class == 0
@@ -99,8 +103,9 @@ def test_set_gha_map_invalidates_the_cached_voxels_and_copies_the_map(reference_
 
 def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, meshcat, tmp_path):
     scenario = reference_map.scenario
-    R_down = reference_map.poses[0][:3, :3] if abs(reference_map.tool_axes[0, 2] + 1) < 1e-9 else \
-        np.diag([1.0, -1.0, -1.0])
+    R_down = (
+        reference_map.poses[0][:3, :3] if abs(reference_map.tool_axes[0, 2] + 1) < 1e-9 else np.diag([1.0, -1.0, -1.0])
+    )
     demo = _line_demo([0.35, -0.35, 0.25], [0.75, 0.35, 0.25], R_down, duration=2.0, hold=1.0)
     source = DemoPoseSource.replay(demo)
     diagram = build_guidance_diagram(scenario, reference_map, source, meshcat, record=True)
@@ -150,34 +155,34 @@ def test_sawyer_source_draws_the_sawyer_and_ghost_follows_ghost_q(reference_map,
     scene_graph = diagram.GetSubsystemByName("scene_graph")
     scene_query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
     scene_inspector = scene_query.inspector()
-    hand = [f for f in scene_inspector.GetAllFrameIds()
-            if scene_inspector.GetName(f).endswith("sawyer::right_hand")]
+    hand = [f for f in scene_inspector.GetAllFrameIds() if scene_inspector.GetName(f).endswith("sawyer::right_hand")]
     assert len(hand) == 1
     sawyer_plant = source.plant
     sawyer_context = sawyer_plant.CreateDefaultContext()
     sawyer_plant.SetPositions(sawyer_context, [0.2, 0, 0, 0.1, 0, 0, 0])  # the CSV's sample at t = 1
     X_W_hand = sawyer_plant.GetBodyByName("right_hand").EvalPoseInWorld(sawyer_context)
-    np.testing.assert_allclose(scene_query.GetPoseInWorld(hand[0]).GetAsMatrix4(), X_W_hand.GetAsMatrix4(),
-                               atol=1e-9)
+    np.testing.assert_allclose(scene_query.GetPoseInWorld(hand[0]).GetAsMatrix4(), X_W_hand.GetAsMatrix4(), atol=1e-9)
     # The ghost's tool0 is where the analytic FK puts it for ghost_q (base_link at the world origin).
     ghost_scene_graph = diagram.GetSubsystemByName("ghost_scene_graph")
     query = ghost_scene_graph.get_query_output_port().Eval(ghost_scene_graph.GetMyContextFromRoot(context))
     inspector = query.inspector()
     tool0 = [f for f in inspector.GetAllFrameIds() if inspector.GetName(f).endswith("ur5::tool0")]
     assert len(tool0) == 1
-    np.testing.assert_allclose(query.GetPoseInWorld(tool0[0]).GetAsMatrix4(), fk(q[None], UR5)[0],
-                               atol=1e-9)
+    np.testing.assert_allclose(query.GetPoseInWorld(tool0[0]).GetAsMatrix4(), fk(q[None], UR5)[0], atol=1e-9)
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("box:0.1,0.1@0.5,0,0", "needs 3 size"),
-    ("box:0.1,0.1,0.2", "missing '@"),
-    ("cone:0.1@0,0,0", "unknown shape 'cone'"),
-    ("box:0.1,x,0.2@0,0,0", "not comma-separated numbers"),
-    ("sphere:-0.1@0,0,0", "must be positive"),
-    ("cylinder:0.1,0.2@0,0", "X,Y,Z or X,Y,Z,YAW"),
-    ("box0.1", "expected SHAPE:SIZES"),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("box:0.1,0.1@0.5,0,0", "needs 3 size"),
+        ("box:0.1,0.1,0.2", "missing '@"),
+        ("cone:0.1@0,0,0", "unknown shape 'cone'"),
+        ("box:0.1,x,0.2@0,0,0", "not comma-separated numbers"),
+        ("sphere:-0.1@0,0,0", "must be positive"),
+        ("cylinder:0.1,0.2@0,0", "X,Y,Z or X,Y,Z,YAW"),
+        ("box0.1", "expected SHAPE:SIZES"),
+    ],
+)
 def test_object_spec_errors_name_the_argument_and_field(spec, message):
     with pytest.raises(GlfdInputError, match=message) as error:
         parse_object_spec(spec)
@@ -209,8 +214,7 @@ def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request
     assert before.tool_class == 0
     sends_before = gui.num_mesh_sends
     placed = parse_object_spec(f"box:0.2,0.2,0.3@{X_WT[0, 3]:.3f},{X_WT[1, 3]:.3f},0.0,0")
-    update = place_object(gha_map, diagram.GetSubsystemByName("guidance_voxel_filter"), context, meshcat,
-                          placed)
+    update = place_object(gha_map, diagram.GetSubsystemByName("guidance_voxel_filter"), context, meshcat, placed)
     assert len(update.removed) > 0 and target in update.removed
     after = diagram.GetOutputPort("voxels").Eval(context)
     expected = visible_voxels(X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution)
@@ -237,6 +241,7 @@ def test_guidance_diagram_with_a_udp_stream_shows_bad_packets_as_no_valid_pose(r
     q_red = _quaternion_wxyz(X_red[:3, :3])
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
+
         def send_and_draw(datagram, until):
             sender.sendto(datagram, source.address)
             simulator.AdvanceTo(until)
@@ -286,8 +291,7 @@ def test_cli_guide_rejects_bad_input_with_exit_code_2(tmp_path, capsys):
 
     assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop"]) == 2
     assert "no such map file" in capsys.readouterr().err
-    assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop",
-                 "--object", "box:1,2@0,0,0"]) == 2
+    assert main(["guide", str(tmp_path / "missing.npz"), "--source", "teleop", "--object", "box:1,2@0,0,0"]) == 2
     assert "--object 'box:1,2@0,0,0': a box needs 3 size(s)" in capsys.readouterr().err
 
 
@@ -314,8 +318,9 @@ def test_ghost_follows_the_gha_controller_to_the_demonstrated_pose(reference_map
     in_region = np.flatnonzero(reference_map.pose_class == 0)
     X_WT = reference_map.poses[in_region[len(in_region) // 2]]
     demo = Demonstration.from_poses(np.linspace(0.0, 0.5, 5), np.stack([X_WT] * 5))
-    diagram = build_guidance_diagram(reference_map.scenario, reference_map, DemoPoseSource.replay(demo),
-                                     meshcat, ghost_follows_controller=True)
+    diagram = build_guidance_diagram(
+        reference_map.scenario, reference_map, DemoPoseSource.replay(demo), meshcat, ghost_follows_controller=True
+    )
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     simulator.Initialize()

@@ -85,8 +85,12 @@ def test_fk_matches_dh_matrix_chain_for_every_model():
 
 def test_fk_matches_ur_analytic_ik_forward_kinematics():
     rng = np.random.default_rng(2)
-    for params, module in ((UR3, ur_analytic_ik.ur3), (UR5, ur_analytic_ik.ur5), (UR10, ur_analytic_ik.ur10),
-                           (UR5E, ur_analytic_ik.ur5e)):
+    for params, module in (
+        (UR3, ur_analytic_ik.ur3),
+        (UR5, ur_analytic_ik.ur5),
+        (UR10, ur_analytic_ik.ur10),
+        (UR5E, ur_analytic_ik.ur5e),
+    ):
         q = rng.uniform(-np.pi, np.pi, size=(500, 6))
         expected = np.array([module.forward_kinematics(*row) for row in q])
         np.testing.assert_allclose(fk(q, params), expected, rtol=0, atol=1e-14)
@@ -285,9 +289,7 @@ def test_ur_arm_accepts_drake_rigid_transforms():
     X_FT = RigidTransform([0.0, 0.0, 0.1])
     arm = UrArm(UR5, X_WB, X_FT)
     q = np.array([0.2, -1.1, 1.4, -0.9, 1.2, 0.4])
-    np.testing.assert_allclose(
-        arm.fk_world(q), X_WB.GetAsMatrix4() @ fk(q) @ X_FT.GetAsMatrix4(), atol=1e-14
-    )
+    np.testing.assert_allclose(arm.fk_world(q), X_WB.GetAsMatrix4() @ fk(q) @ X_FT.GetAsMatrix4(), atol=1e-14)
 
 
 def _brute_force_nearest(Q, q_ref, lower, upper):
@@ -345,8 +347,9 @@ def test_ur_parameters_are_frozen_and_validated():
     with pytest.raises(ValueError, match="alpha"):
         dataclasses.replace(UR5, alpha=np.zeros(6))
     with pytest.raises(ValueError, match="6 entries"):
-        UrParameters("bad", d=(0.1,) * 5, a=UR5.a, alpha=UR5.alpha, lower=UR5.lower, upper=UR5.upper,
-                     velocity=UR5.velocity)
+        UrParameters(
+            "bad", d=(0.1,) * 5, a=UR5.a, alpha=UR5.alpha, lower=UR5.lower, upper=UR5.upper, velocity=UR5.velocity
+        )
 
 
 def test_wrap_to_pi_maps_into_half_open_interval():

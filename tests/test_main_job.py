@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from experiments_testing import default_cached_map
+
 from glfd_drake.cli import main
 from glfd_drake.experiments.main_job import print_scenario_summary
 from glfd_drake.experiments.map_cache import cache_path, cached_map, default_cache_dir
@@ -43,6 +43,7 @@ def test_default_cache_dir_follows_the_environment(monkeypatch, tmp_path):
     assert default_cache_dir() == tmp_path / "explicit"
 
 
+@pytest.mark.slow
 def test_map_cache_builds_once_loads_after_and_rebuilds_a_corrupt_file(tmp_path):
     scenario = load_scenario(SMALL_SCENE)
     first = cached_map(scenario, tmp_path, progress=False)
@@ -81,12 +82,15 @@ def demo_run(pytestconfig, tmp_path_factory):
     out_dir = tmp_path_factory.mktemp("demo")
     stdout = io.StringIO()
     import contextlib
+
     with contextlib.redirect_stdout(stdout):
-        code = main(["demo", "--out", str(out_dir), "--cache-dir", str(cache), "--quiet", "--no-html",
-                     "--participants", "1"])
+        code = main(
+            ["demo", "--out", str(out_dir), "--cache-dir", str(cache), "--quiet", "--no-html", "--participants", "1"]
+        )
     return code, stdout.getvalue(), out_dir
 
 
+@pytest.mark.slow
 def test_glfd_demo_runs_the_pipeline_and_prints_the_summary(demo_run):
     code, text, out_dir = demo_run
     assert code == 0, text
@@ -97,13 +101,22 @@ def test_glfd_demo_runs_the_pipeline_and_prints_the_summary(demo_run):
     assert "(b) tool pitched back" in text and "effect holds" in text
     assert "Summary" in text and "Files" in text
     assert "User study (simulated mock weld; 1 synthetic participants, seed 0" in text
-    for name in ("validation_paths.png", "validation_joints.png", "voxel_classes.png", "validation.json",
-                 "cdmp_b_model.npz", "cdmp_b_ur5_joints.csv", "cdmp_b_report.json", "study.json",
-                 "demo_summary.json"):
+    for name in (
+        "validation_paths.png",
+        "validation_joints.png",
+        "voxel_classes.png",
+        "validation.json",
+        "cdmp_b_model.npz",
+        "cdmp_b_ur5_joints.csv",
+        "cdmp_b_report.json",
+        "study.json",
+        "demo_summary.json",
+    ):
         assert (out_dir / name).is_file(), name
         assert str(out_dir / name) in text
 
 
+@pytest.mark.slow
 def test_glfd_demo_summary_json_records_each_stage(demo_run):
     _, _, out_dir = demo_run
     summary = json.loads((out_dir / "demo_summary.json").read_text())
@@ -122,6 +135,7 @@ def test_glfd_demo_summary_json_records_each_stage(demo_run):
     assert report["reproducible"] is True and report["max_tracking_error_m"] < 1e-3
 
 
+@pytest.mark.slow
 def test_glfd_validate_runs_the_experiment_alone_on_a_map_file(pytestconfig, tmp_path, capsys):
     cached = default_cached_map(pytestconfig)
     assert main(["validate", "--map", str(cached.path), "--out", str(tmp_path), "--no-html", "--quiet"]) == 0
@@ -137,6 +151,7 @@ def test_glfd_validate_with_a_missing_map_exits_with_bad_input(tmp_path, capsys)
     assert "missing.npz" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_map_cache_in_an_unwritable_place_still_returns_the_built_map(tmp_path):
     blocker = tmp_path / "not_a_directory"
     blocker.write_text("a file where the cache directory should be")

@@ -12,10 +12,24 @@ from pydrake.systems.framework import DiagramBuilder
 from glfd_drake.kinematics import ur
 from glfd_drake.scenario import glfd_package_map, models_directory
 
-UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-              "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
-UR5_LINKS = ["base_link", "shoulder_link", "upper_arm_link", "forearm_link",
-             "wrist_1_link", "wrist_2_link", "wrist_3_link", "tool0"]
+UR5_JOINTS = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+]
+UR5_LINKS = [
+    "base_link",
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+    "tool0",
+]
 
 # Published Sawyer joint origins (xyz m, rpy rad) in the parent link, limits (rad) and velocities (rad/s).
 SAWYER_JOINTS = [
@@ -46,9 +60,15 @@ def _load(model_file, weld_frame):
 def ur5():
     diagram, plant, scene_graph, instance = _load("ur5/ur5.urdf", "base_link")
     context = diagram.CreateDefaultContext()
-    return dict(diagram=diagram, plant=plant, scene_graph=scene_graph, instance=instance, context=context,
-                plant_context=plant.GetMyContextFromRoot(context),
-                scene_graph_context=scene_graph.GetMyContextFromRoot(context))
+    return dict(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        instance=instance,
+        context=context,
+        plant_context=plant.GetMyContextFromRoot(context),
+        scene_graph_context=scene_graph.GetMyContextFromRoot(context),
+    )
 
 
 def _penetrating_body_pairs(ur5_model, q):
@@ -58,8 +78,10 @@ def _penetrating_body_pairs(ur5_model, q):
     inspector = query.inspector()
     pairs = set()
     for penetration in query.ComputePointPairPenetration():
-        names = [plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id)).name()
-                 for geometry_id in (penetration.id_A, penetration.id_B)]
+        names = [
+            plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id)).name()
+            for geometry_id in (penetration.id_A, penetration.id_B)
+        ]
         pairs.add(tuple(sorted(names)))
     return pairs
 
@@ -81,8 +103,11 @@ def test_ur5_has_universal_robots_names_limits_and_velocities(ur5):
     assert plant.GetModelInstanceName(instance) == "ur5"
     for link in UR5_LINKS:
         assert plant.HasBodyNamed(link, instance), link
-    joints = [plant.get_joint(index) for index in plant.GetJointIndices(instance)
-              if plant.get_joint(index).num_positions() == 1]
+    joints = [
+        plant.get_joint(index)
+        for index in plant.GetJointIndices(instance)
+        if plant.get_joint(index).num_positions() == 1
+    ]
     assert [joint.name() for joint in joints] == UR5_JOINTS
     expected_upper = np.array([2, 2, 1, 2, 2, 2]) * math.pi
     np.testing.assert_allclose([joint.position_upper_limits()[0] for joint in joints], expected_upper)
@@ -125,8 +150,11 @@ def test_ur5_collision_geometry_sits_where_the_real_link_is(ur5, link, p_LQ):
     query = ur5["scene_graph"].get_query_output_port().Eval(ur5["scene_graph_context"])
     inspector = query.inspector()
     link_frame_id = plant.GetBodyFrameIdOrThrow(plant.GetBodyByName(link).index())
-    distances = [d.distance for d in query.ComputeSignedDistanceToPoint(p_WQ, threshold=1.0)
-                 if inspector.GetFrameId(d.id_G) == link_frame_id]
+    distances = [
+        d.distance
+        for d in query.ComputeSignedDistanceToPoint(p_WQ, threshold=1.0)
+        if inspector.GetFrameId(d.id_G) == link_frame_id
+    ]
     assert distances, f"{link} has no collision geometry"
     if (link, p_LQ) in _INSIDE_REAL_LINKS:
         assert min(distances) < -0.015, f"{p_LQ} should be well inside {link}'s geometry"
@@ -164,7 +192,7 @@ def _rpy_matrix(rpy):
 def _sawyer_chain_fk(q):
     """right_hand in base from the published joint origins, composed independently of Drake's parser."""
     X = np.eye(4)
-    for (name, xyz, rpy, *_), angle in zip(SAWYER_JOINTS, q):
+    for (_name, xyz, rpy, *_), angle in zip(SAWYER_JOINTS, q):
         X_origin = np.eye(4)
         X_origin[:3, :3] = _rpy_matrix(rpy)
         X_origin[:3, 3] = xyz
@@ -196,11 +224,13 @@ def test_sawyer_loads_with_published_joints_limits_and_hand_kinematics():
     context = plant.CreateDefaultContext()
     hand = plant.GetFrameByName("right_hand", instance)
     rng = np.random.default_rng(7)
-    for q in np.vstack([np.zeros(7), rng.uniform(plant.GetPositionLowerLimits(),
-                                                 plant.GetPositionUpperLimits(), size=(50, 7))]):
+    for q in np.vstack(
+        [np.zeros(7), rng.uniform(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits(), size=(50, 7))]
+    ):
         plant.SetPositions(context, q)
-        np.testing.assert_allclose(hand.CalcPoseInWorld(context).GetAsMatrix4(), _sawyer_chain_fk(q),
-                                   rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(
+            hand.CalcPoseInWorld(context).GetAsMatrix4(), _sawyer_chain_fk(q), rtol=0.0, atol=1e-12
+        )
 
 
 def test_weld_tool_tcp_is_at_the_nozzle_tip_pointing_forward():

@@ -13,8 +13,11 @@ def _setuptools_config():
 
 def test_every_glfd_drake_subpackage_is_listed_for_the_wheel():
     listed = set(_setuptools_config()["packages"])
-    on_disk = {".".join(init.parent.relative_to(ROOT).parts) for init in (ROOT / "glfd_drake").rglob("__init__.py")
-               if "__pycache__" not in init.parts}
+    on_disk = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for init in (ROOT / "glfd_drake").rglob("__init__.py")
+        if "__pycache__" not in init.parts
+    }
     assert on_disk - listed == set(), "add these to [tool.setuptools] packages in pyproject.toml"
 
 
@@ -23,10 +26,17 @@ def test_every_model_file_matches_the_models_package_data():
     assert config["package-dir"]["glfd_drake.models"] == "models"
     assert "glfd_drake.models" in config["packages"]
     patterns = config["package-data"]["glfd_drake.models"]
-    model_files = [path.relative_to(ROOT / "models").as_posix() for path in (ROOT / "models").rglob("*")
-                   if path.is_file() and "__pycache__" not in path.parts]
+    model_files = [
+        path.relative_to(ROOT / "models").as_posix()
+        for path in (ROOT / "models").rglob("*")
+        if path.is_file() and "__pycache__" not in path.parts
+    ]
     assert model_files
-    unshipped = [name for name in model_files
-                 if not any(fnmatch.fnmatch(name, pattern) or fnmatch.fnmatch(name, pattern.replace("**/", ""))
-                            for pattern in patterns)]
+    unshipped = [
+        name
+        for name in model_files
+        if not any(
+            fnmatch.fnmatch(name, pattern) or fnmatch.fnmatch(name, pattern.replace("**/", "")) for pattern in patterns
+        )
+    ]
     assert unshipped == []

@@ -9,14 +9,22 @@ import numpy as np
 import pytest
 from pydrake.geometry import Box
 from pydrake.math import RigidTransform
+from reproduction_testing import reproduction_map
 
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.experiments.placement import (
-    RegionClearance, Seam, Workbench, object_pose, parse_seam_spec, seam_poses, seam_score,
-    seam_tool_axis_O, suggest_placements)
+    RegionClearance,
+    Seam,
+    Workbench,
+    object_pose,
+    parse_seam_spec,
+    seam_poses,
+    seam_score,
+    seam_tool_axis_O,
+    suggest_placements,
+)
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD, visible_voxels
 from glfd_drake.kinematics.poses import interpolate_poses
-from reproduction_testing import reproduction_map
 
 BOX = Box(0.3, 0.15, 0.1)
 SIZE = np.array([0.3, 0.15, 0.1])
@@ -43,8 +51,7 @@ def suggestions(gha_map, workbench):
 
 
 def test_seam_tool_axis_bisects_the_faces_it_lies_on():
-    np.testing.assert_allclose(seam_tool_axis_O(BOX, EDGE_SEAM), [0.0, math.sqrt(0.5), -math.sqrt(0.5)],
-                               atol=1e-12)
+    np.testing.assert_allclose(seam_tool_axis_O(BOX, EDGE_SEAM), [0.0, math.sqrt(0.5), -math.sqrt(0.5)], atol=1e-12)
     on_top = Seam((-0.1, 0.0, 0.1), (0.1, 0.0, 0.1))
     np.testing.assert_allclose(seam_tool_axis_O(BOX, on_top), [0.0, 0.0, -1.0], atol=1e-12)
     with pytest.raises(GlfdInputError, match="does not lie on a face"):
@@ -63,8 +70,11 @@ def test_seam_poses_stand_off_along_the_tool_axis_with_the_task_space_roll():
     # Tool x is world +x projected onto the plane normal to the tool axis (the task space's roll).
     x_axis = np.array([1.0, 0.0, 0.0]) - poses[0, 0, 2] * poses[0, :3, 2]
     np.testing.assert_allclose(poses[0, :3, 0], x_axis / np.linalg.norm(x_axis), atol=1e-12)
-    np.testing.assert_allclose(poses[:, :3, :3] @ poses[:, :3, :3].transpose(0, 2, 1), np.broadcast_to(
-        np.eye(3), (len(poses), 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(
+        poses[:, :3, :3] @ poses[:, :3, :3].transpose(0, 2, 1),
+        np.broadcast_to(np.eye(3), (len(poses), 3, 3)),
+        atol=1e-12,
+    )
 
 
 def test_parse_seam_spec_names_the_bad_field():
@@ -85,11 +95,11 @@ def test_workbench_rejects_placements_off_the_table_into_the_wall_or_the_robot(w
     yaw = np.radians([0.0, 0.0, 0.0, 0.0, 0.0, 90.0])
     # on the table; into the wall (x 0.54..0.56); over the far edge (x up to 1.13 > 1.05); on the robot's
     # base; y edge 0.375 inside 0.4; turned: x extent 0.325..0.475 clear of the wall
-    np.testing.assert_array_equal(workbench.placement_valid(SIZE, x, y, yaw),
-                                  [True, False, False, False, True, True])
+    np.testing.assert_array_equal(workbench.placement_valid(SIZE, x, y, yaw), [True, False, False, False, True, True])
     # 1 cm clearance: a box ending 5 mm before the wall is refused, 15 mm before it is fine.
-    np.testing.assert_array_equal(workbench.placement_valid(SIZE, [0.54 - 0.15 - 0.005, 0.54 - 0.15 - 0.015],
-                                                            [0, 0], [0, 0]), [False, True])
+    np.testing.assert_array_equal(
+        workbench.placement_valid(SIZE, [0.54 - 0.15 - 0.005, 0.54 - 0.15 - 0.015], [0, 0], [0, 0]), [False, True]
+    )
 
 
 def test_region_clearance_agrees_with_the_guidance_filter_and_brute_force(gha_map):
@@ -141,11 +151,13 @@ def test_suggestions_stand_on_the_workbench_ranked_by_their_exact_score(gha_map,
         try:
             assert len(update.removed) == suggestion.num_removed
             inside, clearance = RegionClearance(gha_map.poses, gha_map.region, gha_map.grid_resolution).evaluate(
-                suggestion.seam_poses)
+                suggestion.seam_poses
+            )
         finally:
             gha_map.remove_object("check")
         assert seam_score(inside, clearance, 0.25 * gha_map.grid_resolution) == pytest.approx(
-            (suggestion.score, suggestion.margin, suggestion.mean_clearance))
+            (suggestion.score, suggestion.margin, suggestion.mean_clearance)
+        )
 
 
 def _reproduce_seam(gha_map, robot, X_WO, poses):
@@ -153,8 +165,9 @@ def _reproduce_seam(gha_map, robot, X_WO, poses):
 
     X_WC = RigidTransform(X_WO) @ RigidTransform([0.0, 0.0, 0.05])
     gha_map.update_for_object(BOX, X_WC, name="weld_object")
-    robot.collision_checker.AddCollisionShapeToFrame("weld_object", robot.collision_checker.plant().world_frame(),
-                                                     BOX, X_WC)
+    robot.collision_checker.AddCollisionShapeToFrame(
+        "weld_object", robot.collision_checker.plant().world_frame(), BOX, X_WC
+    )
     try:
         X = interpolate_poses(poses[0], poses[-1], np.linspace(0.0, 1.0, 200))
         _, report = reproduce(gha_map, (np.linspace(0.0, 8.0, 200), X), robot=robot)
@@ -168,8 +181,9 @@ def test_suggested_seams_reproduce_with_the_object_in_place_and_a_bad_place_does
     from glfd_drake.reproduction import ReproductionRobot
     from glfd_drake.scenario import make_collision_checker
 
-    robot = ReproductionRobot.from_scenario(gha_map.scenario,
-                                            collision_checker=make_collision_checker(gha_map.scenario))
+    robot = ReproductionRobot.from_scenario(
+        gha_map.scenario, collision_checker=make_collision_checker(gha_map.scenario)
+    )
     for suggestion in suggestions.suggestions:
         report = _reproduce_seam(gha_map, robot, suggestion.X_WO, suggestion.seam_poses)
         assert report.reproducible, (suggestion.describe(), report.describe())
@@ -193,7 +207,10 @@ def test_ghost_placements_are_drawn_under_the_guidance_tree_and_cleared(suggesti
     from pydrake.geometry import Meshcat, MeshcatParams
 
     from glfd_drake.visualization.placement_meshcat import (
-        clear_placement_suggestions, draw_placement_suggestions, ghost_opacity)
+        clear_placement_suggestions,
+        draw_placement_suggestions,
+        ghost_opacity,
+    )
 
     meshcat = Meshcat(MeshcatParams(host="localhost"))
     paths = draw_placement_suggestions(meshcat, suggestions.suggestions, SIZE)
@@ -206,10 +223,23 @@ def test_ghost_placements_are_drawn_under_the_guidance_tree_and_cleared(suggesti
     assert not meshcat.HasPath("/guidance/placements/1/box")
 
 
+@pytest.mark.slow
 def test_cli_suggest_prints_the_ranked_placements(gha_map, tmp_path):
     map_path = gha_map.save(tmp_path / "map.npz")
-    command = [sys.executable, "-m", "glfd_drake.cli", "suggest", str(map_path), "--object", "box:0.3,0.15,0.1",
-               "--seam=-0.15,-0.075,0.1:0.15,-0.075,0.1", "--count", "2", "--html", str(tmp_path / "ghosts.html")]
+    command = [
+        sys.executable,
+        "-m",
+        "glfd_drake.cli",
+        "suggest",
+        str(map_path),
+        "--object",
+        "box:0.3,0.15,0.1",
+        "--seam=-0.15,-0.075,0.1:0.15,-0.075,0.1",
+        "--count",
+        "2",
+        "--html",
+        str(tmp_path / "ghosts.html"),
+    ]
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
@@ -221,6 +251,7 @@ def test_cli_suggest_prints_the_ranked_placements(gha_map, tmp_path):
     # The scene is embedded as a base64 data URL of Meshcat's msgpack commands: the ghosts are in it.
     import base64
     import re
+
     scene = b"".join(base64.b64decode(data) for data in re.findall(r'fetch\("data:[^;]*;base64,([^"]+)"\)', page))
     assert b"/guidance/placements/1/box" in scene and b"/guidance/placements/2/seam" in scene
     # ... standing in the scenario's world, which the CLI draws first (the drawing module draws only ghosts).

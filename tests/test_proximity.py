@@ -18,6 +18,7 @@ from glfd_drake.scenario import load_scenario, make_collision_checker, make_ur_a
 SMALL_SCENE = Path(__file__).parent / "data" / "small_scene.yaml"
 
 
+@pytest.mark.slow
 def test_segment_box_distance_matches_a_dense_sampling_of_the_segment():
     rng = np.random.default_rng(3)
     start = rng.normal(0.0, 0.3, (2000, 3))
@@ -50,6 +51,7 @@ def robot():
 def test_clear_configurations_are_free_and_overlapping_ones_collide_for_drake(robot, kind):
     from pydrake.geometry import Box, Cylinder, Sphere
     from pydrake.math import RigidTransform, RollPitchYaw
+
     queries, capsules = robot
     shape = {"Box": Box(0.25, 0.15, 0.2), "Sphere": Sphere(0.12), "Cylinder": Cylinder(0.1, 0.3)}[kind]
     X_WO = RigidTransform(RollPitchYaw(0.3, -0.2, 0.7), [0.42, -0.1, 0.25])
@@ -57,8 +59,9 @@ def test_clear_configurations_are_free_and_overlapping_ones_collide_for_drake(ro
     q = rng.uniform(-np.pi, np.pi, (3000, 6))
     free_before = queries.configs_free(q)  # the certificates speak of configurations free without the object
     q = q[free_before]
-    state = capsules.classify(capsules.segments_in_world(q), ObjectBound(shape, X_WO.GetAsMatrix4()),
-                              MAP_COLLISION_PADDING)
+    state = capsules.classify(
+        capsules.segments_in_world(q), ObjectBound(shape, X_WO.GetAsMatrix4()), MAP_COLLISION_PADDING
+    )
     queries.checker.AddCollisionShapeToFrame("object", queries.checker.plant().world_frame(), shape, X_WO)
     try:
         free = queries.configs_free(q)
@@ -71,10 +74,13 @@ def test_clear_configurations_are_free_and_overlapping_ones_collide_for_drake(ro
     assert np.sum(state == NEAR) < 0.5 * np.sum(~free)
 
 
+@pytest.mark.slow
 def test_the_fast_update_is_conservative_and_close_to_the_exact_one(robot):
     from pydrake.geometry import Box
     from pydrake.math import RigidTransform
+
     from glfd_drake.gha.region import GhaMap
+
     queries, _ = robot
     gha_map = GhaMap.build(load_scenario(SMALL_SCENE), progress=False)
     shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])  # on the grid: exact contacts

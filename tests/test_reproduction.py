@@ -8,6 +8,15 @@ import numpy as np
 import pytest
 import scipy.sparse
 import ur_analytic_ik
+from reproduction_testing import (
+    drake_tcp_poses,
+    edge_path_demos,
+    fresh_collision_status,
+    grid_lines,
+    reproduction_map,
+    reproduction_robot,
+    straight_demo,
+)
 from scipy.sparse.csgraph import dijkstra
 
 from glfd_drake.errors import GlfdInputError
@@ -26,15 +35,6 @@ from glfd_drake.reproduction import (
     reproduce,
     reproduce_naive,
     reproduce_optimal,
-)
-from reproduction_testing import (
-    drake_tcp_poses,
-    edge_path_demos,
-    fresh_collision_status,
-    grid_lines,
-    reproduction_map,
-    reproduction_robot,
-    straight_demo,
 )
 
 
@@ -74,13 +74,16 @@ def test_joint_trajectory_csv_round_trips_bit_for_bit(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["joints.csv"]  # no temporary file left behind
 
 
-@pytest.mark.parametrize("text, words", [
-    ("t,a,b\n0,1,2\n", "line 1: header"),
-    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n0.1,0,0,x,0,0,0\n", "line 3: non-numeric"),
-    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n0,0,0,0,0,0,0\n", "line 3: time 0.0 does not increase"),
-    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0\n", "line 2: 6 cells"),
-    ("t,q0,q1,q2,q3,q4,q5\n0,0,0,nan,0,0,0\n", "line 2: NaN"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("t,a,b\n0,1,2\n", "line 1: header"),
+        ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n0.1,0,0,x,0,0,0\n", "line 3: non-numeric"),
+        ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0,0\n0,0,0,0,0,0,0\n", "line 3: time 0.0 does not increase"),
+        ("t,q0,q1,q2,q3,q4,q5\n0,0,0,0,0,0\n", "line 2: 6 cells"),
+        ("t,q0,q1,q2,q3,q4,q5\n0,0,0,nan,0,0,0\n", "line 2: NaN"),
+    ],
+)
 def test_joint_trajectory_csv_errors_name_file_and_line(tmp_path, text, words):
     path = tmp_path / "bad.csv"
     path.write_text(text)
@@ -90,19 +93,39 @@ def test_joint_trajectory_csv_errors_name_file_and_line(tmp_path, text, words):
 
 
 def test_report_json_round_trips_and_describes_failures_in_words(tmp_path):
-    failures = [ReproductionFailure(index=124, t=1.24, reason="large_configuration_change", joint=5, value=2.9),
-                ReproductionFailure(index=124, t=1.24, reason="velocity_limit", joint=5, value=290.0),
-                ReproductionFailure(index=300, t=3.0, reason="collision", value=1.0, detail="wrist_3_link with wall"),
-                ReproductionFailure(index=301, t=3.01, reason="collision", value=0.5)]
-    report = ReproductionReport(reproducible=False, max_joint_step=2.9, max_tracking_error_m=1e-12,
-                                max_tracking_error_rad=1e-12, collisions=2, failures=failures, num_samples=400)
+    failures = [
+        ReproductionFailure(index=124, t=1.24, reason="large_configuration_change", joint=5, value=2.9),
+        ReproductionFailure(index=124, t=1.24, reason="velocity_limit", joint=5, value=290.0),
+        ReproductionFailure(index=300, t=3.0, reason="collision", value=1.0, detail="wrist_3_link with wall"),
+        ReproductionFailure(index=301, t=3.01, reason="collision", value=0.5),
+    ]
+    report = ReproductionReport(
+        reproducible=False,
+        max_joint_step=2.9,
+        max_tracking_error_m=1e-12,
+        max_tracking_error_rad=1e-12,
+        collisions=2,
+        failures=failures,
+        num_samples=400,
+    )
     report.to_json(tmp_path / "r.json")
     data = json.loads((tmp_path / "r.json").read_text())
-    for key in ("reproducible", "max_joint_step", "max_tracking_error_m", "max_tracking_error_rad",
-                "collisions", "failures"):
+    for key in (
+        "reproducible",
+        "max_joint_step",
+        "max_tracking_error_m",
+        "max_tracking_error_rad",
+        "collisions",
+        "failures",
+    ):
         assert key in data
-    assert data["failures"][0] == {"index": 124, "t": 1.24, "reason": "large_configuration_change",
-                                   "joint": 5, "value": 2.9}
+    assert data["failures"][0] == {
+        "index": 124,
+        "t": 1.24,
+        "reason": "large_configuration_change",
+        "joint": 5,
+        "value": 2.9,
+    }
     back = ReproductionReport.from_json(tmp_path / "r.json")
     assert back == report
     text = report.describe()
@@ -157,14 +180,16 @@ def test_admissible_solutions_drop_missing_and_out_of_limit_solutions():
 # Inside R*: the guarantee
 
 
+@pytest.mark.slow
 def test_demo_along_map_edges_reproduces_with_small_steps_and_no_collision(gha_map, robot, edge_demos):
     epsilon = gha_map.metadata["map_params"]["epsilon"]
     scenario = gha_map.scenario
     for t, X, path in edge_demos[:6]:
         joints, report = reproduce(gha_map, (t, X), robot=robot)
         reasons = set(report.reason_counts)
-        assert not reasons & {"unreachable", "collision", "large_configuration_change", "outside_region"}, \
+        assert not reasons & {"unreachable", "collision", "large_configuration_change", "outside_region"}, (
             report.describe()
+        )
         assert report.max_joint_step <= epsilon
         # independent re-check: Drake FK of the plant's tcp frame, a fresh collision checker
         X_drake = drake_tcp_poses(scenario, joints.q)
@@ -175,8 +200,10 @@ def test_demo_along_map_edges_reproduces_with_small_steps_and_no_collision(gha_m
         assert not sample.any() and not motion.any()
         # the joint path stays near the map's configurations of the demo's grid poses (the branch R* chose)
         for index in path:
-            sample_index = np.argmin(np.linalg.norm(X[:, :3, 3] - gha_map.positions[index], axis=1)
-                                     + np.linalg.norm(X[:, :3, 2] - gha_map.tool_axes[index], axis=1))
+            sample_index = np.argmin(
+                np.linalg.norm(X[:, :3, 3] - gha_map.positions[index], axis=1)
+                + np.linalg.norm(X[:, :3, 2] - gha_map.tool_axes[index], axis=1)
+            )
             step = np.abs(np.mod(joints.q[sample_index] - gha_map.configs[index] + math.pi, 2 * math.pi) - math.pi)
             assert step.max() < 1e-6
 
@@ -219,10 +246,11 @@ def test_optimal_ladder_graph_equals_explicit_shortest_path(gha_map, robot, edge
     rows.append(np.full(len(layers[0]), source))
     cols.append(np.arange(len(layers[0])))
     weights.append(np.full(len(layers[0]), 1e-300))
-    graph = scipy.sparse.coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-                                    shape=(source + 1, source + 1)).tocsr()
+    graph = scipy.sparse.coo_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(source + 1, source + 1)
+    ).tocsr()
     distance = dijkstra(graph, indices=source)
-    best = distance[offsets[-2]:offsets[-1]].min()
+    best = distance[offsets[-2] : offsets[-1]].min()
     assert report.summed_joint_motion == pytest.approx(best, abs=1e-9)
     _, gha_report = reproduce(gha_map, (t, X), robot=robot)
     _, naive_report = reproduce_naive(None, (t, X), robot=robot)
@@ -277,13 +305,14 @@ def test_poses_out_of_reach_are_reported_unreachable_as_ur_analytic_ik_says(gha_
     joints, report = reproduce(gha_map, (t, X), robot=robot)
     arm = robot.arm
     X_flange = arm.X_BW @ X @ arm.X_TF  # the TCP target as a flange pose in base_link, for the reference IK
-    reachable = np.array([len(ur_analytic_ik.ur5.inverse_kinematics(np.ascontiguousarray(pose))) > 0
-                          for pose in X_flange])
+    reachable = np.array(
+        [len(ur_analytic_ik.ur5.inverse_kinematics(np.ascontiguousarray(pose))) > 0 for pose in X_flange]
+    )
     assert reachable.any() and not reachable.all()
     np.testing.assert_array_equal(report.failures_with_reason("unreachable"), np.flatnonzero(~reachable))
     # an unreachable pose holds the last configuration
     last = np.flatnonzero(reachable)[-1]
-    np.testing.assert_array_equal(joints.q[last + 1:], np.repeat(joints.q[last][None], len(t) - last - 1, 0))
+    np.testing.assert_array_equal(joints.q[last + 1 :], np.repeat(joints.q[last][None], len(t) - last - 1, 0))
     assert "outside_region" in report.reason_counts
 
 
@@ -310,12 +339,19 @@ def test_all_methods_share_one_verification(gha_map, robot, edge_demos):
         assert report.max_joint_step == pytest.approx(step, abs=0)
 
 
-def test_a_map_without_region_still_gives_admissible_configurations_all_outside_region(gha_map, robot,
-                                                                                        edge_demos):
+def test_a_map_without_region_still_gives_admissible_configurations_all_outside_region(gha_map, robot, edge_demos):
     from glfd_drake.gha.region import GhaMap
 
-    empty = GhaMap(gha_map.poses, gha_map.configs, gha_map.subspace, np.zeros_like(gha_map.region),
-                   gha_map.pose_class, gha_map.edges, gha_map.metadata, scenario=gha_map.scenario)
+    empty = GhaMap(
+        gha_map.poses,
+        gha_map.configs,
+        gha_map.subspace,
+        np.zeros_like(gha_map.region),
+        gha_map.pose_class,
+        gha_map.edges,
+        gha_map.metadata,
+        scenario=gha_map.scenario,
+    )
     t, X, _ = edge_demos[2]
     joints, report = reproduce(empty, (t, X), robot=robot)
     assert "unreachable" not in report.reason_counts

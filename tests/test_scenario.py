@@ -118,8 +118,11 @@ def contact_pairs(default_scenario):
         plant.SetPositions(plant_context, q)
         query = scene_graph.get_query_output_port().Eval(scene_graph_context)
         inspector = query.inspector()
-        return {tuple(sorted(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)))
-                for p in query.ComputePointPairPenetration()}
+        return {
+            tuple(sorted(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)))
+            for p in query.ComputePointPairPenetration()
+        }
+
     return pairs
 
 
@@ -128,6 +131,7 @@ def wall_box(default_scenario):
     """(p_W of the wall's bottom centre, (thickness, width, height)) read from the plant, so that tuning
     the wall's pose or size in the scenario does not invalidate these tests."""
     from pydrake.geometry import Role
+
     robot_diagram = make_robot_diagram(default_scenario)
     plant, inspector = robot_diagram.plant(), robot_diagram.scene_graph().model_inspector()
     body = plant.GetBodyByName("wall")
@@ -149,9 +153,11 @@ def test_checker_reports_the_wall_for_a_wrist_through_it(default_checker, defaul
     Q, valid = default_arm.ik_world(X_WT[None])
     assert valid[0].any()
     no_wall = load_scenario(default_scenario_path())
-    no_wall.directives = [d for d in no_wall.directives
-                          if not ((d.add_model and d.add_model.name == "wall")
-                                  or (d.add_weld and d.add_weld.child.startswith("wall::")))]
+    no_wall.directives = [
+        d
+        for d in no_wall.directives
+        if not ((d.add_model and d.add_model.name == "wall") or (d.add_weld and d.add_weld.child.startswith("wall::")))
+    ]
     no_wall_checker = make_collision_checker(no_wall, parallelize=False)
     checked = 0
     for q in Q[0][valid[0]]:
@@ -194,11 +200,15 @@ def test_ur_arm_tcp_matches_the_plant_tcp_frame(default_scenario, default_arm):
 
 def test_ur_arm_follows_a_moved_base_and_tool_offset(tmp_path):
     text = default_scenario_path().read_text()
-    text = text.replace("      child: ur5::base_link\n",
-                        "      child: ur5::base_link\n      X_PC:\n        translation: [0.1, -0.2, 0.05]\n"
-                        "        rotation: !Rpy { deg: [0.0, 0.0, 30.0] }\n")
-    text = text.replace("        translation: [0.0, 0.0, 0.0]\n        rotation: !Rpy { deg: [0.0, 0.0, 0.0] }",
-                        "        translation: [0.0, 0.0, 0.01]\n        rotation: !Rpy { deg: [0.0, 0.0, 90.0] }")
+    text = text.replace(
+        "      child: ur5::base_link\n",
+        "      child: ur5::base_link\n      X_PC:\n        translation: [0.1, -0.2, 0.05]\n"
+        "        rotation: !Rpy { deg: [0.0, 0.0, 30.0] }\n",
+    )
+    text = text.replace(
+        "        translation: [0.0, 0.0, 0.0]\n        rotation: !Rpy { deg: [0.0, 0.0, 0.0] }",
+        "        translation: [0.0, 0.0, 0.01]\n        rotation: !Rpy { deg: [0.0, 0.0, 90.0] }",
+    )
     path = tmp_path / "moved.yaml"
     path.write_text(text)
     scenario = load_scenario(path)
@@ -212,6 +222,7 @@ def test_ur_arm_follows_a_moved_base_and_tool_offset(tmp_path):
 
 # ---- bad scenario files ---------------------------------------------------------------------------
 
+
 def _write_variant(tmp_path, old, new):
     text = default_scenario_path().read_text()
     assert old in text, old
@@ -220,29 +231,35 @@ def _write_variant(tmp_path, old, new):
     return path
 
 
-@pytest.mark.parametrize("old, new, expected", [
-    ("    step: 0.05\n", "    step: 0.05\n    stepp: 0.1\n", "scenario.task_space.stepp"),
-    ("  map:\n", "  maps: {}\n  map:\n", "scenario.maps"),
-    ("      name: wall\n", "      name: wall\n      colour: red\n", "scenario.directives[6].add_model.colour"),
-    ("    step: 0.05\n", "    step: fast\n", "'scenario.task_space.step' must be a number"),
-    ("    max_subspaces: 5\n", "    max_subspaces: 2.5\n", "'scenario.map.max_subspaces' must be an integer"),
-    ("    include_nominal: true\n", "    include_nominal: 1\n", "'scenario.task_space.include_nominal' must be"),
-    ("    lower: [0.25, -0.40, 0.05]\n", "    lower: [0.95, -0.40, 0.05]\n", "lower x = 0.95 exceeds upper x"),
-    ("    lower: [0.25, -0.40, 0.05]\n", "    lower: [0.25, -0.40]\n", "scenario.task_space.lower"),
-    ("    step: 0.05\n", "    step: -0.05\n", "scenario.task_space.step must be positive"),
-    ("    step: 0.05\n", "    step: 0.0001\n", "poses"),
-    ("    ball_radius: 0.08\n", "    ball_radius: 0.01\n", "scenario.map.ball_radius"),
-    ("    epsilon: 1.0\n", "    epsilon: 0.0\n", "scenario.map.epsilon"),
-    ("    nominal_axes: [[0.0, 0.0, -1.0]]\n", "    nominal_axes: [[0.0, 0.0, 0.0]]\n", "nominal_axes[0]"),
-    ("file: package://glfd_drake/objects/wall.sdf", "file: package://glfd_drake/objects/no_such_wall.sdf",
-     "scenario.directives[6].add_model: cannot resolve model file 'package://glfd_drake/objects/no_such_wall.sdf'"),
-    ("file: package://glfd_drake/objects/wall.sdf", "file: package://no_such_package/wall.sdf", "no_such_package"),
-    ("  robot_model_instance: ur5\n", "  robot_model_instance: ur10\n", "ur10"),
-    ("  tcp_frame: tcp\n", "  tcp_frame: torch_tip\n", "torch_tip"),
-    ("      child: wall::wall\n", "      child: wall::plate\n", "'plate'"),
-    ("  home_configuration: [0.0,", "  home_configuration: [7.0,", "home_configuration joint(s) [0]"),
-    ("  home_configuration: [0.0,", "  home_configuration: [", "home_configuration must be 6"),
-])
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        ("    step: 0.05\n", "    step: 0.05\n    stepp: 0.1\n", "scenario.task_space.stepp"),
+        ("  map:\n", "  maps: {}\n  map:\n", "scenario.maps"),
+        ("      name: wall\n", "      name: wall\n      colour: red\n", "scenario.directives[6].add_model.colour"),
+        ("    step: 0.05\n", "    step: fast\n", "'scenario.task_space.step' must be a number"),
+        ("    max_subspaces: 5\n", "    max_subspaces: 2.5\n", "'scenario.map.max_subspaces' must be an integer"),
+        ("    include_nominal: true\n", "    include_nominal: 1\n", "'scenario.task_space.include_nominal' must be"),
+        ("    lower: [0.25, -0.40, 0.05]\n", "    lower: [0.95, -0.40, 0.05]\n", "lower x = 0.95 exceeds upper x"),
+        ("    lower: [0.25, -0.40, 0.05]\n", "    lower: [0.25, -0.40]\n", "scenario.task_space.lower"),
+        ("    step: 0.05\n", "    step: -0.05\n", "scenario.task_space.step must be positive"),
+        ("    step: 0.05\n", "    step: 0.0001\n", "poses"),
+        ("    ball_radius: 0.08\n", "    ball_radius: 0.01\n", "scenario.map.ball_radius"),
+        ("    epsilon: 1.0\n", "    epsilon: 0.0\n", "scenario.map.epsilon"),
+        ("    nominal_axes: [[0.0, 0.0, -1.0]]\n", "    nominal_axes: [[0.0, 0.0, 0.0]]\n", "nominal_axes[0]"),
+        (
+            "file: package://glfd_drake/objects/wall.sdf",
+            "file: package://glfd_drake/objects/no_such_wall.sdf",
+            "scenario.directives[6].add_model: cannot resolve model file 'package://glfd_drake/objects/no_such_wall.sdf'",
+        ),
+        ("file: package://glfd_drake/objects/wall.sdf", "file: package://no_such_package/wall.sdf", "no_such_package"),
+        ("  robot_model_instance: ur5\n", "  robot_model_instance: ur10\n", "ur10"),
+        ("  tcp_frame: tcp\n", "  tcp_frame: torch_tip\n", "torch_tip"),
+        ("      child: wall::wall\n", "      child: wall::plate\n", "'plate'"),
+        ("  home_configuration: [0.0,", "  home_configuration: [7.0,", "home_configuration joint(s) [0]"),
+        ("  home_configuration: [0.0,", "  home_configuration: [", "home_configuration must be 6"),
+    ],
+)
 def test_bad_scenario_file_raises_an_error_naming_the_problem(tmp_path, old, new, expected):
     path = _write_variant(tmp_path, old, new)
     with pytest.raises(GlfdInputError) as error:

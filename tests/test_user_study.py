@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 from pydrake.geometry import Box
+from reproduction_testing import reproduction_map
 
 from glfd_drake.experiments import user_study
 from glfd_drake.experiments.placement import Workbench, seam_tool_axis_O
 from glfd_drake.guidance import visible_voxels
-from reproduction_testing import reproduction_map
 
 PARTICIPANTS = 3
 SEED = 0
@@ -30,6 +30,7 @@ def study(gha_map, tmp_path_factory):
     return result, out
 
 
+@pytest.mark.slow
 def test_guided_participants_succeed_more_often_than_unguided(study):
     result, _ = study
     assert result.guided.success_rate > result.unguided.success_rate
@@ -46,9 +47,11 @@ def test_guided_participants_succeed_more_often_than_unguided(study):
         failed_attempts = [r for r in condition.records if not r.reproducible]
         assert sum(condition.failures.values()) == len(failed_attempts)
         assert condition.success_rate == pytest.approx(
-            sum(1 for a in condition.attempts if a != "failed") / PARTICIPANTS)
+            sum(1 for a in condition.attempts if a != "failed") / PARTICIPANTS
+        )
 
 
+@pytest.mark.slow
 def test_study_json_follows_the_contract_and_plots_are_png(study):
     result, out = study
     data = json.loads((out / "study.json").read_text())
@@ -63,14 +66,20 @@ def test_study_json_follows_the_contract_and_plots_are_png(study):
             assert stream.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_an_identical_study_and_another_seed_does_not(gha_map, study):
     result, _ = study
     again = user_study.run_user_study(gha_map, participants=PARTICIPANTS, seed=SEED)
     assert again.to_json() == result.to_json()
-    other_people = [user_study.draw_participant(np.random.default_rng([SEED + 1, i]), i,
-                                                Workbench.from_scenario(gha_map.scenario),
-                                                seam_tool_axis_O(Box(0.3, 0.15, 0.1), user_study.DEFAULT_SEAM))
-                    for i in range(PARTICIPANTS)]
+    other_people = [
+        user_study.draw_participant(
+            np.random.default_rng([SEED + 1, i]),
+            i,
+            Workbench.from_scenario(gha_map.scenario),
+            seam_tool_axis_O(Box(0.3, 0.15, 0.1), user_study.DEFAULT_SEAM),
+        )
+        for i in range(PARTICIPANTS)
+    ]
     assert [p.to_dict() for p in other_people] != [p.to_dict() for p in result.participant_traits]
 
 
@@ -78,16 +87,16 @@ def test_demonstration_carries_tracker_noise_and_tremor_at_the_participants_freq
     workbench = Workbench.from_scenario(gha_map.scenario)
     axis = seam_tool_axis_O(Box(0.3, 0.15, 0.1), user_study.DEFAULT_SEAM)
     participant = user_study.draw_participant(np.random.default_rng([7, 0]), 0, workbench, axis)
-    technique = user_study._Technique(participant.work_angle_deg, participant.travel_angle_deg,
-                                      participant.roll_deg)
+    technique = user_study._Technique(participant.work_angle_deg, participant.travel_angle_deg, participant.roll_deg)
     rng = np.random.default_rng(1)
-    t, p, R = user_study._planned_motion((0.35, 0.0, 90.0), technique, participant, user_study.DEFAULT_SEAM,
-                                         axis, 0.0, rng)
+    t, p, R = user_study._planned_motion(
+        (0.35, 0.0, 90.0), technique, participant, user_study.DEFAULT_SEAM, axis, 0.0, rng
+    )
     np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-12)  # the tracker's 100 Hz
     demo = user_study._demonstrate(rng, t, p, R, participant)
     deviation = demo.p - p
-    rms = np.sqrt(np.mean(deviation ** 2))
-    expected = np.sqrt(participant.wander_m ** 2 + participant.tremor_m ** 2 / 2 + 0.0005 ** 2)
+    rms = np.sqrt(np.mean(deviation**2))
+    expected = np.sqrt(participant.wander_m**2 + participant.tremor_m**2 / 2 + 0.0005**2)
     assert 0.5 * expected < rms < 2.0 * expected  # millimetres, as the model says
     spectrum = np.abs(np.fft.rfft(deviation[:, 2] - deviation[:, 2].mean()))
     frequency = np.fft.rfftfreq(len(t), 0.01)
@@ -97,12 +106,13 @@ def test_demonstration_carries_tracker_noise_and_tremor_at_the_participants_freq
 
 def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map):
     """The red voxels a guided participant judges are the union of visible_voxels along the motion."""
-    from glfd_drake.experiments.user_study import _planned_motion, _Study, DEFAULT_SEAM, _Technique
+    from glfd_drake.experiments.user_study import DEFAULT_SEAM, _planned_motion, _Study, _Technique
 
     shape = Box(0.3, 0.15, 0.1)
     simulated = _Study(gha_map, shape, DEFAULT_SEAM, 3, 50, False, 0.02)
-    participant = user_study.draw_participant(np.random.default_rng([0, 1]), 1, simulated.workbench,
-                                              simulated.tool_axis_O)
+    participant = user_study.draw_participant(
+        np.random.default_rng([0, 1]), 1, simulated.workbench, simulated.tool_axis_O
+    )
     technique = _Technique(40.0, 0.0, 0.0)
     placement = (0.75, 0.0, 90.0)  # the seam faces the far end: its layer (tilted toward -x) is red there
     view, _, _ = simulated.maps.view(placement)
@@ -119,8 +129,12 @@ def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map)
             # Collision voxels the box fills (centre within half a voxel of it) are read as the box.
             p_O = position - [0.75, 0.0, 0.0]
             half = 0.5 * gha_map.grid_resolution
-            is_box = (pose_class == 2 and abs(p_O[0]) <= 0.075 + half and abs(p_O[1]) <= 0.15 + half
-                      and -half <= p_O[2] <= 0.1 + half)  # turned 90 degrees: 0.15 along x, 0.3 along y
+            is_box = (
+                pose_class == 2
+                and abs(p_O[0]) <= 0.075 + half
+                and abs(p_O[1]) <= 0.15 + half
+                and -half <= p_O[2] <= 0.1 + half
+            )  # turned 90 degrees: 0.15 along x, 0.3 along y
             (own_box if is_box else expected).add(tuple(position))
     assert {tuple(v) for v in shown} == expected - own_box
     assert simulated.red_looks(np.random.default_rng(0), participant, view, placement, technique, 0.0) > 0
@@ -131,17 +145,51 @@ def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map)
     assert simulated.red_looks(np.random.default_rng(0), participant, near_view, near, upright, 0.0) == 0
 
 
+@pytest.mark.slow
 def test_cli_study_writes_study_json(gha_map, tmp_path):
     map_path = gha_map.save(tmp_path / "map.npz")
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "-m", "glfd_drake.cli", "study", "--participants", "1", "--seed", "3",
-                           "--attempts", "1", "--map", str(map_path), "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "glfd_drake.cli",
+            "study",
+            "--participants",
+            "1",
+            "--seed",
+            "3",
+            "--attempts",
+            "1",
+            "--map",
+            str(map_path),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     data = json.loads((out / "study.json").read_text())
     assert data["participants"] == 1 and data["seed"] == 3
     assert len(data["guided"]["attempts"]) == 1 and len(data["unguided"]["attempts"]) == 1
     assert "unguided" in done.stdout and "guided" in done.stdout
-    bad = subprocess.run([sys.executable, "-m", "glfd_drake.cli", "study", "--participants", "0", "--map",
-                          str(map_path), "--out", str(out)], capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "glfd_drake.cli",
+            "study",
+            "--participants",
+            "0",
+            "--map",
+            str(map_path),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode == 2 and "--participants" in bad.stderr

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 import pytest
-
 from experiments_testing import default_cached_map
+
 from glfd_drake.experiments.validation import (
     PITCH_BACK_DEG,
     ValidationEffectError,
@@ -18,6 +18,8 @@ from glfd_drake.experiments.validation import (
 )
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.gha.region import GhaMap
+
+pytestmark = pytest.mark.slow  # the module's fixture runs the whole validation experiment
 
 EPSILON = 1.0  # the default scene's map epsilon (rad): the reproduction's joint-step bound
 
@@ -35,6 +37,7 @@ def result(gha_map, tmp_path_factory):
 @pytest.fixture(scope="module")
 def fresh_checker(gha_map):
     from glfd_drake.scenario import make_collision_checker
+
     return make_collision_checker(gha_map.scenario, parallelize=False)
 
 
@@ -50,6 +53,7 @@ def drake_fk(gha_map):
     def fk(q):
         plant.SetPositions(context, robot, q)
         return plant.CalcRelativeTransform(context, plant.world_frame(), frame).GetAsMatrix4()
+
     return fk
 
 
@@ -162,8 +166,8 @@ def test_sawyer_demonstrations_are_the_sawyer_fk_clear_of_the_scene(result, gha_
     from pydrake.planning import RobotDiagramBuilder
 
     from glfd_drake.experiments.sawyer_demonstration import environment_directives
-    from glfd_drake.scenario import glfd_package_map
     from glfd_drake.sawyer_model import AddSawyerWithTool
+    from glfd_drake.scenario import glfd_package_map
     from glfd_drake.systems.pose_sources import DemoPoseSource
 
     for case in result.cases.values():
@@ -178,14 +182,21 @@ def test_sawyer_demonstrations_are_the_sawyer_fk_clear_of_the_scene(result, gha_
     # Distances from the Sawyer to the workbench and the wall with Drake's own queries on a new diagram.
     builder = RobotDiagramBuilder(time_step=0.0)
     builder.parser().package_map().AddMap(glfd_package_map())
-    ProcessModelDirectives(ModelDirectives(directives=environment_directives(gha_map.scenario)), builder.plant(),
-                           builder.parser())
+    ProcessModelDirectives(
+        ModelDirectives(directives=environment_directives(gha_map.scenario)), builder.plant(), builder.parser()
+    )
     plant = builder.plant()
     sawyer, tool = AddSawyerWithTool(plant, RigidTransform(result.cases["a"].sawyer.X_W_SawyerBase))
     plant.Finalize()
-    arm = {g for instance in (sawyer, tool) for b in plant.GetBodyIndices(instance)
-           for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
-    builder.scene_graph().collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(arm))))
+    arm = {
+        g
+        for instance in (sawyer, tool)
+        for b in plant.GetBodyIndices(instance)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+    }
+    builder.scene_graph().collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(arm)))
+    )
     diagram = builder.Build()
     root = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(root)
@@ -229,7 +240,15 @@ def test_validation_reports_the_effect_missing_when_the_pitched_path_crosses_a_r
     pose_class = gha_map.pose_class.copy()
     region[index] = False
     pose_class[index] = PoseClass.LARGE_CONFIGURATION_CHANGE
-    broken = GhaMap(gha_map.poses, gha_map.configs, gha_map.subspace, region, pose_class, gha_map.edges,
-                    gha_map.metadata, scenario=gha_map.scenario)
+    broken = GhaMap(
+        gha_map.poses,
+        gha_map.configs,
+        gha_map.subspace,
+        region,
+        pose_class,
+        gha_map.edges,
+        gha_map.metadata,
+        scenario=gha_map.scenario,
+    )
     with pytest.raises(ValidationEffectError, match="b_crosses_no_red_voxel"):
         run_validation(broken, None, compare_optimal=False)

@@ -10,9 +10,19 @@ from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
 
 
-def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, object_specs=(),
-              html_path=None, realtime_rate: float = 1.0, duration: float | None = None, meshcat=None,
-              out=None, ghost: bool = False) -> int:
+def run_guide(
+    map_path,
+    source_spec: str,
+    scenario_path=None,
+    record_path=None,
+    object_specs=(),
+    html_path=None,
+    realtime_rate: float = 1.0,
+    duration: float | None = None,
+    meshcat=None,
+    out=None,
+    ghost: bool = False,
+) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
     Args:
@@ -39,7 +49,11 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     from glfd_drake.scenario import load_scenario
     from glfd_drake.systems.pose_sources import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import (
-        ObjectPlacementControls, parse_object_spec, place_object, static_html)
+        ObjectPlacementControls,
+        parse_object_spec,
+        place_object,
+        static_html,
+    )
 
     out = sys.stdout if out is None else out
     placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
@@ -58,8 +72,9 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
     if hasattr(source, "address"):  # the UDP source: say where to send (udp:0 binds an ephemeral port)
         host, port = source.address
         print(f"listening for tracker datagrams on {host}:{port}", file=out, flush=True)
-    diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, record=record_path is not None,
-                                     ghost_follows_controller=ghost)
+    diagram = build_guidance_diagram(
+        scenario, gha_map, source, meshcat, record=record_path is not None, ghost_follows_controller=ghost
+    )
     simulator = Simulator(diagram)
     root_context = simulator.get_mutable_context()
     guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
@@ -105,8 +120,7 @@ def run_guide(map_path, source_spec: str, scenario_path=None, record_path=None, 
         visualizer.StopRecording()
         visualizer.PublishRecording()
         path = write_text_atomically(html_path, static_html(meshcat))
-        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets in {gui.num_recorded_meshes} meshes)",
-              file=out)
+        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets in {gui.num_recorded_meshes} meshes)", file=out)
     if hasattr(source, "close"):
         source.close()
     return 0

@@ -38,6 +38,7 @@ def _format_vector(values, precision=4) -> str:
 
 def _rpy_deg(R) -> np.ndarray:
     from pydrake.math import RollPitchYaw, RotationMatrix
+
     return np.degrees(RollPitchYaw(RotationMatrix(np.asarray(R))).vector())
 
 
@@ -67,14 +68,17 @@ def print_scenario_summary(scenario, emit) -> None:
     plant = robot_diagram.plant()
     robot = robot_diagram.robot_model_instance
     instances = [plant.GetModelInstanceName(index) for index in _model_instances(plant)]
-    emit(f"  models  {', '.join(instances)}  ({plant.num_bodies()} bodies, "
-         f"{robot_diagram.scene_graph().model_inspector().num_geometries()} geometries)")
+    emit(
+        f"  models  {', '.join(instances)}  ({plant.num_bodies()} bodies, "
+        f"{robot_diagram.scene_graph().model_inspector().num_geometries()} geometries)"
+    )
 
     emit()
     emit(f"Robot '{scenario.robot_model_instance}' ({plant.num_positions(robot)} joints)")
     lower, upper, velocity = robot_joint_limits(plant, robot)
-    joints = [plant.get_joint(index) for index in plant.GetJointIndices(robot)
-              if plant.get_joint(index).num_positions() == 1]
+    joints = [
+        plant.get_joint(index) for index in plant.GetJointIndices(robot) if plant.get_joint(index).num_positions() == 1
+    ]
     emit(f"  {'joint':<22}{'lower (rad)':>12}{'upper (rad)':>12}{'velocity (rad/s)':>18}")
     for joint, low, high, speed in zip(joints, lower, upper, velocity):
         emit(f"  {joint.name():<22}{low:>12.4f}{high:>12.4f}{speed:>18.4f}")
@@ -82,32 +86,42 @@ def print_scenario_summary(scenario, emit) -> None:
     arm = make_ur_arm(scenario)
     frame = tcp_frame(scenario, plant)
     emit()
-    emit(f"Base      X_WB: p = {_format_vector(arm.X_WB[:3, 3])} m, rpy = "
-         f"{_format_vector(_rpy_deg(arm.X_WB[:3, :3]), 1)} deg")
-    emit(f"TCP '{plant.GetModelInstanceName(frame.model_instance())}::{frame.name()}' in tool0  X_FT: "
-         f"p = {_format_vector(arm.X_FT[:3, 3])} m, rpy = {_format_vector(_rpy_deg(arm.X_FT[:3, :3]), 1)} deg")
+    emit(
+        f"Base      X_WB: p = {_format_vector(arm.X_WB[:3, 3])} m, rpy = "
+        f"{_format_vector(_rpy_deg(arm.X_WB[:3, :3]), 1)} deg"
+    )
+    emit(
+        f"TCP '{plant.GetModelInstanceName(frame.model_instance())}::{frame.name()}' in tool0  X_FT: "
+        f"p = {_format_vector(arm.X_FT[:3, 3])} m, rpy = {_format_vector(_rpy_deg(arm.X_FT[:3, :3]), 1)} deg"
+    )
 
     params = scenario.task_space
     task_space = TaskSpace.from_params(params, scenario.map.ball_radius)
     axes = params.grid_axes()
     emit()
-    emit(f"Task space  {task_space.num_poses:,} poses = {len(task_space.poses) // len(task_space.orientations):,} "
-         f"positions x {len(task_space.orientations)} orientations, step {params.step} m")
+    emit(
+        f"Task space  {task_space.num_poses:,} poses = {len(task_space.poses) // len(task_space.orientations):,} "
+        f"positions x {len(task_space.orientations)} orientations, step {params.step} m"
+    )
     for name, axis in zip("xyz", axes):
         emit(f"  {name}: {axis[0]:.3f} .. {axis[-1]:.3f} m  ({len(axis)} values)")
     for index, R in enumerate(task_space.orientations):
         emit(f"  orientation {index}: tool z = {_format_vector(R[:, 2], 3)}")
     degree = np.diff(task_space.neighbors.indptr)
-    emit(f"  neighbours within r = {scenario.map.ball_radius} m: {task_space.neighbors.nnz // 2:,} pairs, "
-         f"{degree.min()}..{degree.max()} per pose")
+    emit(
+        f"  neighbours within r = {scenario.map.ball_radius} m: {task_space.neighbors.nnz // 2:,} pairs, "
+        f"{degree.min()}..{degree.max()} per pose"
+    )
 
     Q, valid = arm.ik_world(task_space.poses)
     # A solution counts when some 2*pi-equivalent of it lies inside the joint limits.
     Q_limited = ur.nearest_equivalent(Q, np.zeros(6), arm.lower, arm.upper)
     within = valid & np.all((Q_limited >= arm.lower) & (Q_limited <= arm.upper), axis=-1)
     reachable = within.any(axis=1)
-    emit(f"  analytic IK: {int(reachable.sum()):,} of {task_space.num_poses:,} poses reachable "
-         f"({100.0 * reachable.mean():.1f}%), {int(within.sum()):,} solutions in all")
+    emit(
+        f"  analytic IK: {int(reachable.sum()):,} of {task_space.num_poses:,} poses reachable "
+        f"({100.0 * reachable.mean():.1f}%), {int(within.sum()):,} solutions in all"
+    )
 
     drake_logger = logging.getLogger("drake")
     level = drake_logger.level
@@ -125,9 +139,16 @@ def print_scenario_summary(scenario, emit) -> None:
     emit(f"  collision: {'free' if home_free else 'IN COLLISION'}")
 
 
-def run_main_job(scenario_path=None, out=None, out_dir=None, cache_dir=None, progress: bool = True,
-                 study_participants: int = DEFAULT_STUDY_PARTICIPANTS, study_seed: int = DEFAULT_STUDY_SEED,
-                 html: bool = True) -> int:
+def run_main_job(
+    scenario_path=None,
+    out=None,
+    out_dir=None,
+    cache_dir=None,
+    progress: bool = True,
+    study_participants: int = DEFAULT_STUDY_PARTICIPANTS,
+    study_seed: int = DEFAULT_STUDY_SEED,
+    html: bool = True,
+) -> int:
     """Runs the pipeline on a scenario (default: the embedded workbench-with-wall scene).
 
     Args:
@@ -163,22 +184,24 @@ def run_main_job(scenario_path=None, out=None, out_dir=None, cache_dir=None, pro
         stage = time.perf_counter()
         print_scenario_summary(scenario, emit)
         timings["scene"] = time.perf_counter() - stage
-        results = _run_stages(scenario, emit, out_dir, cache_dir, progress, study_participants, study_seed,
-                              html, timings)
+        results = _run_stages(
+            scenario, emit, out_dir, cache_dir, progress, study_participants, study_seed, html, timings
+        )
     finally:
         drake_logger.setLevel(level)
     timings["total"] = time.perf_counter() - start
     _print_summary(emit, results, timings)
     summary_path = out_dir / "demo_summary.json"
     from glfd_drake.atomic_files import write_text_atomically
-    write_text_atomically(summary_path, json.dumps(_summary_dict(results, timings), indent=2,
-                                                   allow_nan=False) + "\n")
+
+    write_text_atomically(summary_path, json.dumps(_summary_dict(results, timings), indent=2, allow_nan=False) + "\n")
     emit(f"  {'summary':<22} {summary_path}")
     return 0 if results["validation"].effect_holds else 3
 
 
-def run_validate(scenario_path=None, map_path=None, out=None, out_dir=None, cache_dir=None,
-                 progress: bool = True, html: bool = True) -> int:
+def run_validate(
+    scenario_path=None, map_path=None, out=None, out_dir=None, cache_dir=None, progress: bool = True, html: bool = True
+) -> int:
     """`glfd validate`: the validation experiment alone, on the cached map of the scenario (or a map file).
 
     Args:
@@ -260,8 +283,10 @@ def _run_stages(scenario, emit, out_dir, cache_dir, progress, study_participants
     results["cdmp"] = _learn_and_reproduce(scenario, gha_map, robot, validation.cases["b"], out_dir)
     timings["cdmp"] = time.perf_counter() - stage
     cdmp = results["cdmp"]
-    emit(f"CDMP      {cdmp['n_kernels']} kernels fitted to demonstration (b); rollout RMSE "
-         f"{1000 * cdmp['rollout_rmse_m']:.2f} mm / {cdmp['rollout_rmse_deg']:.2f} deg")
+    emit(
+        f"CDMP      {cdmp['n_kernels']} kernels fitted to demonstration (b); rollout RMSE "
+        f"{1000 * cdmp['rollout_rmse_m']:.2f} mm / {cdmp['rollout_rmse_deg']:.2f} deg"
+    )
     emit(f"  UR5 (reproduction diagram): {cdmp['report'].describe().splitlines()[0]}")
 
     stage = time.perf_counter()
@@ -274,8 +299,10 @@ def _run_stages(scenario, emit, out_dir, cache_dir, progress, study_participants
         results["study"] = study = _run_study(gha_map, study_participants, study_seed, out_dir, progress)
         timings["study"] = time.perf_counter() - stage
         emit()
-        emit(f"User study (simulated mock weld; {study.participants} synthetic participants, seed {study.seed}, "
-             f"{study.settings['attempts']} attempts each)")
+        emit(
+            f"User study (simulated mock weld; {study.participants} synthetic participants, seed {study.seed}, "
+            f"{study.settings['attempts']} attempts each)"
+        )
         for line in study.summary_table().splitlines():
             emit(f"  {line}")
     return results
@@ -298,15 +325,18 @@ def _learn_and_reproduce(scenario, gha_map, robot, case, out_dir) -> dict:
     dot = np.abs(np.einsum("ij,ij->i", rollout.q[:count], demo.q[:count])).clip(max=1.0)
     diagram = build_reproduction_diagram(scenario, gha_map, model, period=REPRODUCTION_PERIOD_S, robot=robot)
     simulated = simulate_reproduction(diagram)
-    report = evaluate_joint_trajectory(robot, simulated["joints"], simulated["X_WT"], gha_map=gha_map,
-                                       method="gha")
+    report = evaluate_joint_trajectory(robot, simulated["joints"], simulated["X_WT"], gha_map=gha_map, method="gha")
     joints_path = out_dir / "cdmp_b_ur5_joints.csv"
     simulated["joints"].to_csv(joints_path)
     report_path = out_dir / "cdmp_b_report.json"
     report.to_json(report_path)
-    return dict(n_kernels=model.n_kernels, rollout_rmse_m=float(np.sqrt(np.mean(position_error ** 2))),
-                rollout_rmse_deg=float(np.degrees(np.sqrt(np.mean((2 * np.arccos(dot)) ** 2)))),
-                report=report, files=dict(model=model_path, joints=joints_path, report=report_path))
+    return dict(
+        n_kernels=model.n_kernels,
+        rollout_rmse_m=float(np.sqrt(np.mean(position_error**2))),
+        rollout_rmse_deg=float(np.degrees(np.sqrt(np.mean((2 * np.arccos(dot)) ** 2)))),
+        report=report,
+        files=dict(model=model_path, joints=joints_path, report=report_path),
+    )
 
 
 def _run_study(gha_map, participants, seed, out_dir, progress):
@@ -325,23 +355,47 @@ def _print_summary(emit, results, timings) -> None:
     cached = results["map"]
     rows = [
         ("scene", timings.get("scene"), "default workbench with wall"),
-        ("map", timings.get("map"), ("built" if cached.built else "cached") +
-         f", R* {int(cached.gha_map.region.sum()):,} of {cached.gha_map.num_poses:,} poses"),
-        ("validation", timings.get("validation"), "effect holds" if validation.effect_holds else "EFFECT DOES NOT HOLD"),
+        (
+            "map",
+            timings.get("map"),
+            ("built" if cached.built else "cached")
+            + f", R* {int(cached.gha_map.region.sum()):,} of {cached.gha_map.num_poses:,} poses",
+        ),
+        (
+            "validation",
+            timings.get("validation"),
+            "effect holds" if validation.effect_holds else "EFFECT DOES NOT HOLD",
+        ),
     ]
     for name, case in validation.cases.items():
-        rows.append((f"  ({name})", None, f"{len(case.guidance.crossed)} red voxel(s) crossed, "
-                     + ("reproducible" if case.report.reproducible else "not reproducible: "
-                        + ", ".join(sorted(case.report.reason_counts)))))
+        rows.append(
+            (
+                f"  ({name})",
+                None,
+                f"{len(case.guidance.crossed)} red voxel(s) crossed, "
+                + (
+                    "reproducible"
+                    if case.report.reproducible
+                    else "not reproducible: " + ", ".join(sorted(case.report.reason_counts))
+                ),
+            )
+        )
     cdmp = results["cdmp"]
-    rows.append(("cdmp + UR5", timings.get("cdmp"),
-                 "reproducible" if cdmp["report"].reproducible else "not reproducible"))
+    rows.append(
+        ("cdmp + UR5", timings.get("cdmp"), "reproducible" if cdmp["report"].reproducible else "not reproducible")
+    )
     rows.append(("voxel classes", timings.get("voxel_classes"), "figure"))
     if results.get("study") is not None:
         study = results["study"]
-        rows.append(("user study", timings.get("study"), f"{study.participants} participants: guided "
-                     f"{100 * study.guided.success_rate:.0f}% vs unguided {100 * study.unguided.success_rate:.0f}% "
-                     f"success"))
+        rows.append(
+            (
+                "user study",
+                timings.get("study"),
+                f"{study.participants} participants: guided "
+                f"{100 * study.guided.success_rate:.0f}% vs unguided {100 * study.unguided.success_rate:.0f}% "
+                f"success",
+            )
+        )
     rows.append(("total", timings.get("total"), ""))
     for name, seconds, text in rows:
         emit(f"  {name:<16}{'' if seconds is None else f'{seconds:.1f}':>9}  {text}")
@@ -364,16 +418,27 @@ def _summary_dict(results, timings) -> dict:
     validation = results["validation"]
     cached = results["map"]
     data = {
-        "map": {"path": str(cached.path), "built": cached.built, "seconds": cached.seconds,
-                "class_counts": cached.gha_map.class_counts()},
+        "map": {
+            "path": str(cached.path),
+            "built": cached.built,
+            "seconds": cached.seconds,
+            "class_counts": cached.gha_map.class_counts(),
+        },
         "validation": {"effect_holds": validation.effect_holds, "checks": validation.checks},
-        "cdmp": {"reproducible": results["cdmp"]["report"].reproducible,
-                 "rollout_rmse_m": results["cdmp"]["rollout_rmse_m"]},
-        "study": None if results.get("study") is None else {
-            condition: {"success_rate": getattr(results["study"], condition).success_rate,
-                        "attempts": list(getattr(results["study"], condition).attempts),
-                        "failures": dict(getattr(results["study"], condition).failures)}
-            for condition in ("unguided", "guided")},
+        "cdmp": {
+            "reproducible": results["cdmp"]["report"].reproducible,
+            "rollout_rmse_m": results["cdmp"]["rollout_rmse_m"],
+        },
+        "study": None
+        if results.get("study") is None
+        else {
+            condition: {
+                "success_rate": getattr(results["study"], condition).success_rate,
+                "attempts": list(getattr(results["study"], condition).attempts),
+                "failures": dict(getattr(results["study"], condition).failures),
+            }
+            for condition in ("unguided", "guided")
+        },
         "timings_s": timings,
         "files": {key: str(path) for key, path in results.get("files", {}).items()},
     }
@@ -382,6 +447,7 @@ def _summary_dict(results, timings) -> dict:
 
 def _model_instances(plant):
     from pydrake.multibody.tree import ModelInstanceIndex
+
     # Skip Drake's built-in world and default instances.
     return [ModelInstanceIndex(i) for i in range(2, plant.num_model_instances())]
 

@@ -96,8 +96,9 @@ def parse_seam_spec(text: str, option: str = "--seam") -> Seam:
         try:
             values = [float(v) for v in part.split(",")]
         except ValueError:
-            raise GlfdInputError(f"{option} {text!r}: the {which} point {part!r} is not comma-separated "
-                                 f"numbers") from None
+            raise GlfdInputError(
+                f"{option} {text!r}: the {which} point {part!r} is not comma-separated numbers"
+            ) from None
         if len(values) != 3 or not np.all(np.isfinite(values)):
             raise GlfdInputError(f"{option} {text!r}: the {which} point needs 3 finite numbers, got {part!r}")
         endpoints.append(values)
@@ -110,6 +111,7 @@ def parse_seam_spec(text: str, option: str = "--seam") -> Seam:
 def box_sizes(shape) -> np.ndarray:
     """(3,) full sizes of a pydrake Box; GlfdInputError for other shapes."""
     from pydrake.geometry import Box
+
     if not isinstance(shape, Box):
         raise GlfdInputError(f"placement suggestions are for box objects, got {type(shape).__name__}")
     return np.array([shape.width(), shape.depth(), shape.height()])
@@ -140,7 +142,8 @@ def seam_tool_axis_O(shape, seam: Seam) -> np.ndarray:
         raise GlfdInputError(
             f"the seam {seam.p_OS_start.tolist()} -> {seam.p_OS_end.tolist()} does not lie on a face of the "
             f"box {size.tolist()} (object frame: bottom-face centre, faces x=+-{size[0] / 2:g}, "
-            f"y=+-{size[1] / 2:g}, z=0 and z={size[2]:g})")
+            f"y=+-{size[1] / 2:g}, z=0 and z={size[2]:g})"
+        )
     return -outward / np.linalg.norm(outward)
 
 
@@ -170,8 +173,9 @@ def object_pose(x: float, y: float, yaw_rad: float, z: float = 0.0) -> np.ndarra
     return X
 
 
-def seam_poses(X_WO: np.ndarray, seam: Seam, tool_axis_O: np.ndarray, standoff: float = DEFAULT_STANDOFF,
-               spacing: float = 0.01) -> np.ndarray:
+def seam_poses(
+    X_WO: np.ndarray, seam: Seam, tool_axis_O: np.ndarray, standoff: float = DEFAULT_STANDOFF, spacing: float = 0.01
+) -> np.ndarray:
     """(M, 4, 4) TCP poses X_WT along the seam with the expected tool orientation (module docstring)."""
     X_WO = np.asarray(X_WO, dtype=float)
     points_W = seam.points_O(spacing) @ X_WO[:3, :3].T + X_WO[:3, 3]
@@ -188,6 +192,7 @@ def seam_poses(X_WO: np.ndarray, seam: Seam, tool_axis_O: np.ndarray, standoff: 
 
 def _shape_half_extents(shape) -> np.ndarray | None:
     from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
+
     if isinstance(shape, Box):
         return 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
     if isinstance(shape, Cylinder):
@@ -218,7 +223,7 @@ class Workbench:
     obstacle_names: list
 
     @staticmethod
-    def from_scenario(scenario, surface_z: float = 0.0, tolerance: float = 2e-3) -> "Workbench":
+    def from_scenario(scenario, surface_z: float = 0.0, tolerance: float = 2e-3) -> Workbench:
         """Reads the collision geometry of every body welded to the world from the scenario's plant."""
         from glfd_drake.scenario import make_robot_diagram
 
@@ -266,8 +271,9 @@ class Workbench:
         for lower, upper in self.supports:
             on_support |= np.all((corners >= lower[:2] - 1e-9) & (corners <= upper[:2] + 1e-9), axis=(1, 2))
         box_lower = np.concatenate([corners.min(axis=1), np.full((len(corners), 1), self.surface_z)], axis=1)
-        box_upper = np.concatenate([corners.max(axis=1), np.full((len(corners), 1),
-                                                                 self.surface_z + float(size[2]))], axis=1)
+        box_upper = np.concatenate(
+            [corners.max(axis=1), np.full((len(corners), 1), self.surface_z + float(size[2]))], axis=1
+        )
         free = np.ones(len(corners), dtype=bool)
         for lower, upper in self.obstacles:
             overlap = np.all((box_lower < upper + clearance) & (box_upper > lower - clearance), axis=1)
@@ -296,8 +302,9 @@ class RegionClearance:
         axis_similarity_threshold: the guidance cone (dot product of tool axes).
     """
 
-    def __init__(self, poses, region, voxel_size: float,
-                 axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD):
+    def __init__(
+        self, poses, region, voxel_size: float, axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD
+    ):
         poses = np.asarray(poses, dtype=float)
         self._positions = poses[:, :3, 3]
         self._axes = poses[:, :3, 2]
@@ -362,8 +369,11 @@ def inside_box(points, size, X_WO, inflate: float = 0.0) -> np.ndarray:
     X_WO = np.asarray(X_WO, dtype=float)
     p_O = (np.asarray(points, dtype=float).reshape(-1, 3) - X_WO[:3, 3]) @ X_WO[:3, :3]
     half = 0.5 * np.asarray(size, dtype=float)
-    return (np.all(np.abs(p_O[:, :2]) <= half[:2] + inflate, axis=1) &
-            (p_O[:, 2] >= -inflate) & (p_O[:, 2] <= 2.0 * half[2] + inflate))
+    return (
+        np.all(np.abs(p_O[:, :2]) <= half[:2] + inflate, axis=1)
+        & (p_O[:, 2] >= -inflate)
+        & (p_O[:, 2] <= 2.0 * half[2] + inflate)
+    )
 
 
 def object_occupied_poses(positions, removed, size, X_WO, inflate: float) -> np.ndarray:
@@ -428,14 +438,18 @@ class PlacementSuggestion:
         return self.seam_poses[:, :3, 3] + self.standoff * self.seam_poses[:, :3, 2]
 
     def describe(self) -> str:
-        return (f"x={self.x:+.3f} m  y={self.y:+.3f} m  yaw={self.yaw_deg:6.1f} deg  seam in R* "
-                f"{100 * self.score:5.1f} %  margin {1000 * self.margin:5.1f} mm  "
-                f"(object removes {self.num_removed} R* poses)")
+        return (
+            f"x={self.x:+.3f} m  y={self.y:+.3f} m  yaw={self.yaw_deg:6.1f} deg  seam in R* "
+            f"{100 * self.score:5.1f} %  margin {1000 * self.margin:5.1f} mm  "
+            f"(object removes {self.num_removed} R* poses)"
+        )
 
     def object_spec(self, size) -> str:
         """The ``--object`` argument of `glfd guide` that places a box of `size` here."""
-        return (f"box:{size[0]:g},{size[1]:g},{size[2]:g}@{self.x:.4g},{self.y:.4g},"
-                f"{float(self.X_WO[2, 3]):.4g},{self.yaw_deg:.4g}")
+        return (
+            f"box:{size[0]:g},{size[1]:g},{size[2]:g}@{self.x:.4g},{self.y:.4g},"
+            f"{float(self.X_WO[2, 3]):.4g},{self.yaw_deg:.4g}"
+        )
 
 
 @dataclasses.dataclass
@@ -457,15 +471,23 @@ class PlacementResult:
     seconds: float
 
     def describe(self) -> str:
-        lines = [f"{len(self.suggestions)} placement(s) from {self.num_candidates} candidates "
-                 f"({self.num_evaluated} evaluated with the object, "
-                 f"{'exact ranking' if self.exhaustive else 'evaluation cap reached'}, {self.seconds:.1f} s)"]
+        lines = [
+            f"{len(self.suggestions)} placement(s) from {self.num_candidates} candidates "
+            f"({self.num_evaluated} evaluated with the object, "
+            f"{'exact ranking' if self.exhaustive else 'evaluation cap reached'}, {self.seconds:.1f} s)"
+        ]
         lines += [f"{rank}. {s.describe()}" for rank, s in enumerate(self.suggestions, start=1)]
         return "\n".join(lines)
 
 
-def candidate_grid(workbench: Workbench, size, gha_map, step: float | None = None,
-                   yaws_deg=(0.0, 90.0, 180.0, 270.0), clearance: float = 0.01):
+def candidate_grid(
+    workbench: Workbench,
+    size,
+    gha_map,
+    step: float | None = None,
+    yaws_deg=(0.0, 90.0, 180.0, 270.0),
+    clearance: float = 0.01,
+):
     """(x, y, yaw_rad) arrays of the placements on the workbench, inside the task space's xy extent."""
     step = float(step) if step is not None else 0.5 * gha_map.grid_resolution
     support_lower, support_upper = workbench.support_extent()
@@ -483,21 +505,35 @@ def candidate_grid(workbench: Workbench, size, gha_map, step: float | None = Non
 def _select_diverse(order, x, y, yaw, count, min_separation):
     chosen = []
     for index in order:
-        if all(abs(math.remainder(yaw[index] - yaw[other], 2 * math.pi)) > 1e-6 or
-               math.hypot(x[index] - x[other], y[index] - y[other]) >= min_separation - 1e-9
-               for other in chosen):
+        if all(
+            abs(math.remainder(yaw[index] - yaw[other], 2 * math.pi)) > 1e-6
+            or math.hypot(x[index] - x[other], y[index] - y[other]) >= min_separation - 1e-9
+            for other in chosen
+        ):
             chosen.append(index)
             if len(chosen) == count:
                 break
     return chosen
 
 
-def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_O=None,
-                       standoff: float = DEFAULT_STANDOFF, required_margin: float | None = None,
-                       step: float | None = None, yaws_deg=(0.0, 90.0, 180.0, 270.0),
-                       clearance: float = 0.01, min_separation: float | None = None,
-                       spacing: float | None = None, max_evaluations: int = 40,
-                       workbench: Workbench | None = None, progress: bool = False) -> PlacementResult:
+def suggest_placements(
+    gha_map,
+    shape,
+    seam: Seam,
+    *,
+    count: int = 5,
+    tool_axis_O=None,
+    standoff: float = DEFAULT_STANDOFF,
+    required_margin: float | None = None,
+    step: float | None = None,
+    yaws_deg=(0.0, 90.0, 180.0, 270.0),
+    clearance: float = 0.01,
+    min_separation: float | None = None,
+    spacing: float | None = None,
+    max_evaluations: int = 40,
+    workbench: Workbench | None = None,
+    progress: bool = False,
+) -> PlacementResult:
     """Ranks placements of a box on the workbench by how much of its seam lies inside R* with margin.
 
     Args:
@@ -525,22 +561,29 @@ def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_
     if gha_map.scenario is None:
         raise GlfdInputError("placement suggestions need the map's scenario (load the map with it)")
     size = box_sizes(shape)
-    tool_axis_O = seam_tool_axis_O(shape, seam) if tool_axis_O is None else (
-        np.asarray(tool_axis_O, dtype=float) / np.linalg.norm(tool_axis_O))
+    tool_axis_O = (
+        seam_tool_axis_O(shape, seam)
+        if tool_axis_O is None
+        else (np.asarray(tool_axis_O, dtype=float) / np.linalg.norm(tool_axis_O))
+    )
     voxel = gha_map.grid_resolution
     required_margin = 0.25 * voxel if required_margin is None else float(required_margin)
     min_separation = voxel if min_separation is None else float(min_separation)
     spacing = 0.2 * voxel if spacing is None else float(spacing)
     workbench = workbench or Workbench.from_scenario(gha_map.scenario)
     x, y, yaw = candidate_grid(workbench, size, gha_map, step, yaws_deg, clearance)
-    X_WO = np.stack([object_pose(a, b, c, workbench.surface_z) for a, b, c in zip(x, y, yaw)]) \
-        if len(x) else np.zeros((0, 4, 4))
+    X_WO = (
+        np.stack([object_pose(a, b, c, workbench.surface_z) for a, b, c in zip(x, y, yaw)])
+        if len(x)
+        else np.zeros((0, 4, 4))
+    )
     poses = [seam_poses(X, seam, tool_axis_O, standoff, spacing) for X in X_WO]
     free = RegionClearance(gha_map.poses, gha_map.region, voxel)
     bounds = np.array([seam_score(*free.evaluate(P), required_margin) for P in poses]).reshape(-1, 3)
     order = np.lexsort((-bounds[:, 2], -bounds[:, 1], -bounds[:, 0])) if len(bounds) else np.zeros(0, dtype=int)
 
     from pydrake.math import RigidTransform
+
     X_OC = RigidTransform([0.0, 0.0, 0.5 * size[2]])  # the Box's own frame is at its centre
     exact = {}
     removed_count = {}
@@ -548,7 +591,7 @@ def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_
     bound_valid = True
     exhaustive = True
     chosen = []
-    for position, index in enumerate(order):
+    for index in order:
         if len(chosen) == count:
             last = exact[chosen[-1]]
             if bound_valid and tuple(bounds[index]) <= last:
@@ -562,23 +605,39 @@ def suggest_placements(gha_map, shape, seam: Seam, *, count: int = 5, tool_axis_
             if np.any(gha_map.region & ~region_before):
                 bound_valid = False  # R* moved to another subspace: the object-free score is no bound
             occupied = object_occupied_poses(gha_map.positions, update.removed, size, X_WO[index], 0.5 * voxel)
-            exact[index] = seam_score(*RegionClearance(gha_map.poses, gha_map.region | occupied, voxel).evaluate(
-                poses[index]), required_margin)
+            exact[index] = seam_score(
+                *RegionClearance(gha_map.poses, gha_map.region | occupied, voxel).evaluate(poses[index]),
+                required_margin,
+            )
             removed_count[index] = len(update.removed)
         finally:
             gha_map.remove_object(name)
         if progress:
-            print(f"  evaluated x={x[index]:+.3f} y={y[index]:+.3f} yaw={math.degrees(yaw[index]):.0f}: "
-                  f"{exact[index][0]:.3f} (bound {bounds[index][0]:.3f}) in {update.seconds:.2f} s", flush=True)
+            print(
+                f"  evaluated x={x[index]:+.3f} y={y[index]:+.3f} yaw={math.degrees(yaw[index]):.0f}: "
+                f"{exact[index][0]:.3f} (bound {bounds[index][0]:.3f}) in {update.seconds:.2f} s",
+                flush=True,
+            )
         evaluated = sorted(exact, key=lambda i: exact[i], reverse=True)
         chosen = _select_diverse(evaluated, x, y, yaw, count, min_separation)
     else:
         exhaustive = bound_valid or len(exact) == len(order)
     if not bound_valid:
         exhaustive = len(exact) == len(order)
-    suggestions = [PlacementSuggestion(
-        X_WO=X_WO[i], x=float(x[i]), y=float(y[i]), yaw_deg=float(np.degrees(yaw[i])) % 360.0,
-        score=exact[i][0], margin=exact[i][1], mean_clearance=exact[i][2], upper_bound=float(bounds[i][0]),
-        num_removed=int(removed_count[i]), seam_poses=poses[i], standoff=float(standoff)) for i in chosen]
-    return PlacementResult(suggestions, int(len(x)), int(len(exact)), bool(exhaustive),
-                           time.perf_counter() - start)
+    suggestions = [
+        PlacementSuggestion(
+            X_WO=X_WO[i],
+            x=float(x[i]),
+            y=float(y[i]),
+            yaw_deg=float(np.degrees(yaw[i])) % 360.0,
+            score=exact[i][0],
+            margin=exact[i][1],
+            mean_clearance=exact[i][2],
+            upper_bound=float(bounds[i][0]),
+            num_removed=int(removed_count[i]),
+            seam_poses=poses[i],
+            standoff=float(standoff),
+        )
+        for i in chosen
+    ]
+    return PlacementResult(suggestions, int(len(x)), int(len(exact)), bool(exhaustive), time.perf_counter() - start)

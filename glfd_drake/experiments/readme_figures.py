@@ -20,9 +20,17 @@ import numpy as np
 from glfd_drake.errors import GlfdInputError
 
 #: Chromium flags for a headless screenshot with software WebGL (no GPU, no sandbox, no network chatter).
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                  "--enable-unsafe-swiftshader", "--disable-background-networking", "--disable-component-update",
-                  "--no-first-run", "--hide-scrollbars")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--hide-scrollbars",
+)
 #: Camera of the GUI screenshot: from the +y side of the workbench, level with the wall's top, so the wall is
 #: seen edge-on with the voxels in front of and behind it and both robots in view.
 SCREENSHOT_CAMERA = (np.array([0.35, 1.15, 0.55]), np.array([0.50, 0.0, 0.15]))
@@ -41,17 +49,24 @@ def screenshot_url(url: str, path, size=(1280, 800), wait_ms: int = 10_000) -> P
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as profile:
-        command = [chromium_executable(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-                   f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={wait_ms}",
-                   f"--screenshot={path}", url]
+        command = [
+            chromium_executable(),
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--window-size={size[0]},{size[1]}",
+            f"--virtual-time-budget={wait_ms}",
+            f"--screenshot={path}",
+            url,
+        ]
         completed = subprocess.run(command, capture_output=True, text=True, timeout=180)
     if completed.returncode != 0 or not path.is_file():
         raise RuntimeError(f"chromium screenshot failed ({completed.returncode}): {completed.stderr[-500:]}")
     return path
 
 
-def guidance_screenshot(scenario, gha_map, case, path, sample_index: int | None = None,
-                        camera=SCREENSHOT_CAMERA, size=(1280, 800)) -> Path:
+def guidance_screenshot(
+    scenario, gha_map, case, path, sample_index: int | None = None, camera=SCREENSHOT_CAMERA, size=(1280, 800)
+) -> Path:
     """The live guidance page at one sample of a validation case, captured with Chromium.
 
     Args:
@@ -76,8 +91,13 @@ def guidance_screenshot(scenario, gha_map, case, path, sample_index: int | None 
 
     if sample_index is None:
         jump = case.jump()
-        sample_index = (jump[0] if jump is not None else case.guidance.first_red_index
-                        if case.guidance.first_red_index is not None else len(case.sawyer.t) - 1)
+        sample_index = (
+            jump[0]
+            if jump is not None
+            else case.guidance.first_red_index
+            if case.guidance.first_red_index is not None
+            else len(case.sawyer.t) - 1
+        )
     meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
     source = DemoPoseSource.sawyer((case.sawyer.t, case.sawyer.q), X_W_SawyerBase=case.sawyer.X_W_SawyerBase)
     guidance = build_guidance_diagram(scenario, gha_map, source, meshcat, ghost=True)
@@ -95,8 +115,15 @@ def guidance_screenshot(scenario, gha_map, case, path, sample_index: int | None 
     return screenshot_url(meshcat.web_url(), path, size=size)
 
 
-def make_readme_figures(out_dir="docs/figures", cache_dir=None, participants: int = 9, seed: int = 0,
-                        screenshot: bool = True, progress: bool = True, out=None) -> dict:
+def make_readme_figures(
+    out_dir="docs/figures",
+    cache_dir=None,
+    participants: int = 9,
+    seed: int = 0,
+    screenshot: bool = True,
+    progress: bool = True,
+    out=None,
+) -> dict:
     """Regenerates every README figure into `out_dir`.
 
     Args:
@@ -142,9 +169,10 @@ def make_readme_figures(out_dir="docs/figures", cache_dir=None, participants: in
                 files[f"study_{key}"] = target
     table = study.summary_table()
     from glfd_drake.atomic_files import write_text_atomically
+
     files["study_table"] = write_text_atomically(
-        out_dir / "study_table.txt",
-        f"# glfd study --participants {participants} --seed {seed}\n{table}\n")
+        out_dir / "study_table.txt", f"# glfd study --participants {participants} --seed {seed}\n{table}\n"
+    )
     print(table, file=out)
     for key, path in files.items():
         print(f"  {key:<22} {path}", file=out)

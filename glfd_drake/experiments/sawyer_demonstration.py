@@ -64,12 +64,14 @@ class SawyerDemonstration:
     def demonstration(self):
         """The tool motion as a `Demonstration` (what a tracker on the tool would record)."""
         from glfd_drake.demo import Demonstration
+
         return Demonstration.from_poses(self.t, self.X_WT)
 
     def to_csv(self, path):
         """Writes the joint trajectory as the Sawyer CSV (`t,q0,...,q6`) that `glfd guide --source
         sawyer:FILE` replays."""
         from glfd_drake.systems.pose_sources import write_sawyer_trajectory_csv
+
         return write_sawyer_trajectory_csv(path, self.t, self.q)
 
 
@@ -114,8 +116,8 @@ class SawyerDemonstrator:
         from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
         from pydrake.planning import RobotDiagramBuilder
 
+        from glfd_drake.sawyer_model import SAWYER_BASE_BESIDE_WORKBENCH, AddSawyerWithTool
         from glfd_drake.scenario import glfd_package_map
-        from glfd_drake.sawyer_model import AddSawyerWithTool, SAWYER_BASE_BESIDE_WORKBENCH
 
         if X_W_SawyerBase is None:
             X_W_SawyerBase = SAWYER_BASE_BESIDE_WORKBENCH
@@ -131,14 +133,20 @@ class SawyerDemonstrator:
         self._sawyer, self._tool = AddSawyerWithTool(plant, X_W_SawyerBase)
         plant.Finalize()
         if plant.num_positions() != 7:
-            raise GlfdInputError(f"the Sawyer's environment has {plant.num_positions()} degrees of freedom; "
-                                 f"expected only the Sawyer's 7 (weld every other model)")
-        arm_geometries = [geometry for instance in (self._sawyer, self._tool)
-                          for body_index in plant.GetBodyIndices(instance)
-                          for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index))]
+            raise GlfdInputError(
+                f"the Sawyer's environment has {plant.num_positions()} degrees of freedom; "
+                f"expected only the Sawyer's 7 (weld every other model)"
+            )
+        arm_geometries = [
+            geometry
+            for instance in (self._sawyer, self._tool)
+            for body_index in plant.GetBodyIndices(instance)
+            for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index))
+        ]
         self._arm_geometries = set(arm_geometries)
         builder.scene_graph().collision_filter_manager().Apply(
-            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(arm_geometries)))
+            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(arm_geometries))
+        )
         self._diagram = builder.Build()
         self._plant = plant
         self._context = self._diagram.CreateDefaultContext()
@@ -159,16 +167,20 @@ class SawyerDemonstrator:
     def tool_pose(self, q) -> np.ndarray:
         """(4,4) FK of the TCP for one Sawyer configuration."""
         self._plant.SetPositions(self._plant_context, np.asarray(q, dtype=float))
-        return self._plant.CalcRelativeTransform(self._plant_context, self._plant.world_frame(),
-                                                 self._tcp).GetAsMatrix4()
+        return self._plant.CalcRelativeTransform(
+            self._plant_context, self._plant.world_frame(), self._tcp
+        ).GetAsMatrix4()
 
     def clearance(self, q) -> float:
         """Smallest signed distance (m) between the Sawyer (with tool) and the environment at q."""
         self._plant.SetPositions(self._plant_context, np.asarray(q, dtype=float))
         query = self._diagram.scene_graph().get_query_output_port().Eval(self._scene_graph_context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.5)
-        distances = [pair.distance for pair in pairs
-                     if (pair.id_A in self._arm_geometries) != (pair.id_B in self._arm_geometries)]
+        distances = [
+            pair.distance
+            for pair in pairs
+            if (pair.id_A in self._arm_geometries) != (pair.id_B in self._arm_geometries)
+        ]
         return float(min(distances)) if distances else 0.5
 
     def _solve(self, X_WT, q_previous, with_clearance: bool, initial_guess=None):
@@ -178,10 +190,20 @@ class SawyerDemonstrator:
 
         ik = InverseKinematics(self._plant, self._plant_context, with_joint_limits=True)
         p_target = X_WT[:3, 3]
-        ik.AddPositionConstraint(self._tcp, np.zeros(3), self._plant.world_frame(),
-                                 p_target - POSITION_TOLERANCE_M, p_target + POSITION_TOLERANCE_M)
-        ik.AddOrientationConstraint(self._tcp, RotationMatrix(), self._plant.world_frame(),
-                                    RotationMatrix(X_WT[:3, :3]), ORIENTATION_TOLERANCE_RAD)
+        ik.AddPositionConstraint(
+            self._tcp,
+            np.zeros(3),
+            self._plant.world_frame(),
+            p_target - POSITION_TOLERANCE_M,
+            p_target + POSITION_TOLERANCE_M,
+        )
+        ik.AddOrientationConstraint(
+            self._tcp,
+            RotationMatrix(),
+            self._plant.world_frame(),
+            RotationMatrix(X_WT[:3, :3]),
+            ORIENTATION_TOLERANCE_RAD,
+        )
         if with_clearance:
             ik.AddMinimumDistanceLowerBoundConstraint(self._clearance, 0.05)
         program = ik.get_mutable_prog()
@@ -230,7 +252,8 @@ class SawyerDemonstrator:
                 raise GlfdInputError(
                     f"Sawyer demonstration: sample {index} (t = {t[index]:.3f} s, p = "
                     f"{np.round(target[:3, 3], 4).tolist()} m) is out of the Sawyer's reach with "
-                    f"{self._clearance} m clearance from the environment")
+                    f"{self._clearance} m clearance from the environment"
+                )
             Q[index] = q
             clearances[index] = distance
             q_previous = q
@@ -239,6 +262,12 @@ class SawyerDemonstrator:
         relative = np.einsum("nji,njk->nik", X_FK[:, :3, :3], X_WT[:, :3, :3])
         angle = np.arccos(np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
         return SawyerDemonstration(
-            t=t, q=Q, X_WT=X_FK, X_W_SawyerBase=self._X_W_SawyerBase.GetAsMatrix4(),
-            min_clearance=float(clearances.min()), max_target_error_m=float(position_error.max()),
-            max_target_error_rad=float(angle.max()), num_constrained_solves=constrained)
+            t=t,
+            q=Q,
+            X_WT=X_FK,
+            X_W_SawyerBase=self._X_W_SawyerBase.GetAsMatrix4(),
+            min_clearance=float(clearances.min()),
+            max_target_error_m=float(position_error.max()),
+            max_target_error_rad=float(angle.max()),
+            num_constrained_solves=constrained,
+        )

@@ -126,8 +126,7 @@ def wall_box(scenario, body_name: str = "wall") -> WallBox:
     return WallBox(p_W_bottom=p_bottom, size=size, yaw=float(rpy[2]))
 
 
-def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S,
-                    rate_hz: float = DEMONSTRATION_RATE_HZ):
+def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S, rate_hz: float = DEMONSTRATION_RATE_HZ):
     """The TCP path around the wall: a C2 spline through `PATH_WAYPOINTS` timed with a minimum-jerk
     profile (at rest at both ends, as a hand moving the arm would be), and the pitch-back schedule.
 
@@ -148,7 +147,7 @@ def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S,
     num_samples = int(round(duration * rate_hz)) + 1
     t = np.linspace(0.0, duration, num_samples)
     tau = t / duration
-    s = arc[-1] * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    s = arc[-1] * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
     first, last = (arc[index] for index in PITCH_RAMP_WAYPOINTS)
     u = np.clip((s - first) / (last - first), 0.0, 1.0)
     return t, spline(s), u * u * (3.0 - 2.0 * u)
@@ -180,8 +179,10 @@ def tool_orientations(gha_map, wall: WallBox, pitch_fraction) -> dict:
     R_full = Rotation.from_rotvec(math.radians(PITCH_BACK_DEG) * along_wall).as_matrix() @ R_down
     R_layer = task_space_orientation(gha_map, R_full[:, 2])
     if not np.allclose(R_layer, R_full, atol=1e-6):
-        raise GlfdInputError("the map's tilted orientation toward the robot is not the down orientation "
-                             f"pitched by {PITCH_BACK_DEG} deg about the wall's axis")
+        raise GlfdInputError(
+            "the map's tilted orientation toward the robot is not the down orientation "
+            f"pitched by {PITCH_BACK_DEG} deg about the wall's axis"
+        )
     R_pitched[np.asarray(pitch_fraction) >= 1.0] = R_layer
     return {"a": np.repeat(R_down[None], len(angles), axis=0), "b": R_pitched}
 
@@ -221,15 +222,18 @@ def guidance_along(gha_map, X_WT) -> GuidanceTrace:
     ids = position_ids(gha_map.positions, voxel_size)
     tool_class, inside, shown, crossed = [], [], [], []
     for X in np.asarray(X_WT):
-        voxels = visible_voxels(X, gha_map.poses, gha_map.pose_class, voxel_size=voxel_size,
-                                pose_position_ids=ids)
+        voxels = visible_voxels(X, gha_map.poses, gha_map.pose_class, voxel_size=voxel_size, pose_position_ids=ids)
         tool_class.append(voxels.tool_class)
         inside.append(voxels.tool_inside_red)
         shown.append(len(voxels))
         if voxels.tool_inside_red and voxels.tool_voxel_index not in crossed:
             crossed.append(voxels.tool_voxel_index)
-    return GuidanceTrace(np.array(tool_class, dtype=int), np.array(inside, dtype=bool),
-                         np.array(crossed, dtype=int), np.array(shown, dtype=int))
+    return GuidanceTrace(
+        np.array(tool_class, dtype=int),
+        np.array(inside, dtype=bool),
+        np.array(crossed, dtype=int),
+        np.array(shown, dtype=int),
+    )
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -291,21 +295,35 @@ class ValidationCase:
             "guidance": {
                 "red_voxels_crossed": int(len(crossed)),
                 "red_voxels_crossed_behind_wall": int(wall.behind(positions).sum()) if len(crossed) else 0,
-                "crossed": [{"index": int(i), "position": gha_map.positions[i].round(6).tolist(),
-                             "class": PoseClass(int(gha_map.pose_class[i])).reason} for i in crossed],
+                "crossed": [
+                    {
+                        "index": int(i),
+                        "position": gha_map.positions[i].round(6).tolist(),
+                        "class": PoseClass(int(gha_map.pose_class[i])).reason,
+                    }
+                    for i in crossed
+                ],
                 "first_inside_red_t": None if first is None else float(self.sawyer.t[first]),
                 "samples_inside_red": int(self.guidance.inside_red.sum()),
             },
             "reproduction": self.report.to_dict(),
-            "optimal_baseline": None if self.optimal_report is None else {
+            "optimal_baseline": None
+            if self.optimal_report is None
+            else {
                 "reproducible": bool(self.optimal_report.reproducible),
                 "max_joint_step": float(self.optimal_report.max_joint_step),
-                "failure_reasons": sorted(self.optimal_report.reason_counts)},
+                "failure_reasons": sorted(self.optimal_report.reason_counts),
+            },
             "reproducible": bool(self.report.reproducible),
             "failure_reasons": sorted(self.report.reason_counts),
-            "jump": None if jump is None else {"index": int(jump[0]), "t": float(self.joints.t[jump[0]]),
-                                               "joint": None if jump[1] is None else int(jump[1]),
-                                               "step_rad": float(jump[2])},
+            "jump": None
+            if jump is None
+            else {
+                "index": int(jump[0]),
+                "t": float(self.joints.t[jump[0]]),
+                "joint": None if jump[1] is None else int(jump[1]),
+                "step_rad": float(jump[2]),
+            },
         }
 
 
@@ -328,10 +346,15 @@ class ValidationResult:
         return {
             "effect_holds": self.effect_holds,
             "checks": {name: bool(value) for name, value in self.checks.items()},
-            "wall": {"p_W_bottom": self.wall.p_W_bottom.round(6).tolist(), "size": self.wall.size.round(6).tolist(),
-                     "yaw_rad": self.wall.yaw},
-            "map": {"scenario_hash": self.gha_map.metadata.get("scenario_hash") if self.gha_map else None,
-                    "class_counts": self.gha_map.class_counts() if self.gha_map else None},
+            "wall": {
+                "p_W_bottom": self.wall.p_W_bottom.round(6).tolist(),
+                "size": self.wall.size.round(6).tolist(),
+                "yaw_rad": self.wall.yaw,
+            },
+            "map": {
+                "scenario_hash": self.gha_map.metadata.get("scenario_hash") if self.gha_map else None,
+                "class_counts": self.gha_map.class_counts() if self.gha_map else None,
+            },
             "cases": {name: case.summary(self.gha_map, self.wall) for name, case in self.cases.items()},
             "files": {name: str(path) for name, path in self.files.items()},
             "seconds": self.seconds,
@@ -344,19 +367,28 @@ class ValidationResult:
             summary = case.summary(self.gha_map, self.wall)
             jump = summary["jump"]
             verdict = "reproducible" if summary["reproducible"] else "NOT reproducible"
-            text = (f"({name}) {case.title}: {summary['guidance']['red_voxels_crossed']} red voxel(s) crossed, "
-                    f"{verdict}")
+            text = f"({name}) {case.title}: {summary['guidance']['red_voxels_crossed']} red voxel(s) crossed, {verdict}"
             if summary["failure_reasons"]:
                 text += " (" + ", ".join(summary["failure_reasons"]) + ")"
             if jump is not None and jump["joint"] is not None:
                 from glfd_drake.reproduction import JOINT_NAMES
+
                 text += f"; jump at t = {jump['t']:.2f} s: {JOINT_NAMES[jump['joint']]} {jump['step_rad']:.2f} rad"
             if case.optimal_report is not None:
-                text += ("; ladder-graph optimum: " + ("reproducible" if case.optimal_report.reproducible else
-                         "fails too (" + ", ".join(sorted(case.optimal_report.reason_counts)) + ")"))
+                text += "; ladder-graph optimum: " + (
+                    "reproducible"
+                    if case.optimal_report.reproducible
+                    else "fails too (" + ", ".join(sorted(case.optimal_report.reason_counts)) + ")"
+                )
             lines.append(text)
-        lines.append("effect " + ("holds" if self.effect_holds else "DOES NOT HOLD: " + ", ".join(
-            name for name, ok in self.checks.items() if not ok)))
+        lines.append(
+            "effect "
+            + (
+                "holds"
+                if self.effect_holds
+                else "DOES NOT HOLD: " + ", ".join(name for name, ok in self.checks.items() if not ok)
+            )
+        )
         return "\n".join(lines)
 
 
@@ -366,7 +398,9 @@ def effect_checks(cases: dict, gha_map, wall: WallBox) -> dict:
     crossed_a = a.guidance.crossed
     jump = a.jump()
     return {
-        "a_crosses_red_voxels_behind_the_wall": bool(len(crossed_a) and wall.behind(gha_map.positions[crossed_a]).any()),
+        "a_crosses_red_voxels_behind_the_wall": bool(
+            len(crossed_a) and wall.behind(gha_map.positions[crossed_a]).any()
+        ),
         "a_not_reproducible": not a.report.reproducible,
         "a_fails_with_large_configuration_change": "large_configuration_change" in a.report.reason_counts,
         "a_jump_is_in_the_wrist": bool(jump is not None and jump[1] in WRIST_JOINTS),
@@ -375,8 +409,17 @@ def effect_checks(cases: dict, gha_map, wall: WallBox) -> dict:
     }
 
 
-def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, html: bool = True,
-                   check: bool = True, progress: bool = False, compare_optimal: bool = True) -> ValidationResult:
+def run_validation(
+    gha_map,
+    out_dir=None,
+    *,
+    robot=None,
+    figures: bool = True,
+    html: bool = True,
+    check: bool = True,
+    progress: bool = False,
+    compare_optimal: bool = True,
+) -> ValidationResult:
     """Runs the validation on a map of the default (workbench with wall) scene.
 
     Args:
@@ -445,14 +488,16 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
         optimal = None
         if compare_optimal:
             begin = time.perf_counter()
-            _, optimal = reproduction.reproduce_optimal(scenario, sawyer[name].demonstration(), gha_map=gha_map,
-                                                        robot=robot)
+            _, optimal = reproduction.reproduce_optimal(
+                scenario, sawyer[name].demonstration(), gha_map=gha_map, robot=robot
+            )
             seconds[f"optimal_{name}"] = time.perf_counter() - begin
         cases[name] = ValidationCase(name, titles[name], sawyer[name], trace, joints, report, optimal)
     bar.update(1)
 
-    result = ValidationResult(cases=cases, wall=wall, checks=effect_checks(cases, gha_map, wall), files={},
-                              seconds=seconds, gha_map=gha_map)
+    result = ValidationResult(
+        cases=cases, wall=wall, checks=effect_checks(cases, gha_map, wall), files={}, seconds=seconds, gha_map=gha_map
+    )
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -469,6 +514,7 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
         if figures:
             step("figures")
             from glfd_drake.experiments.validation_figures import plot_joint_trajectories, plot_tool_paths
+
             begin = time.perf_counter()
             result.files["figure_paths"] = plot_tool_paths(result, out_dir / "validation_paths.png")
             result.files["figure_joints"] = plot_joint_trajectories(result, out_dir / "validation_joints.png")
@@ -477,10 +523,12 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
         if html:
             step("html replay")
             from glfd_drake.experiments.validation_replay import write_replay_page
+
             begin = time.perf_counter()
             for name, case in cases.items():
                 result.files[f"html_{name}"] = write_replay_page(
-                    scenario, gha_map, case, out_dir / f"validation_{name}_replay.html")
+                    scenario, gha_map, case, out_dir / f"validation_{name}_replay.html"
+                )
             seconds["html"] = time.perf_counter() - begin
             bar.update(1)
         seconds["total"] = time.perf_counter() - start
@@ -496,4 +544,5 @@ def run_validation(gha_map, out_dir=None, *, robot=None, figures: bool = True, h
 
 def _write_json(path, data) -> None:
     from glfd_drake.atomic_files import write_text_atomically
+
     write_text_atomically(path, json.dumps(data, indent=2, allow_nan=False) + "\n")

@@ -34,8 +34,8 @@ def write_replay_page(scenario, gha_map, case, path, meshcat=None, title: str | 
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
-    from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.atomic_files import write_text_atomically
+    from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.systems.pose_sources import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import static_html
 
@@ -47,8 +47,12 @@ def write_replay_page(scenario, gha_map, case, path, meshcat=None, title: str | 
     builder = DiagramBuilder()
     builder.AddSystem(guidance)
     joints = case.joints
-    ur5 = builder.AddNamedSystem("reproduced_joints", TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold(np.asarray(joints.t, float), np.asarray(joints.q, float).T)))
+    ur5 = builder.AddNamedSystem(
+        "reproduced_joints",
+        TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold(np.asarray(joints.t, float), np.asarray(joints.q, float).T)
+        ),
+    )
     builder.Connect(ur5.get_output_port(), guidance.GetInputPort("ghost_q"))
     diagram = builder.Build()
     simulator = Simulator(diagram)

@@ -88,28 +88,40 @@ def plot_voxel_classes(gha_map, path, wall=None, elevation: float = 22.0, azimut
             colours[grid == int(pose_class)] = (*CLASS_COLOURS[pose_class], 0.8)
         axes.voxels(X, Y, Z, filled, facecolors=colours, edgecolor=(0, 0, 0, 0.25), linewidth=0.2)
         unreachable = gha_map.positions[indices[gha_map.pose_class[indices] == PoseClass.UNREACHABLE]]
-        axes.scatter(unreachable[:, 0], unreachable[:, 1], unreachable[:, 2], s=7, marker="s",
-                     color=CLASS_COLOURS[PoseClass.UNREACHABLE], alpha=0.45, depthshade=False, linewidths=0)
+        axes.scatter(
+            unreachable[:, 0],
+            unreachable[:, 1],
+            unreachable[:, 2],
+            s=7,
+            marker="s",
+            color=CLASS_COLOURS[PoseClass.UNREACHABLE],
+            alpha=0.45,
+            depthshade=False,
+            linewidths=0,
+        )
         if wall is not None:
             _draw_box(axes, wall)
         counts = {c: int(np.sum(grid == int(c))) for c in _OUTSIDE_CLASSES}
         axes.set_xlim(edges[0][0], edges[0][-1])
         axes.set_ylim(edges[1][0], edges[1][-1])
         axes.set_zlim(min(0.0, edges[2][0]), edges[2][-1])
-        axes.set_title(f"{number + 1}: {_describe_axis(axis)}\n"
-                       f"z = {np.round(axis, 2).tolist()}\n"
-                       f"collision {counts[PoseClass.COLLISION]}, large change "
-                       f"{counts[PoseClass.LARGE_CONFIGURATION_CHANGE]}, unreachable {counts[PoseClass.UNREACHABLE]}",
-                       fontsize=8)
+        axes.set_title(
+            f"{number + 1}: {_describe_axis(axis)}\n"
+            f"z = {np.round(axis, 2).tolist()}\n"
+            f"collision {counts[PoseClass.COLLISION]}, large change "
+            f"{counts[PoseClass.LARGE_CONFIGURATION_CHANGE]}, unreachable {counts[PoseClass.UNREACHABLE]}",
+            fontsize=8,
+        )
         axes.set_xlabel("x (m)", fontsize=7, labelpad=-6)
         axes.set_ylabel("y (m)", fontsize=7, labelpad=-6)
         axes.set_zlabel("z (m)", fontsize=7, labelpad=-6)
         axes.tick_params(labelsize=6, pad=-2)
         axes.set_box_aspect((np.ptp(edges[0]), np.ptp(edges[1]), np.ptp(edges[2])))
         axes.view_init(elev=elevation, azim=azimuth)
-    handles = [Patch(facecolor=CLASS_COLOURS[c], label=CLASS_LABELS[c] + (" (points)" if c == PoseClass.UNREACHABLE
-                                                                          else ""))
-               for c in _OUTSIDE_CLASSES]
+    handles = [
+        Patch(facecolor=CLASS_COLOURS[c], label=CLASS_LABELS[c] + (" (points)" if c == PoseClass.UNREACHABLE else ""))
+        for c in _OUTSIDE_CLASSES
+    ]
     handles.append(Patch(facecolor=(0.35, 0.35, 0.38), label="wall"))
     figure.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     figure.suptitle("Poses outside R* by reason, per tool orientation (R* left empty)", fontsize=10, y=0.995)
@@ -126,9 +138,17 @@ def _draw_box(axes, wall):
     corners = []
     for dx, dy, dz in np.array(np.meshgrid([-0.5, 0.5], [-0.5, 0.5], [0.0, 1.0], indexing="ij")).reshape(3, -1).T:
         local = np.array([dx * thickness, dy * width])
-        corners.append([wall.p_W_bottom[0] + c * local[0] - s * local[1],
-                        wall.p_W_bottom[1] + s * local[0] + c * local[1], wall.p_W_bottom[2] + dz * height])
+        corners.append(
+            [
+                wall.p_W_bottom[0] + c * local[0] - s * local[1],
+                wall.p_W_bottom[1] + s * local[0] + c * local[1],
+                wall.p_W_bottom[2] + dz * height,
+            ]
+        )
     corners = np.array(corners)  # index = 4 ix + 2 iy + iz
     faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
-    axes.add_collection3d(Poly3DCollection([corners[f] for f in faces], facecolor=(0.35, 0.35, 0.38, 0.9),
-                                           edgecolor="black", linewidth=0.5))
+    axes.add_collection3d(
+        Poly3DCollection(
+            [corners[f] for f in faces], facecolor=(0.35, 0.35, 0.38, 0.9), edgecolor="black", linewidth=0.5
+        )
+    )

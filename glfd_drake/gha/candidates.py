@@ -52,8 +52,10 @@ class RobotCollisionQueries:
         q_a, q_b = self.full_positions(rng.uniform(-3, 3, (2, 6)))
         distance = self.checker.ComputeConfigurationDistance(q_a, q_b)
         middle = self.checker.InterpolateBetweenConfigurations(q_a, q_b, 0.3)
-        return bool(np.isclose(distance, np.linalg.norm(q_b - q_a), rtol=1e-12, atol=1e-12)
-                    and np.allclose(middle, q_a + 0.3 * (q_b - q_a), rtol=0.0, atol=1e-12))
+        return bool(
+            np.isclose(distance, np.linalg.norm(q_b - q_a), rtol=1e-12, atol=1e-12)
+            and np.allclose(middle, q_a + 0.3 * (q_b - q_a), rtol=0.0, atol=1e-12)
+        )
 
     def full_positions(self, Q) -> np.ndarray:
         """(M, num_positions) plant configurations for arm configurations Q (M,6)."""
@@ -89,8 +91,7 @@ class RobotCollisionQueries:
             full_a = self.full_positions(Q_a)
             full_b = self.full_positions(Q_b)
             self.num_config_checks += int(self.num_edge_samples(Q_a, Q_b).sum()) + len(Q_a)
-            result = self.checker.CheckEdgesCollisionFree(list(zip(full_a, full_b)),
-                                                          parallelize=self.parallelize)
+            result = self.checker.CheckEdgesCollisionFree(list(zip(full_a, full_b)), parallelize=self.parallelize)
             return np.asarray(result, dtype=bool)
         steps = self.num_edge_samples(Q_a, Q_b)
         interior = steps - 1
@@ -196,7 +197,13 @@ def compute_candidates(X_WT, ur_arm, configs_free, progress=None) -> Candidates:
         progress(f"collision: {int(free.sum())} of {len(solutions)} solutions collision-free")
     mask = np.zeros(num_poses, dtype=np.uint8)
     np.bitwise_or.at(mask, pose_of[free], (1 << slot_of[free]).astype(np.uint8))
-    return Candidates(node_pose=pose_of[free].astype(np.int64), node_config=solutions[free],
-                      num_ik_solutions=num_ik, num_within_limits=num_within, num_collision_free=num_free,
-                      num_config_checks=len(solutions),
-                      seconds={"ik": ik_seconds, "collision": collision_seconds}, free_slot_mask=mask)
+    return Candidates(
+        node_pose=pose_of[free].astype(np.int64),
+        node_config=solutions[free],
+        num_ik_solutions=num_ik,
+        num_within_limits=num_within,
+        num_collision_free=num_free,
+        num_config_checks=len(solutions),
+        seconds={"ik": ik_seconds, "collision": collision_seconds},
+        free_slot_mask=mask,
+    )

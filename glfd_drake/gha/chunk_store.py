@@ -72,9 +72,15 @@ class ChunkStore:
         self.num_loaded = 0
         manifest = self.directory / "build.json"
         if not manifest.exists():
-            write_text_atomically(manifest, json.dumps(
-                dict(format_version=CHUNK_STORE_FORMAT_VERSION, description=description), indent=1,
-                sort_keys=True, default=json_default))
+            write_text_atomically(
+                manifest,
+                json.dumps(
+                    dict(format_version=CHUNK_STORE_FORMAT_VERSION, description=description),
+                    indent=1,
+                    sort_keys=True,
+                    default=json_default,
+                ),
+            )
 
     def _path(self, name: str) -> Path:
         if not _NAME_PATTERN.match(name):

@@ -30,7 +30,7 @@ import concurrent.futures
 import multiprocessing
 import os
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -118,8 +118,11 @@ class ProcessPoolMapExecutor(MapExecutor):
     def _ensure_pool(self):
         if self._pool is None:
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_initialize_worker, initargs=self._warm_up)
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_initialize_worker,
+                initargs=self._warm_up,
+            )
         return self._pool
 
     def prepare(self, function, argument) -> None:
@@ -151,8 +154,9 @@ class ProcessPoolMapExecutor(MapExecutor):
                 rebuilds += 1
                 self.num_pool_rebuilds += 1
                 if rebuilds > _MAX_POOL_REBUILDS:
-                    raise RuntimeError(f"map build: worker processes died {rebuilds} times in one stage; "
-                                       "giving up") from None
+                    raise RuntimeError(
+                        f"map build: worker processes died {rebuilds} times in one stage; giving up"
+                    ) from None
             except BaseException:
                 for future in futures:
                     future.cancel()
@@ -187,14 +191,14 @@ class DaskMapExecutor(MapExecutor):
 
     def __init__(self, client, retries: int = 1):
         from distributed import Client  # lazy: Dask is an optional dependency (the `dist` extra)
+
         self._owns_client = not isinstance(client, Client)
         if self._owns_client:
             address = str(client)
             try:
                 client = Client(address, timeout="10s")
             except (OSError, TimeoutError) as error:
-                raise GlfdInputError(f"--scheduler {address}: cannot connect to a Dask scheduler ({error})") \
-                    from error
+                raise GlfdInputError(f"--scheduler {address}: cannot connect to a Dask scheduler ({error})") from error
         self.client = client
         self.retries = int(retries)
 
@@ -204,6 +208,7 @@ class DaskMapExecutor(MapExecutor):
 
     def map_chunks(self, function, tasks, on_result) -> None:
         from distributed import as_completed  # lazy: Dask is optional (the `dist` extra)
+
         # pure=False: every submission is a new task, even with equal inputs (e.g. a resubmitted build).
         futures = [self.client.submit(function, task, pure=False, retries=self.retries) for task in tasks]
         index_of = {future.key: index for index, future in enumerate(futures)}
@@ -240,8 +245,9 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
     if executor is not None and (workers is not None or scheduler is not None):
         raise GlfdInputError("give either an executor or workers/scheduler, not both")
     if workers is not None and scheduler is not None:
-        raise GlfdInputError("--workers and --scheduler exclude each other (Dask workers are started with "
-                             "`dask worker`)")
+        raise GlfdInputError(
+            "--workers and --scheduler exclude each other (Dask workers are started with `dask worker`)"
+        )
     if executor is None:
         if scheduler is not None:
             return DaskMapExecutor(scheduler)
@@ -256,14 +262,17 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
         return ProcessPoolMapExecutor(executor)
     try:
         from distributed import Client  # lazy: Dask is optional (the `dist` extra)
+
         if isinstance(executor, Client):
             return DaskMapExecutor(executor)
     except ImportError:  # pragma: no cover - dask is an optional extra
         pass
     if isinstance(executor, concurrent.futures.Executor):
         return FuturesMapExecutor(executor)
-    raise TypeError(f"executor: expected a MapExecutor, distributed.Client, scheduler address or "
-                    f"concurrent.futures.Executor, got {type(executor).__name__}")
+    raise TypeError(
+        f"executor: expected a MapExecutor, distributed.Client, scheduler address or "
+        f"concurrent.futures.Executor, got {type(executor).__name__}"
+    )
 
 
 class FuturesMapExecutor(MapExecutor):
@@ -274,8 +283,10 @@ class FuturesMapExecutor(MapExecutor):
         if isinstance(executor, concurrent.futures.ThreadPoolExecutor):
             # Threads of one process would share its one cached Drake checker (whose implicit contexts
             # are per OpenMP thread, not per Python thread): chunks need processes.
-            raise GlfdInputError("executor: a ThreadPoolExecutor would share one Drake collision checker "
-                                 "between threads; use processes (--workers N) or a Dask cluster")
+            raise GlfdInputError(
+                "executor: a ThreadPoolExecutor would share one Drake collision checker "
+                "between threads; use processes (--workers N) or a Dask cluster"
+            )
         self.executor = executor
 
     def map_chunks(self, function, tasks, on_result) -> None:
@@ -362,8 +373,14 @@ class ChunkRunner:
         return results
 
     def statistics(self) -> dict:
-        return dict(executor=self.executor.describe(), chunks_computed=dict(self.computed),
-                    chunks_loaded=dict(self.loaded), stage_seconds=dict(self.seconds),
-                    chunk_seconds={stage: [[round(value, 4) for value in values] for values in rounds]
-                                   for stage, rounds in self.chunk_seconds.items()},
-                    resume_directory=str(self.store.directory) if self.store is not None else None)
+        return dict(
+            executor=self.executor.describe(),
+            chunks_computed=dict(self.computed),
+            chunks_loaded=dict(self.loaded),
+            stage_seconds=dict(self.seconds),
+            chunk_seconds={
+                stage: [[round(value, 4) for value in values] for values in rounds]
+                for stage, rounds in self.chunk_seconds.items()
+            },
+            resume_directory=str(self.store.directory) if self.store is not None else None,
+        )

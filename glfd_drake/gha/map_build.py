@@ -50,13 +50,15 @@ class BuiltMap:
     ik_free_mask: np.ndarray | None
 
 
-def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None,
-              chunk_options=None) -> BuiltMap:
+def build_map(
+    scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None, chunk_options=None
+) -> BuiltMap:
     """The pipeline of `GhaMap.build` (see there for the arguments)."""
     # Lazy: tqdm takes ~40 ms to import and glfd_drake.scenario imports pydrake (about a second); the
     # map's data and queries import this module, and loading or inspecting a map (`glfd inspect`) needs
     # neither.
     from tqdm import tqdm
+
     if roadmap not in ("lattice", "all"):
         raise GlfdInputError(f"roadmap must be 'lattice' or 'all', got {roadmap!r}")
     from glfd_drake.scenario import make_ur_arm  # lazy: pydrake, see above
@@ -75,9 +77,16 @@ def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", execut
     chunked = None
     if executor is not None or resume_dir is not None:
         # Distributed / resumable build: the IK + collision and edge-check stages run in chunks.
-        chunked = ChunkedMapStages(scenario, dict(map_params, roadmap=roadmap), executor, resume_dir,
-                                   chunk_options, local_arm=arm, local_collision=collision,
-                                   progress=progress)
+        chunked = ChunkedMapStages(
+            scenario,
+            dict(map_params, roadmap=roadmap),
+            executor,
+            resume_dir,
+            chunk_options,
+            local_arm=arm,
+            local_collision=collision,
+            progress=progress,
+        )
     setup_seconds = time.perf_counter() - start
     bar.update(1)
     bar.set_postfix_str(f"IK of {task_space.num_poses} poses")
@@ -89,15 +98,19 @@ def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", execut
         bar.set_postfix_str(message)
 
     if chunked is None:
-        candidates = compute_candidates(task_space.poses, arm, collision.configs_free,
-                                        progress=candidate_progress)
+        candidates = compute_candidates(task_space.poses, arm, collision.configs_free, progress=candidate_progress)
     else:
         candidates = chunked.candidates(task_space.poses)
     bar.update(3 - stages_done[0])
     bar.set_postfix_str("wavefronts and edge checks")
-    params = PlannerParams(epsilon=map_params["epsilon"], c_max=map_params["c_max"],
-                           zeta=map_params["zeta"], num_roots=map_params["num_roots"],
-                           max_subspaces=map_params["max_subspaces"], seed=map_params["seed"])
+    params = PlannerParams(
+        epsilon=map_params["epsilon"],
+        c_max=map_params["c_max"],
+        zeta=map_params["zeta"],
+        num_roots=map_params["num_roots"],
+        max_subspaces=map_params["max_subspaces"],
+        seed=map_params["seed"],
+    )
     run_bar = tqdm(desc="wavefronts", unit="run", disable=disable, leave=False)
     edge_bar = tqdm(desc="edge checks", unit="edge", disable=disable, leave=False)
 
@@ -112,10 +125,18 @@ def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", execut
 
     roadmap_pose_pairs = _lattice_pair_filter(task_space) if roadmap == "lattice" else None
     config_checks_before_edges = collision.num_config_checks
-    result = plan_subspaces(candidates.node_pose, candidates.node_config, task_space.neighbors,
-                            arm.lower, arm.upper, params, check_edges,
-                            progress=lambda message: run_bar.set_postfix_str(message),
-                            on_runs=run_bar.update, roadmap_pose_pairs=roadmap_pose_pairs)
+    result = plan_subspaces(
+        candidates.node_pose,
+        candidates.node_config,
+        task_space.neighbors,
+        arm.lower,
+        arm.upper,
+        params,
+        check_edges,
+        progress=lambda message: run_bar.set_postfix_str(message),
+        on_runs=run_bar.update,
+        roadmap_pose_pairs=roadmap_pose_pairs,
+    )
     run_bar.close()
     edge_bar.close()
     bar.update(2)
@@ -123,8 +144,9 @@ def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", execut
 
     region, pose_class = _region_and_classes(candidates, result, task_space.num_poses)
     num_edge_sample_checks = collision.num_config_checks - config_checks_before_edges
-    statistics = _build_statistics(candidates, result, time.perf_counter() - start, setup_seconds,
-                                   num_edge_sample_checks)
+    statistics = _build_statistics(
+        candidates, result, time.perf_counter() - start, setup_seconds, num_edge_sample_checks
+    )
     if chunked is not None:
         statistics["num_edge_sample_checks"] = int(chunked.num_edge_sample_checks)
         statistics["distributed"] = chunked.statistics()
@@ -143,9 +165,19 @@ def build_map(scenario=None, progress=True, seed=None, roadmap="lattice", execut
         roadmap=roadmap,
         statistics=statistics,
     )
-    return BuiltMap(task_space.poses, result.configs, result.subspace, region, pose_class, result.edges,
-                    metadata, scenario=scenario, arm=arm, collision=collision,
-                    ik_free_mask=candidates.free_slot_mask)
+    return BuiltMap(
+        task_space.poses,
+        result.configs,
+        result.subspace,
+        region,
+        pose_class,
+        result.edges,
+        metadata,
+        scenario=scenario,
+        arm=arm,
+        collision=collision,
+        ik_free_mask=candidates.free_slot_mask,
+    )
 
 
 def _lattice_pair_filter(task_space):
@@ -174,7 +206,9 @@ def _region_and_classes(candidates, result, num_poses):
 def _build_statistics(candidates, result, total_seconds, setup_seconds, num_edge_sample_checks) -> dict:
     """The `statistics` of a map's metadata: stage times and collision-query counts of the build."""
     return dict(
-        total_seconds=total_seconds, setup_seconds=setup_seconds, ik_seconds=candidates.seconds["ik"],
+        total_seconds=total_seconds,
+        setup_seconds=setup_seconds,
+        ik_seconds=candidates.seconds["ik"],
         config_check_seconds=candidates.seconds["collision"],
         candidate_pair_seconds=result.stats["candidate_pair_seconds"],
         wavefront_seconds=result.stats["wavefront_seconds"],
@@ -187,7 +221,8 @@ def _build_statistics(candidates, result, total_seconds, setup_seconds, num_edge
         num_colliding_edges=int(result.stats["num_colliding_edges"]),
         num_candidate_pairs=int(result.stats["num_candidate_pairs"]),
         num_pose_pairs=int(result.stats["num_pose_pairs"]),
-        num_runs=int(result.stats["num_runs"]), num_rounds=int(result.stats["num_rounds"]),
+        num_runs=int(result.stats["num_runs"]),
+        num_rounds=int(result.stats["num_rounds"]),
         subspace_costs=[float(c) for c in result.subspace_costs],
         roots=[[int(p), int(n)] for p, n in result.roots],
     )

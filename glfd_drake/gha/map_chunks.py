@@ -67,8 +67,9 @@ class ChunkOptions:
 
     def __post_init__(self):
         if int(self.pose_chunk_size) < 1 or int(self.edge_chunk_size) < 1:
-            raise GlfdInputError(f"chunk sizes must be positive, got poses {self.pose_chunk_size}, "
-                                 f"edges {self.edge_chunk_size}")
+            raise GlfdInputError(
+                f"chunk sizes must be positive, got poses {self.pose_chunk_size}, edges {self.edge_chunk_size}"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,14 +86,16 @@ class ScenarioSpec:
     label: str
 
     @staticmethod
-    def of(scenario) -> "ScenarioSpec":
+    def of(scenario) -> ScenarioSpec:
         # Lazy: pydrake (and glfd_drake.scenario, which imports it) take about a second to import, which
         # loading or inspecting a map never needs.
         from pydrake.common.yaml import yaml_dump_typed
 
         from glfd_drake.scenario import _SCENARIO_KEY
-        return ScenarioSpec(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY), scenario_hash_of(scenario),
-                            scenario_label(scenario))
+
+        return ScenarioSpec(
+            yaml_dump_typed(scenario, child_name=_SCENARIO_KEY), scenario_hash_of(scenario), scenario_label(scenario)
+        )
 
 
 @dataclasses.dataclass
@@ -123,6 +126,7 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
         return context
     # Lazy: glfd_drake.scenario imports pydrake (about a second), which loading a map never needs.
     from glfd_drake.scenario import load_scenario, make_ur_arm
+
     directory = Path(tempfile.gettempdir()) / "glfd_drake_scenarios"
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{spec.content_hash}.yaml"
@@ -133,7 +137,8 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
         raise GlfdInputError(
             f"worker on {socket.gethostname()}: scenario {spec.label} rebuilt here hashes to "
             f"{scenario.content_hash[:12]}, the driver's to {spec.content_hash[:12]}; install the same "
-            f"glfd_drake (and model files) on every worker")
+            f"glfd_drake (and model files) on every worker"
+        )
     context = WorkerContext(make_ur_arm(scenario), make_map_collision_queries(scenario, parallelize))
     _WORKER_CONTEXTS[spec.content_hash] = context
     return context
@@ -169,11 +174,14 @@ def candidates_chunk(task: dict) -> dict:
     context = worker_context(task["scenario"], task["parallelize"])
     _maybe_crash_once()
     candidates = compute_candidates(task["poses"], context.arm, context.collision.configs_free)
-    return dict(node_pose=candidates.node_pose, node_config=candidates.node_config,
-                num_ik_solutions=candidates.num_ik_solutions.astype(np.int64),
-                num_within_limits=candidates.num_within_limits.astype(np.int64),
-                num_collision_free=candidates.num_collision_free.astype(np.int64),
-                seconds=np.array([candidates.seconds["ik"], candidates.seconds["collision"]]))
+    return dict(
+        node_pose=candidates.node_pose,
+        node_config=candidates.node_config,
+        num_ik_solutions=candidates.num_ik_solutions.astype(np.int64),
+        num_within_limits=candidates.num_within_limits.astype(np.int64),
+        num_collision_free=candidates.num_collision_free.astype(np.int64),
+        seconds=np.array([candidates.seconds["ik"], candidates.seconds["collision"]]),
+    )
 
 
 def edges_chunk(task: dict) -> dict:
@@ -193,9 +201,11 @@ def edges_chunk(task: dict) -> dict:
     before = collision.num_config_checks
     start = time.perf_counter()
     free = collision.edges_free(task["q_a"], task["q_b"], endpoints_known_free=True)
-    return dict(free=np.asarray(free, dtype=bool),
-                num_samples=np.array(collision.num_config_checks - before, dtype=np.int64),
-                seconds=np.array([time.perf_counter() - start]))
+    return dict(
+        free=np.asarray(free, dtype=bool),
+        num_samples=np.array(collision.num_config_checks - before, dtype=np.int64),
+        seconds=np.array([time.perf_counter() - start]),
+    )
 
 
 class ChunkedMapStages:
@@ -212,8 +222,17 @@ class ChunkedMapStages:
         progress: show a tqdm bar per stage.
     """
 
-    def __init__(self, scenario, map_params: dict, executor=None, resume_dir=None, options=None,
-                 local_arm=None, local_collision=None, progress=False):
+    def __init__(
+        self,
+        scenario,
+        map_params: dict,
+        executor=None,
+        resume_dir=None,
+        options=None,
+        local_arm=None,
+        local_collision=None,
+        progress=False,
+    ):
         self.options = options or ChunkOptions()
         self.spec = ScenarioSpec.of(scenario)
         self.executor = as_map_executor(executor)
@@ -221,12 +240,17 @@ class ChunkedMapStages:
         store = None
         if resume_dir is not None:
             description = dict(
-                chunk_format_version=CHUNK_FORMAT_VERSION, map_format_version=MAP_FORMAT_VERSION,
-                package_version=glfd_drake.__version__, scenario_hash=self.spec.content_hash,
-                scenario_path=self.spec.label, map_params=dict(map_params),
-                task_space=dataclasses.asdict(scenario.task_space), collision_padding=MAP_COLLISION_PADDING,
+                chunk_format_version=CHUNK_FORMAT_VERSION,
+                map_format_version=MAP_FORMAT_VERSION,
+                package_version=glfd_drake.__version__,
+                scenario_hash=self.spec.content_hash,
+                scenario_path=self.spec.label,
+                map_params=dict(map_params),
+                task_space=dataclasses.asdict(scenario.task_space),
+                collision_padding=MAP_COLLISION_PADDING,
                 pose_chunk_size=int(self.options.pose_chunk_size),
-                edge_chunk_size=int(self.options.edge_chunk_size))
+                edge_chunk_size=int(self.options.edge_chunk_size),
+            )
             store = ChunkStore(resume_dir, description)
         self.runner = ChunkRunner(self.executor, store, self._on_chunk_done)
         self._registered = False
@@ -252,8 +276,10 @@ class ChunkedMapStages:
 
     def _run(self, stage, function, named_tasks):
         from tqdm import tqdm  # lazy: ~40 ms to import, needed only while a build runs
-        self._bar = tqdm(total=len(named_tasks), desc=f"{stage} chunks", unit="chunk",
-                         disable=not self.progress, leave=False)
+
+        self._bar = tqdm(
+            total=len(named_tasks), desc=f"{stage} chunks", unit="chunk", disable=not self.progress, leave=False
+        )
         try:
             return self.runner.run(stage, function, named_tasks)
         except BaseException:
@@ -272,10 +298,15 @@ class ChunkedMapStages:
         size = int(self.options.pose_chunk_size)
         starts = list(range(0, len(poses), size))
         # Named by position and by a digest of the poses (a changed task space never reuses a chunk).
-        named_tasks = [(f"candidates-{k:06d}-{array_digest(poses[first:first + size])}",
-                        dict(scenario=self.spec, poses=poses[first:first + size],
-                             parallelize=self.executor.worker_parallelize))
-                       for k, first in enumerate(starts)]
+        named_tasks = [
+            (
+                f"candidates-{k:06d}-{array_digest(poses[first : first + size])}",
+                dict(
+                    scenario=self.spec, poses=poses[first : first + size], parallelize=self.executor.worker_parallelize
+                ),
+            )
+            for k, first in enumerate(starts)
+        ]
         results = self._run("candidates", candidates_chunk, named_tasks)
         node_pose = [result["node_pose"].astype(np.int64) + first for result, first in zip(results, starts)]
         empty = np.zeros(0, dtype=np.int64)
@@ -284,20 +315,25 @@ class ChunkedMapStages:
             parts = [result[key].astype(dtype) for result in results]
             return np.concatenate(parts) if parts else empty.astype(dtype)
 
-        node_config = np.concatenate([result["node_config"] for result in results]) if results else \
-            np.zeros((0, 6))
+        node_config = np.concatenate([result["node_config"] for result in results]) if results else np.zeros((0, 6))
         worker_seconds = np.sum([result["seconds"] for result in results], axis=0) if results else np.zeros(2)
         num_within = joined("num_within_limits", np.int64)
         wall_seconds = time.perf_counter() - start
         ik_seconds = float(worker_seconds[0])
         return Candidates(
-            node_pose=np.concatenate(node_pose) if node_pose else empty, node_config=node_config,
-            num_ik_solutions=joined("num_ik_solutions", np.int64), num_within_limits=num_within,
+            node_pose=np.concatenate(node_pose) if node_pose else empty,
+            node_config=node_config,
+            num_ik_solutions=joined("num_ik_solutions", np.int64),
+            num_within_limits=num_within,
             num_collision_free=joined("num_collision_free", np.int64),
             num_config_checks=int(num_within.sum()),
             # Wall time of the stage, split by the workers' IK share; worker_collision sums worker time.
-            seconds={"ik": ik_seconds, "collision": max(wall_seconds - ik_seconds, 0.0),
-                     "worker_collision": float(worker_seconds[1])})
+            seconds={
+                "ik": ik_seconds,
+                "collision": max(wall_seconds - ik_seconds, 0.0),
+                "worker_collision": float(worker_seconds[1]),
+            },
+        )
 
     def edges_free(self, q_a, q_b) -> np.ndarray:
         """(M,) True where the straight motion q_a -> q_b is collision-free (ends known free), chunked.
@@ -311,9 +347,13 @@ class ChunkedMapStages:
         size = int(self.options.edge_chunk_size)
         named_tasks = []
         for first in range(0, len(q_a), size):
-            a, b = q_a[first:first + size], q_b[first:first + size]
-            named_tasks.append((f"edges-{array_digest(a, b)}", dict(
-                scenario=self.spec, q_a=a, q_b=b, parallelize=self.executor.worker_parallelize)))
+            a, b = q_a[first : first + size], q_b[first : first + size]
+            named_tasks.append(
+                (
+                    f"edges-{array_digest(a, b)}",
+                    dict(scenario=self.spec, q_a=a, q_b=b, parallelize=self.executor.worker_parallelize),
+                )
+            )
         results = self._run("edges", edges_chunk, named_tasks)
         self.num_edge_sample_checks += int(sum(int(result["num_samples"]) for result in results))
         if not results:
@@ -322,9 +362,11 @@ class ChunkedMapStages:
 
     def statistics(self) -> dict:
         statistics = self.runner.statistics()
-        statistics.update(pose_chunk_size=int(self.options.pose_chunk_size),
-                          edge_chunk_size=int(self.options.edge_chunk_size),
-                          num_edge_rounds=self.num_edge_rounds)
+        statistics.update(
+            pose_chunk_size=int(self.options.pose_chunk_size),
+            edge_chunk_size=int(self.options.edge_chunk_size),
+            num_edge_rounds=self.num_edge_rounds,
+        )
         return statistics
 
     def close(self) -> None:

@@ -28,6 +28,7 @@ def make_map_collision_queries(scenario, parallelize: bool) -> RobotCollisionQue
     # Lazy: glfd_drake.scenario imports pydrake (about a second), which loading and inspecting a map
     # (`glfd inspect`) never needs.
     from glfd_drake.scenario import make_collision_checker
+
     checker = make_collision_checker(scenario, parallelize=parallelize)
     pad_map_checker(checker)
     return RobotCollisionQueries(checker, scenario.robot_model_instance, parallelize=parallelize)

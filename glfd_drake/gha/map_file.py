@@ -38,6 +38,7 @@ def load_scenario_argument(scenario):
         # Lazy: glfd_drake.scenario imports pydrake (about a second); a map is read, summarised and
         # inspected (`glfd inspect`) without it when no scenario is loaded.
         from glfd_drake.scenario import load_scenario
+
         return load_scenario(scenario)
     return scenario
 
@@ -48,6 +49,7 @@ def scenario_hash_of(scenario) -> str:
         return scenario.content_hash
     # Lazy: glfd_drake.scenario imports pydrake (see load_scenario_argument).
     from glfd_drake.scenario import scenario_hash
+
     return scenario_hash(scenario)
 
 
@@ -114,8 +116,10 @@ def read_map_file(path, scenario=None, check_scenario=True) -> MapFileContents:
         raise GlfdInputError(f"{path}: cannot read map file: {error}") from None
     version = metadata.get("format_version")
     if version != MAP_FORMAT_VERSION:
-        raise StaleMapError(f"{path}: map format version {version}, this glfd_drake reads version "
-                            f"{MAP_FORMAT_VERSION}; rebuild it with `glfd map`")
+        raise StaleMapError(
+            f"{path}: map format version {version}, this glfd_drake reads version "
+            f"{MAP_FORMAT_VERSION}; rebuild it with `glfd map`"
+        )
     loaded_scenario = None
     if check_scenario:
         if scenario is None and metadata.get("scenario_path") and Path(metadata["scenario_path"]).exists():
@@ -129,5 +133,6 @@ def read_map_file(path, scenario=None, check_scenario=True) -> MapFileContents:
                     f"{metadata.get('scenario_path')} (robot '{metadata.get('robot_model_instance')}', "
                     f"hash {str(metadata.get('scenario_hash'))[:12]}), but scenario "
                     f"{scenario_label(loaded_scenario)} (robot '{loaded_scenario.robot_model_instance}') "
-                    f"hashes to {actual[:12]}; rebuild it with `glfd map`")
+                    f"hashes to {actual[:12]}; rebuild it with `glfd map`"
+                )
     return MapFileContents(arrays, ik_free_mask, metadata, loaded_scenario)

@@ -26,8 +26,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.map_collision import make_map_collision_queries
 from glfd_drake.gha.pose_class import PoseClass
-from glfd_drake.gha.proximity import (CERTAINTY_MARGIN, CLEAR, NEAR, OVERLAP, CapsuleBoxIndex, ObjectBound,
-                                      RobotCapsules)
+from glfd_drake.gha.proximity import CERTAINTY_MARGIN, CLEAR, NEAR, OVERLAP, CapsuleBoxIndex, ObjectBound, RobotCapsules
 from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
 
 
@@ -80,17 +79,20 @@ def ensure_collision(gha_map):
     A built map keeps the padded checker and arm of its build; a loaded one makes them on its first object.
     """
     if gha_map.scenario is None:
-        raise GlfdInputError("this map was loaded without its scenario; load it with "
-                             "GhaMap.load(path, scenario) to add objects")
+        raise GlfdInputError(
+            "this map was loaded without its scenario; load it with GhaMap.load(path, scenario) to add objects"
+        )
     if gha_map._collision is None:
         gha_map._collision = make_map_collision_queries(gha_map.scenario, parallelize=True)
     if gha_map._arm is None:
         # Lazy: glfd_drake.scenario imports pydrake (about a second), which loading a map never needs.
         from glfd_drake.scenario import make_ur_arm
+
         gha_map._arm = make_ur_arm(gha_map.scenario)
     if gha_map._proximity is None:
-        gha_map._proximity = RobotCapsules(gha_map._collision.checker, gha_map._arm,
-                                           gha_map.scenario.robot_model_instance)
+        gha_map._proximity = RobotCapsules(
+            gha_map._collision.checker, gha_map._arm, gha_map.scenario.robot_model_instance
+        )
     return gha_map._collision, gha_map._arm, gha_map._proximity
 
 
@@ -123,8 +125,9 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         except ValueError:
             bound = None
 
-        mapped, segments, config_index, edge_index, live, current_of_base = _prefilter_cache(gha_map, 
-            capsules, collision)
+        mapped, segments, config_index, edge_index, live, current_of_base = _prefilter_cache(
+            gha_map, capsules, collision
+        )
         S = capsules.num_capsules
         padding = float(checker.GetPaddingMatrix().max())
         edges = gha_map.edges
@@ -186,8 +189,9 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         edge_checks = [0]
 
         def check_edges(batch):
-            free, queried_edges = _edges_free(gha_map, edges[batch], near_edge_capsules, batch, bound, padding,
-                                                   collision, capsules, exact)
+            free, queried_edges = _edges_free(
+                gha_map, edges[batch], near_edge_capsules, batch, bound, padding, collision, capsules, exact
+            )
             edge_checks[0] += queried_edges
             return free
 
@@ -202,13 +206,14 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         # 3. Each subspace keeps its largest connected component.
         subspace = gha_map.subspace.copy()
         subspace[colliding] = -1
-        graph = scipy.sparse.coo_matrix((np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
-                                        shape=(gha_map.num_poses, gha_map.num_poses))
+        graph = scipy.sparse.coo_matrix(
+            (np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
+            shape=(gha_map.num_poses, gha_map.num_poses),
+        )
         _, component = connected_components(graph, directed=False)
         members = np.flatnonzero(subspace >= 0)
         if len(members):
-            combined, counts = np.unique(subspace[members] * gha_map.num_poses + component[members],
-                                         return_counts=True)
+            combined, counts = np.unique(subspace[members] * gha_map.num_poses + component[members], return_counts=True)
             keys = np.stack([combined // gha_map.num_poses, combined % gha_map.num_poses], axis=1)
             # Per subspace, the component with most poses (ties: the lower component label).
             order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
@@ -242,19 +247,30 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
 
         removed = np.flatnonzero(gha_map.region & ~region)
         changed = np.flatnonzero(pose_class != gha_map.pose_class)
-        gha_map._restore(dict(configs=configs, subspace=subspace, region=region, pose_class=pose_class,
-                              edges=kept_edges))
+        gha_map._restore(
+            dict(configs=configs, subspace=subspace, region=region, pose_class=pose_class, edges=kept_edges)
+        )
         update = ObjectUpdate(
-            name=name, shape_description=repr(shape), X_WO=X.GetAsMatrix4(), removed=removed,
-            removed_colliding=colliding, removed_edges=removed_edges,
+            name=name,
+            shape_description=repr(shape),
+            X_WO=X.GetAsMatrix4(),
+            removed=removed,
+            removed_colliding=colliding,
+            removed_edges=removed_edges,
             reclassified={int(i): int(pose_class[i]) for i in changed},
-            num_near_configs=int(len(near_poses)), num_near_edges=int(len(uncertain)),
-            num_bridging_edges=int(len(bridging)), num_unverified_edges=int(len(unverified)),
+            num_near_configs=int(len(near_poses)),
+            num_near_edges=int(len(uncertain)),
+            num_bridging_edges=int(len(bridging)),
+            num_unverified_edges=int(len(unverified)),
             num_config_checks=int(collision.num_config_checks - config_checks_before),
             num_edge_checks=int(edge_checks[0]),
-            seconds=time.perf_counter() - start, shape=shape, _previous=previous, edge_policy=edge_policy,
+            seconds=time.perf_counter() - start,
+            shape=shape,
+            _previous=previous,
+            edge_policy=edge_policy,
             exact=exact,
-            bound=bound)
+            bound=bound,
+        )
         gha_map._objects.append(update)
     except BaseException:
         # Leave the checker and the map as they were: no half-applied object.
@@ -270,17 +286,19 @@ def remove_object(gha_map, update_or_name) -> None:
     name = update_or_name.name if isinstance(update_or_name, ObjectUpdate) else str(update_or_name)
     position = next((i for i, update in enumerate(gha_map._objects) if update.name == name), None)
     if position is None:
-        raise GlfdInputError(f"no object named '{name}' in the map (objects: "
-                             f"{[update.name for update in gha_map._objects]})")
+        raise GlfdInputError(
+            f"no object named '{name}' in the map (objects: {[update.name for update in gha_map._objects]})"
+        )
     collision, _, _ = ensure_collision(gha_map)
-    later = gha_map._objects[position + 1:]
+    later = gha_map._objects[position + 1 :]
     for update in gha_map._objects[position:]:
         collision.checker.RemoveAllAddedCollisionShapes(update.name)
     gha_map._restore(gha_map._objects[position]._previous)
     del gha_map._objects[position:]
     for update in later:
-        update_for_object(gha_map, update.shape, update.X_WO, name=update.name, edge_policy=update.edge_policy,
-                          exact=update.exact)
+        update_for_object(
+            gha_map, update.shape, update.X_WO, name=update.name, edge_policy=update.edge_policy, exact=update.exact
+        )
 
 
 def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges) -> np.ndarray:
@@ -301,8 +319,7 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
     remaining = uncertain
     checked = []
     while len(remaining):
-        graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])),
-                                        shape=(N, N))
+        graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(N, N))
         _, component = connected_components(graph, directed=False)
         ca, cb = component[edges[remaining, 0]], component[edges[remaining, 1]]
         remaining = remaining[ca != cb]
@@ -317,8 +334,9 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
         order = np.lexsort((cost, key))
         first = order[np.r_[True, key[order[1:]] != key[order[:-1]]]]
         weight = cost[first] + np.arange(1, len(first) + 1) / (len(first) + 1.0)  # unique, > 0
-        forest = minimum_spanning_tree(scipy.sparse.coo_matrix((weight, (low[first], high[first])),
-                                                               shape=(N, N))).tocoo()
+        forest = minimum_spanning_tree(
+            scipy.sparse.coo_matrix((weight, (low[first], high[first])), shape=(N, N))
+        ).tocoo()
         lookup = np.argsort(key[first])
         chosen = first[lookup[np.searchsorted(key[first][lookup], forest.row * N + forest.col)]]
         batch = remaining[chosen]
@@ -330,8 +348,7 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
     return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
 
 
-def _edges_free(gha_map, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules,
-                exact=True):
+def _edges_free(gha_map, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules, exact=True):
     """(free (B,), number of edges Drake was asked about) for stored edges whose end configurations are
     collision-free.
 
@@ -355,8 +372,7 @@ def _edges_free(gha_map, pose_pairs, near_edge_capsules, edge_ids, bound, paddin
         used = np.unique(rows)
         segments = capsules.segments_in_world(samples[used])
         local = np.searchsorted(used, rows)
-        np.maximum.at(sample_state, rows,
-                      capsules.classify_pairs(segments[local, capsule], capsule, bound, padding))
+        np.maximum.at(sample_state, rows, capsules.classify_pairs(segments[local, capsule], capsule, bound, padding))
     colliding = np.bincount(edge_of[sample_state == OVERLAP], minlength=len(q_a)) > 0
     ask = np.flatnonzero((sample_state == NEAR) & ~colliding[edge_of])
     if not exact:  # the fast path: undecided samples count as colliding
@@ -386,8 +402,11 @@ def _prefilter_cache(gha_map, capsules, collision):
         # A state derived from a cached one by object updates (poses unmapped, edges dropped) reuses it.
         configs, edges, mapped, segments, config_index, edge_index = cache
         live = gha_map.subspace[mapped] >= 0
-        if len(configs) != N or np.count_nonzero(live) != np.count_nonzero(gha_map.subspace >= 0) or \
-                not np.array_equal(configs[mapped[live]], gha_map.configs[mapped[live]]):
+        if (
+            len(configs) != N
+            or np.count_nonzero(live) != np.count_nonzero(gha_map.subspace >= 0)
+            or not np.array_equal(configs[mapped[live]], gha_map.configs[mapped[live]])
+        ):
             continue
         base_keys = edges[:, 0] * N + edges[:, 1]
         order = np.argsort(base_keys)

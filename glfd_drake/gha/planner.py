@@ -168,8 +168,8 @@ class CandidatePairs:
         pair_a, pair_b, pair_w = [], [], []
         block_size = max(1, chunk // max(K * K, 1))
         for start in range(0, len(pose_i), block_size):
-            block_i = pose_i[start:start + block_size]
-            block_j = pose_j[start:start + block_size]
+            block_i = pose_i[start : start + block_size]
+            block_j = pose_j[start : start + block_size]
             # Joint by joint, keeping only combinations still within epsilon (most fail on the first
             # joints). Inputs lie in (-pi, pi], so |d| <= 2pi and the wrapped distance is min(|d|, 2pi-|d|).
             difference = np.abs(padded[block_i, :, None, 0] - padded[block_j, None, :, 0])
@@ -237,8 +237,13 @@ class CandidatePairs:
             pair = np.concatenate([np.arange(len(self.a)), np.arange(len(self.a))])
             target_pose = self.node_pose[target]
             order = np.lexsort((weight, target_pose, source))
-            source, target, weight, pair, target_pose = (source[order], target[order], weight[order],
-                                                         pair[order], target_pose[order])
+            source, target, weight, pair, target_pose = (
+                source[order],
+                target[order],
+                weight[order],
+                pair[order],
+                target_pose[order],
+            )
             new_group = np.ones(len(source), dtype=bool)
             new_group[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
             self._directed = (source, target, weight, pair, np.cumsum(new_group) - 1)
@@ -257,12 +262,23 @@ class CandidatePairs:
         chosen = candidates[first]
         graph = scipy.sparse.csr_matrix(
             (np.maximum(weight[chosen], _MIN_WEIGHT), (source[chosen], target[chosen])),
-            shape=(self.num_nodes, self.num_nodes))
+            shape=(self.num_nodes, self.num_nodes),
+        )
         return graph
 
 
-def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root_config, lower, upper,
-                  params: PlannerParams, num_active_poses, roadmap_pairs=None) -> _RunResult:
+def _evaluate_run(
+    pairs: CandidatePairs,
+    lifted_dist,
+    root_pose,
+    root_node,
+    root_config,
+    lower,
+    upper,
+    params: PlannerParams,
+    num_active_poses,
+    roadmap_pairs=None,
+) -> _RunResult:
     """Turns one root's lifted wavefront into a concrete map and its objective J (see module doc, step 3)."""
     num_poses = pairs.num_poses
     c_max = params.c_max
@@ -315,9 +331,11 @@ def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root
     length = np.abs(config[pose_a] - config[pose_b]).max(axis=1)
     kept = length < params.epsilon  # NaN (off-tree) compares False
     kept_graph = scipy.sparse.csr_matrix(
-        (np.maximum(length[kept], _MIN_WEIGHT), (pose_a[kept], pose_b[kept])), shape=(num_poses, num_poses))
-    path_cost, predecessor = dijkstra(kept_graph, directed=False, indices=root_pose, limit=c_max,
-                                      return_predecessors=True)
+        (np.maximum(length[kept], _MIN_WEIGHT), (pose_a[kept], pose_b[kept])), shape=(num_poses, num_poses)
+    )
+    path_cost, predecessor = dijkstra(
+        kept_graph, directed=False, indices=root_pose, limit=c_max, return_predecessors=True
+    )
     mapped = np.flatnonzero(path_cost < c_max)
     is_mapped = np.zeros(num_poses, dtype=bool)
     is_mapped[mapped] = True
@@ -332,13 +350,30 @@ def _evaluate_run(pairs: CandidatePairs, lifted_dist, root_pose, root_node, root
         is_tree = np.isin(pair_keys, tree_keys)
         edge_selection &= is_tree | roadmap_pairs[selected]
     J = float(path_cost[mapped].sum() + c_max * (num_active_poses - len(mapped)))
-    return _RunResult(J=J, root_pose=int(root_pose), root_node=int(root_node), mapped=mapped,
-                      configs=config[mapped], nodes=chosen_of_pose[mapped], path_cost=path_cost[mapped],
-                      pair_index=selected[edge_selection])
+    return _RunResult(
+        J=J,
+        root_pose=int(root_pose),
+        root_node=int(root_node),
+        mapped=mapped,
+        configs=config[mapped],
+        nodes=chosen_of_pose[mapped],
+        path_cost=path_cost[mapped],
+        pair_index=selected[edge_selection],
+    )
 
 
-def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: PlannerParams,
-                   check_edges, progress=None, on_runs=None, roadmap_pose_pairs=None) -> PlannerResult:
+def plan_subspaces(
+    node_pose,
+    node_config,
+    neighbors,
+    lower,
+    upper,
+    params: PlannerParams,
+    check_edges,
+    progress=None,
+    on_runs=None,
+    roadmap_pose_pairs=None,
+) -> PlannerResult:
     """Plans up to `max_subspaces` epsilon-GHA subspaces and picks R* (see the module doc).
 
     Args:
@@ -380,9 +415,17 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
     sizes, costs, roots = [], [], []
     has_candidate = np.zeros(num_poses, dtype=bool)
     has_candidate[node_pose] = True
-    stats = dict(num_candidate_pairs=len(pairs), num_pose_pairs=pairs.num_pose_pairs, num_runs=0,
-                 num_rounds=0, num_edge_checks=0, num_colliding_edges=0, wavefront_seconds=0.0,
-                 edge_check_seconds=0.0, candidate_pair_seconds=pairs_time)
+    stats = dict(
+        num_candidate_pairs=len(pairs),
+        num_pose_pairs=pairs.num_pose_pairs,
+        num_runs=0,
+        num_rounds=0,
+        num_edge_checks=0,
+        num_colliding_edges=0,
+        wavefront_seconds=0.0,
+        edge_check_seconds=0.0,
+        candidate_pair_seconds=pairs_time,
+    )
     mean_config = None
     for subspace_id in range(params.max_subspaces):
         open_poses = np.flatnonzero(has_candidate & (subspace < 0))
@@ -423,12 +466,14 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
             if stale_batch:
                 stats["num_rounds"] += 1
                 wave_start = time.perf_counter()
-                lifted = np.atleast_2d(dijkstra(graph, directed=True, indices=[run_roots[k][1] for k in stale_batch],
-                                                limit=params.c_max))
+                lifted = np.atleast_2d(
+                    dijkstra(graph, directed=True, indices=[run_roots[k][1] for k in stale_batch], limit=params.c_max)
+                )
                 for row, k in enumerate(stale_batch):
                     r = run_roots[k]
-                    scored = _evaluate_run(pairs, lifted[row], r[0], r[1], r[2], lower, upper, params,
-                                           num_active, roadmap_pairs)
+                    scored = _evaluate_run(
+                        pairs, lifted[row], r[0], r[1], r[2], lower, upper, params, num_active, roadmap_pairs
+                    )
                     if k < len(results):
                         results[k], scored_with[k] = scored, knowledge
                     else:
@@ -482,6 +527,15 @@ def plan_subspaces(node_pose, node_config, neighbors, lower, upper, params: Plan
     edges = edges[np.lexsort((edges[:, 1], edges[:, 0]))] if len(edges) else edges.reshape(0, 2)
     region_id = int(np.argmax(sizes)) if sizes else -1
     stats["total_seconds"] = time.perf_counter() - start_time
-    return PlannerResult(configs=configs, node=chosen_node, subspace=subspace, path_cost=path_cost,
-                         edges=edges.astype(np.int64), subspace_sizes=sizes, subspace_costs=costs,
-                         roots=roots, region_id=region_id, stats=stats)
+    return PlannerResult(
+        configs=configs,
+        node=chosen_node,
+        subspace=subspace,
+        path_cost=path_cost,
+        edges=edges.astype(np.int64),
+        subspace_sizes=sizes,
+        subspace_costs=costs,
+        roots=roots,
+        region_id=region_id,
+        stats=stats,
+    )

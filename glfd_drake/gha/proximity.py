@@ -169,8 +169,9 @@ class ObjectBound:
         if self.kind == "Sphere":
             return np.linalg.norm(p, axis=-1) < self.shape.radius() - margin
         if self.kind == "Cylinder":
-            return ((np.hypot(p[..., 0], p[..., 1]) < self.shape.radius() - margin)
-                    & (np.abs(p[..., 2]) < 0.5 * self.shape.length() - margin))
+            return (np.hypot(p[..., 0], p[..., 1]) < self.shape.radius() - margin) & (
+                np.abs(p[..., 2]) < 0.5 * self.shape.length() - margin
+            )
         return np.all(np.abs(p) < self.inner_half_extents - margin, axis=-1)
 
     def capsule_overlaps(self, start_W, end_W, radius, margin=CERTAINTY_MARGIN) -> np.ndarray:
@@ -206,8 +207,9 @@ def segment_box_distance(start_B, end_B, half_extents) -> np.ndarray:
     M = len(a)
     with np.errstate(divide="ignore", invalid="ignore"):
         crossings = np.concatenate([(-h - a) / d, (h - a) / d], axis=1)  # (M,6)
-    t = np.concatenate([np.zeros((M, 1)), np.ones((M, 1)),
-                        np.where(np.isfinite(crossings), np.clip(crossings, 0.0, 1.0), 0.0)], axis=1)  # (M,8)
+    t = np.concatenate(
+        [np.zeros((M, 1)), np.ones((M, 1)), np.where(np.isfinite(crossings), np.clip(crossings, 0.0, 1.0), 0.0)], axis=1
+    )  # (M,8)
     p = a[:, None, :] + t[..., None] * d[:, None, :]
     excess = np.maximum(np.abs(p) - h, 0.0)
     slope = (excess * np.sign(p) * d[:, None, :]).sum(axis=2)  # g'/2 at each breakpoint
@@ -260,8 +262,9 @@ class CapsuleBoxIndex:
         center, reach = 0.5 * (lo + hi), 0.5 * (hi - lo).max()
         found = []
         for largest, members, tree, corners, leaf_position in self._classes:
-            local = np.fromiter(tree.query_ball_point(center, reach + largest + margin, p=np.inf,
-                                                      return_sorted=False), dtype=np.int64)
+            local = np.fromiter(
+                tree.query_ball_point(center, reach + largest + margin, p=np.inf, return_sorted=False), dtype=np.int64
+            )
             if len(local) == 0:
                 continue
             local = np.sort(leaf_position[local])

@@ -25,8 +25,14 @@ from glfd_drake.gha.map_file import MAP_ARRAY_NAMES, MAP_FORMAT_VERSION, StaleMa
 from glfd_drake.gha.object_updates import ObjectUpdate
 from glfd_drake.gha.pose_class import PoseClass
 
-__all__ = ["DEFAULT_ORIENTATION_WEIGHT", "MAP_COLLISION_PADDING", "MAP_FORMAT_VERSION", "GhaMap", "ObjectUpdate",
-           "StaleMapError"]
+__all__ = [
+    "DEFAULT_ORIENTATION_WEIGHT",
+    "MAP_COLLISION_PADDING",
+    "MAP_FORMAT_VERSION",
+    "GhaMap",
+    "ObjectUpdate",
+    "StaleMapError",
+]
 
 # nearest_mapped: metres of position distance that one radian of tool rotation counts as.
 DEFAULT_ORIENTATION_WEIGHT = 0.1
@@ -120,10 +126,9 @@ class GhaMap:
         lines = [
             f"scenario: {self.metadata.get('scenario_path')} (robot {self.metadata.get('robot_model_instance')})",
             f"poses: {self.num_poses}  edges: {len(self.edges)}",
-            "classes: " + ", ".join(f"{PoseClass(k).value} {name} {count}"
-                                    for k, (name, count) in enumerate(counts.items())),
-            f"R* coverage: {int(self.region.sum())} / {self.num_poses} "
-            f"({100.0 * self.region.mean():.1f} %)",
+            "classes: "
+            + ", ".join(f"{PoseClass(k).value} {name} {count}" for k, (name, count) in enumerate(counts.items())),
+            f"R* coverage: {int(self.region.sum())} / {self.num_poses} ({100.0 * self.region.mean():.1f} %)",
             f"subspace sizes: {self.subspace_sizes()}",
         ]
         stats = self.metadata.get("statistics", {})
@@ -133,7 +138,8 @@ class GhaMap:
                 f"collision {stats.get('config_check_seconds', 0):.2f}, wavefronts "
                 f"{stats.get('wavefront_seconds', 0):.2f}, edge checks {stats.get('edge_check_seconds', 0):.2f}); "
                 f"collision checks: {stats.get('num_config_checks', 0)} IK solutions + "
-                f"{stats.get('num_edge_checks', 0)} edges ({stats.get('num_edge_sample_checks', 0)} samples)")
+                f"{stats.get('num_edge_checks', 0)} edges ({stats.get('num_edge_sample_checks', 0)} samples)"
+            )
         if self._objects:
             lines.append("objects: " + ", ".join(update.name for update in self._objects))
         return "\n".join(lines)
@@ -142,8 +148,9 @@ class GhaMap:
     # Building
 
     @staticmethod
-    def build(scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None,
-              chunk_options=None) -> "GhaMap":
+    def build(
+        scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None, chunk_options=None
+    ) -> GhaMap:
         """Builds the map of a scenario: task space, IK candidates, collision checks, wavefronts, R*.
 
         Args:
@@ -165,10 +172,25 @@ class GhaMap:
         Returns:
             The GhaMap.
         """
-        built = map_build.build_map(scenario, progress=progress, seed=seed, roadmap=roadmap, executor=executor,
-                                    resume_dir=resume_dir, chunk_options=chunk_options)
-        gha_map = GhaMap(built.poses, built.configs, built.subspace, built.region, built.pose_class, built.edges,
-                         built.metadata, scenario=built.scenario)
+        built = map_build.build_map(
+            scenario,
+            progress=progress,
+            seed=seed,
+            roadmap=roadmap,
+            executor=executor,
+            resume_dir=resume_dir,
+            chunk_options=chunk_options,
+        )
+        gha_map = GhaMap(
+            built.poses,
+            built.configs,
+            built.subspace,
+            built.region,
+            built.pose_class,
+            built.edges,
+            built.metadata,
+            scenario=built.scenario,
+        )
         gha_map._collision = built.collision
         gha_map._arm = built.arm
         if built.ik_free_mask is not None:
@@ -186,7 +208,7 @@ class GhaMap:
         return write_map_file(path, arrays, metadata, self.ik_free_mask)
 
     @staticmethod
-    def load(path, scenario=None, check_scenario=True) -> "GhaMap":
+    def load(path, scenario=None, check_scenario=True) -> GhaMap:
         """Reads a map file, refusing other format versions and maps of a different (or changed) scenario.
 
         Args:
@@ -238,8 +260,11 @@ class GhaMap:
         single = X_WT.ndim == 2
         X_WT = X_WT.reshape(-1, 4, 4)
         members = np.flatnonzero(self.region)
-        if self._nearest_tree is None or self._nearest_tree[0] is not self.region or \
-                len(self._nearest_tree[1]) != 2 * len(members):
+        if (
+            self._nearest_tree is None
+            or self._nearest_tree[0] is not self.region
+            or len(self._nearest_tree[1]) != 2 * len(members)
+        ):
             features = self._region_features(self.poses[members])
             doubled = np.concatenate([features, features * np.r_[1, 1, 1, -1, -1, -1, -1]])
             self._nearest_tree = (self.region, np.concatenate([members, members]), cKDTree(doubled))
@@ -264,8 +289,8 @@ class GhaMap:
             rank = np.where(is_repeat, count, np.arange(count)[None, :])
             pick = np.argsort(rank, axis=1, kind="stable")[:, :k]
             ok = np.take_along_axis(rank, pick, axis=1) < count
-            index[:, :pick.shape[1]] = np.where(ok, np.take_along_axis(ids, pick, axis=1), -1)
-            distance[:, :pick.shape[1]] = np.where(ok, np.take_along_axis(found_distance, pick, axis=1), np.inf)
+            index[:, : pick.shape[1]] = np.where(ok, np.take_along_axis(ids, pick, axis=1), -1)
+            distance[:, : pick.shape[1]] = np.where(ok, np.take_along_axis(found_distance, pick, axis=1), np.inf)
         configs = np.where(index[..., None] >= 0, self.configs[np.maximum(index, 0)], np.nan)
         if single:
             return index[0], distance[0], configs[0]
@@ -282,8 +307,13 @@ class GhaMap:
         """A snapshot of the arrays object updates change (`object_updates` keeps one per object)."""
         # Updates replace these arrays rather than writing into them, so a snapshot can share them (and
         # restoring the very same arrays keeps the capsule cache of that state valid).
-        return dict(configs=self.configs, subspace=self.subspace, region=self.region,
-                    pose_class=self.pose_class, edges=self.edges)
+        return dict(
+            configs=self.configs,
+            subspace=self.subspace,
+            region=self.region,
+            pose_class=self.pose_class,
+            edges=self.edges,
+        )
 
     def _restore(self, state: dict) -> None:
         """Puts a snapshot (or an update's new arrays) in place; the nearest_mapped index is rebuilt on use."""

@@ -166,9 +166,7 @@ _PI = math.pi
 # Published DH parameters (Universal Robots, "DH parameters for calculations of kinematics and dynamics").
 UR3 = _ur("ur3", 0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819, (_PI, _PI, _PI, 2 * _PI, 2 * _PI, 2 * _PI))
 UR5 = _ur("ur5", 0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823, (_PI,) * 6)
-UR10 = _ur(
-    "ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922, (2 * _PI / 3, 2 * _PI / 3, _PI, _PI, _PI, _PI)
-)
+UR10 = _ur("ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922, (2 * _PI / 3, 2 * _PI / 3, _PI, _PI, _PI, _PI))
 UR5E = _ur("ur5e", 0.1625, -0.425, -0.3922, 0.1333, 0.0997, 0.0996, (_PI,) * 6)
 
 

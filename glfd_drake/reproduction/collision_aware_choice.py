@@ -12,8 +12,9 @@ import numpy as np
 from glfd_drake.reproduction.selection import _follow_choices
 
 
-def _choose_collision_aware(robot, candidates, admissible, map_distance, continuity_weight, start_previous,
-                            avoid_collisions):
+def _choose_collision_aware(
+    robot, candidates, admissible, map_distance, continuity_weight, start_previous, avoid_collisions
+):
     """`_follow_choices` with the cheapest collision-free solution per sample, checked lazily.
 
     Treats solutions not yet checked as free, checks the winners in one parallel batch, marks those that
@@ -30,8 +31,9 @@ def _choose_collision_aware(robot, candidates, admissible, map_distance, continu
     known_free = np.zeros(admissible.shape, dtype=bool)
     known_colliding = np.zeros(admissible.shape, dtype=bool)
     while True:
-        chosen = _follow_choices(candidates, admissible, map_distance, continuity_weight, start_previous,
-                                 collision_free=~known_colliding)
+        chosen = _follow_choices(
+            candidates, admissible, map_distance, continuity_weight, start_previous, collision_free=~known_colliding
+        )
         samples = np.flatnonzero(chosen >= 0)
         solutions = chosen[samples]
         unknown = ~known_free[samples, solutions] & ~known_colliding[samples, solutions]

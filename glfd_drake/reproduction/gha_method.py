@@ -35,6 +35,7 @@ def _resolve_scenario(gha_map, scenario):
     if getattr(gha_map, "scenario", None) is not None:
         return gha_map.scenario
     from glfd_drake.scenario import load_scenario  # lazy: it imports pydrake (start-up time)
+
     path = (getattr(gha_map, "metadata", None) or {}).get("scenario_path")
     if not path or not Path(path).exists():
         raise GlfdInputError(f"the map names no scenario file that exists ({path!r}); pass scenario=")
@@ -48,10 +49,18 @@ def _robot_for(gha_map, scenario, robot, check_collisions):
     return ReproductionRobot.from_scenario(scenario, with_collision_checker=check_collisions)
 
 
-def reproduce(gha_map, trajectory, k: int = 5, thresholds: ReproductionThresholds | None = None, *,
-              scenario=None, robot: ReproductionRobot | None = None,
-              continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT, initial_configuration=None,
-              avoid_collisions: bool = True):
+def reproduce(
+    gha_map,
+    trajectory,
+    k: int = 5,
+    thresholds: ReproductionThresholds | None = None,
+    *,
+    scenario=None,
+    robot: ReproductionRobot | None = None,
+    continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
+    initial_configuration=None,
+    avoid_collisions: bool = True,
+):
     """Reproduces a tool-pose trajectory on the UR5 following the epsilon-GHA map (the paper's method).
 
     For every pose: all IK solutions (one batched call), the k nearest R* poses of the map
@@ -86,7 +95,8 @@ def reproduce(gha_map, trajectory, k: int = 5, thresholds: ReproductionThreshold
     neighbour_index, _, neighbour_configs = gha_map.nearest_mapped(X_WT, k)
     distance, nearest = map_distances(candidates, np.asarray(neighbour_configs, dtype=float))
     chosen, chosen_free = _choose_collision_aware(
-        robot, candidates, admissible, distance, continuity_weight, None, avoid_collisions)
+        robot, candidates, admissible, distance, continuity_weight, None, avoid_collisions
+    )
     first_reference = None
     reachable = np.flatnonzero(chosen >= 0)
     if reachable.size:
@@ -99,16 +109,29 @@ def reproduce(gha_map, trajectory, k: int = 5, thresholds: ReproductionThreshold
     pick_time = time.perf_counter() - start_time
     joints = JointTrajectory(t, q)
     report = evaluate_joint_trajectory(
-        robot, joints, X_WT, reachable=chosen >= 0, thresholds=thresholds, gha_map=gha_map,
-        neighbour_index=np.asarray(neighbour_index), method="gha",
-        sample_collision_free=_held_collision_status(chosen, chosen_free, initial_configuration))
+        robot,
+        joints,
+        X_WT,
+        reachable=chosen >= 0,
+        thresholds=thresholds,
+        gha_map=gha_map,
+        neighbour_index=np.asarray(neighbour_index),
+        method="gha",
+        sample_collision_free=_held_collision_status(chosen, chosen_free, initial_configuration),
+    )
     report.timing_s["pick"] = pick_time
     return joints, report
 
 
-def choose_configuration(robot: ReproductionRobot, gha_map, X_WT: np.ndarray, previous: np.ndarray | None,
-                         k: int = 5, continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
-                         avoid_collisions: bool = True):
+def choose_configuration(
+    robot: ReproductionRobot,
+    gha_map,
+    X_WT: np.ndarray,
+    previous: np.ndarray | None,
+    k: int = 5,
+    continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
+    avoid_collisions: bool = True,
+):
     """The configuration `reproduce` would choose for one pose, given the previous configuration.
 
     The same `select_solutions` and `lift_near` as `reproduce`, evaluated for one pose with every
@@ -136,9 +159,16 @@ def choose_configuration(robot: ReproductionRobot, gha_map, X_WT: np.ndarray, pr
         free = np.zeros(admissible.shape, dtype=bool)
         free[0, admissible[0]] = robot.collision_free(candidates[0, admissible[0]])
     wrapped_previous = None if previous is None else wrapped_difference(np.asarray(previous, float), 0.0)
-    solution = int(select_solutions(candidates, admissible, distance,
-                                    None if wrapped_previous is None else wrapped_previous[None, :],
-                                    continuity_weight, free)[0])
+    solution = int(
+        select_solutions(
+            candidates,
+            admissible,
+            distance,
+            None if wrapped_previous is None else wrapped_previous[None, :],
+            continuity_weight,
+            free,
+        )[0]
+    )
     if solution < 0:
         return None, None, np.asarray(neighbour_index)[0]
     theta = candidates[0, solution]

@@ -36,8 +36,7 @@ class JointTrajectory:
         if self.q.ndim != 2 or self.q.shape[1] != 6:
             raise ValueError(f"JointTrajectory.q must be (N, 6), got {self.q.shape}")
         if self.q.shape[0] != self.t.shape[0]:
-            raise ValueError(
-                f"JointTrajectory has {self.t.shape[0]} times but {self.q.shape[0]} configurations")
+            raise ValueError(f"JointTrajectory has {self.t.shape[0]} times but {self.q.shape[0]} configurations")
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -55,7 +54,7 @@ class JointTrajectory:
         write_text_atomically(path, "\n".join(lines) + "\n")
 
     @classmethod
-    def from_csv(cls, path) -> "JointTrajectory":
+    def from_csv(cls, path) -> JointTrajectory:
         """Reads a `t,q0,...,q5` CSV (blank lines and `#` comment lines after the header are skipped).
 
         Raises:
@@ -72,8 +71,7 @@ class JointTrajectory:
             raise GlfdInputError(f"{path}: empty file, expected header '{cls.CSV_HEADER}'")
         header = [cell.strip() for cell in lines[0].split(",")]
         if header != cls.CSV_HEADER.split(","):
-            raise GlfdInputError(
-                f"{path} line 1: header {','.join(header)!r}, expected '{cls.CSV_HEADER}'")
+            raise GlfdInputError(f"{path} line 1: header {','.join(header)!r}, expected '{cls.CSV_HEADER}'")
         rows = []
         for line_number, line in enumerate(lines[1:], start=2):
             if not line.strip() or line.lstrip().startswith("#"):
@@ -89,8 +87,8 @@ class JointTrajectory:
                 raise GlfdInputError(f"{path} line {line_number}: NaN or infinite value")
             if rows and values[0] <= rows[-1][0]:
                 raise GlfdInputError(
-                    f"{path} line {line_number}: time {values[0]} does not increase "
-                    f"(previous {rows[-1][0]})")
+                    f"{path} line {line_number}: time {values[0]} does not increase (previous {rows[-1][0]})"
+                )
             rows.append(values)
         if not rows:
             raise GlfdInputError(f"{path}: no samples after the header")

@@ -19,9 +19,17 @@ from glfd_drake.reproduction.thresholds import ReproductionThresholds
 from glfd_drake.reproduction.verification import evaluate_joint_trajectory
 
 
-def reproduce_naive(scenario, trajectory, thresholds: ReproductionThresholds | None = None, *,
-                    gha_map=None, k: int = 5, robot: ReproductionRobot | None = None,
-                    home_configuration=None, avoid_collisions: bool = True):
+def reproduce_naive(
+    scenario,
+    trajectory,
+    thresholds: ReproductionThresholds | None = None,
+    *,
+    gha_map=None,
+    k: int = 5,
+    robot: ReproductionRobot | None = None,
+    home_configuration=None,
+    avoid_collisions: bool = True,
+):
     """Baseline without a map: IK nearest the previous configuration, starting nearest home.
 
     What a user does without a map (and what a collision-aware "closest IK solution" does): the
@@ -51,8 +59,7 @@ def reproduce_naive(scenario, trajectory, thresholds: ReproductionThresholds | N
     start_time = time.perf_counter()
     t, X_WT = _timed_poses(trajectory)
     candidates, admissible = _ik_candidates(robot, X_WT)
-    chosen, chosen_free = _choose_collision_aware(robot, candidates, admissible, None, 1.0, home,
-                                                  avoid_collisions)
+    chosen, chosen_free = _choose_collision_aware(robot, candidates, admissible, None, 1.0, home, avoid_collisions)
     q = _configurations_from_choices(candidates, chosen, home, robot.lower, robot.upper, home)
     pick_time = time.perf_counter() - start_time
     joints = JointTrajectory(t, q)
@@ -60,8 +67,15 @@ def reproduce_naive(scenario, trajectory, thresholds: ReproductionThresholds | N
     if gha_map is not None:
         neighbour_index = np.asarray(gha_map.nearest_mapped(X_WT, k)[0])
     report = evaluate_joint_trajectory(
-        robot, joints, X_WT, reachable=chosen >= 0, thresholds=thresholds, gha_map=gha_map,
-        neighbour_index=neighbour_index, method="naive",
-        sample_collision_free=_held_collision_status(chosen, chosen_free, home))
+        robot,
+        joints,
+        X_WT,
+        reachable=chosen >= 0,
+        thresholds=thresholds,
+        gha_map=gha_map,
+        neighbour_index=neighbour_index,
+        method="naive",
+        sample_collision_free=_held_collision_status(chosen, chosen_free, home),
+    )
     report.timing_s["pick"] = pick_time
     return joints, report

@@ -51,7 +51,7 @@ def _min_plus_step(cost_before, nodes_before_T, nodes_after_T, scratch):
     """
     num_before, num_after = nodes_before_T.shape[1], nodes_after_T.shape[1]
     total = np.abs(nodes_before_T[0][:, None] - nodes_after_T[0][None, :])
-    temporary = scratch[:num_before * num_after].reshape(num_before, num_after)
+    temporary = scratch[: num_before * num_after].reshape(num_before, num_after)
     for joint in range(1, 6):
         np.subtract(nodes_before_T[joint][:, None], nodes_after_T[joint][None, :], out=temporary)
         np.abs(temporary, out=temporary)
@@ -61,8 +61,15 @@ def _min_plus_step(cost_before, nodes_before_T, nodes_after_T, scratch):
     return best, total[best, np.arange(num_after)]
 
 
-def reproduce_optimal(scenario, trajectory, thresholds: ReproductionThresholds | None = None, *,
-                      gha_map=None, k: int = 5, robot: ReproductionRobot | None = None):
+def reproduce_optimal(
+    scenario,
+    trajectory,
+    thresholds: ReproductionThresholds | None = None,
+    *,
+    gha_map=None,
+    k: int = 5,
+    robot: ReproductionRobot | None = None,
+):
     """Baseline: the Descartes-style ladder graph, globally optimal for summed L-infinity joint motion.
 
     Nodes: every admissible IK solution of every sample with every 2pi equivalent inside the joint
@@ -130,7 +137,14 @@ def reproduce_optimal(scenario, trajectory, thresholds: ReproductionThresholds |
         neighbour_index = np.asarray(gha_map.nearest_mapped(X_WT, k)[0])
     reachable = admissible.any(axis=1)
     report = evaluate_joint_trajectory(
-        robot, joints, X_WT, reachable=reachable, thresholds=thresholds, gha_map=gha_map,
-        neighbour_index=neighbour_index, method="optimal")
+        robot,
+        joints,
+        X_WT,
+        reachable=reachable,
+        thresholds=thresholds,
+        gha_map=gha_map,
+        neighbour_index=neighbour_index,
+        method="optimal",
+    )
     report.timing_s["pick"] = pick_time
     return joints, report

@@ -100,11 +100,15 @@ class ReproductionFailure:
         return result
 
     @classmethod
-    def from_dict(cls, data: dict) -> "ReproductionFailure":
-        return cls(index=int(data["index"]), t=float(data["t"]), reason=str(data["reason"]),
-                   joint=None if data.get("joint") is None else int(data["joint"]),
-                   value=None if data.get("value") is None else float(data["value"]),
-                   detail=data.get("detail"))
+    def from_dict(cls, data: dict) -> ReproductionFailure:
+        return cls(
+            index=int(data["index"]),
+            t=float(data["t"]),
+            reason=str(data["reason"]),
+            joint=None if data.get("joint") is None else int(data["joint"]),
+            value=None if data.get("value") is None else float(data["value"]),
+            detail=data.get("detail"),
+        )
 
     def words(self) -> str:
         """The failure as a sentence fragment: 'large configuration change, wrist 3 joint 2.90 rad'."""
@@ -183,7 +187,7 @@ class ReproductionReport:
         return text
 
     @classmethod
-    def from_dict(cls, data: dict) -> "ReproductionReport":
+    def from_dict(cls, data: dict) -> ReproductionReport:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
@@ -193,7 +197,7 @@ class ReproductionReport:
         return cls(**values)
 
     @classmethod
-    def from_json(cls, path_or_text) -> "ReproductionReport":
+    def from_json(cls, path_or_text) -> ReproductionReport:
         """Reads a report from a JSON file path, or from JSON text."""
         text = str(path_or_text)
         if not text.lstrip().startswith("{"):
@@ -218,13 +222,17 @@ class ReproductionReport:
             f"{self.method}: {verdict} ({self.num_samples} samples); max joint step "
             f"{self.max_joint_step:.3f} rad (bound {self.joint_step_bound:.3f}), joint speed "
             f"{self.max_joint_velocity_ratio:.2f}x limit, tracking {self.max_tracking_error_m * 1000:.3g} mm"
-            f" / {math.degrees(self.max_tracking_error_rad):.3g} deg, {self.collisions} colliding samples"]
+            f" / {math.degrees(self.max_tracking_error_rad):.3g} deg, {self.collisions} colliding samples"
+        ]
         runs = _failure_runs(self.failures)
         for run in runs[:max_lines]:
             first, last = run[0][0].t, run[-1][0].t
             digits = 2 if len(run) == 1 or round(first, 2) != round(last, 2) else 3
-            when = (f"t={first:.{digits}f} s" if len(run) == 1
-                    else f"t={first:.{digits}f}-{last:.{digits}f} s ({len(run)} samples)")
+            when = (
+                f"t={first:.{digits}f} s"
+                if len(run) == 1
+                else f"t={first:.{digits}f}-{last:.{digits}f} s ({len(run)} samples)"
+            )
             words = []
             for position in range(len(run[0])):
                 failures = [sample[position] for sample in run]

@@ -48,8 +48,9 @@ class ReproductionRobot:
     _objects: dict = field(default_factory=dict, repr=False)  # map objects mirrored in the checker: X_WO
 
     @classmethod
-    def from_scenario(cls, scenario, collision_checker=None, with_collision_checker=True,
-                      arm=None) -> "ReproductionRobot":
+    def from_scenario(
+        cls, scenario, collision_checker=None, with_collision_checker=True, arm=None
+    ) -> ReproductionRobot:
         """Reads everything reproduction needs from a `Scenario`.
 
         Args:
@@ -110,15 +111,17 @@ class ReproductionRobot:
 
         wanted = {update.name: update for update in getattr(gha_map, "objects", [])}
         added = self._objects
-        for name in [name for name in added if name not in wanted
-                     or not np.array_equal(added[name], wanted[name].X_WO)]:
+        for name in [
+            name for name in added if name not in wanted or not np.array_equal(added[name], wanted[name].X_WO)
+        ]:
             self.collision_checker.RemoveAllAddedCollisionShapes(name)
             del added[name]
         plant = self.collision_checker.plant()
         for name, update in wanted.items():
             if name not in added and update.shape is not None:
                 self.collision_checker.AddCollisionShapeToFrame(
-                    name, plant.world_frame(), update.shape, RigidTransform(np.asarray(update.X_WO)))
+                    name, plant.world_frame(), update.shape, RigidTransform(np.asarray(update.X_WO))
+                )
                 added[name] = np.array(update.X_WO)
 
     def full_positions(self, q: np.ndarray) -> np.ndarray:

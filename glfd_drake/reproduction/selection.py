@@ -60,10 +60,14 @@ def map_distances(candidates: np.ndarray, mapped_configs: np.ndarray):
     return distance, nearest
 
 
-def select_solutions(candidates: np.ndarray, admissible: np.ndarray, map_distance: np.ndarray | None,
-                     previous: np.ndarray | None,
-                     continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
-                     collision_free: np.ndarray | None = None) -> np.ndarray:
+def select_solutions(
+    candidates: np.ndarray,
+    admissible: np.ndarray,
+    map_distance: np.ndarray | None,
+    previous: np.ndarray | None,
+    continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
+    collision_free: np.ndarray | None = None,
+) -> np.ndarray:
     """The one per-step choice among IK solutions, shared by `reproduce` and `GhaIkController`.
 
     cost(s) = map_distance(s) + continuity_weight * || wrap(candidate_s - previous) ||_2
@@ -152,8 +156,7 @@ def admissible_solutions(Q: np.ndarray, valid: np.ndarray, lower: np.ndarray, up
     return np.where(admissible[..., None], safe, 0.0), admissible
 
 
-def _follow_choices(candidates, admissible, map_distance, continuity_weight, start_previous,
-                    collision_free=None):
+def _follow_choices(candidates, admissible, map_distance, continuity_weight, start_previous, collision_free=None):
     """Applies `select_solutions` sample after sample, vectorised.
 
     The choice at a sample depends on the previous configuration only through which IK solution of the
@@ -176,16 +179,26 @@ def _follow_choices(candidates, admissible, map_distance, continuity_weight, sta
     first = reachable[:1]
     start = None if start_previous is None else np.asarray(start_previous, dtype=float)[None, :]
     chosen[first[0]] = select_solutions(
-        candidates[first], admissible[first], rows_of(map_distance, first), start, continuity_weight,
-        rows_of(collision_free, first))[0]
+        candidates[first],
+        admissible[first],
+        rows_of(map_distance, first),
+        start,
+        continuity_weight,
+        rows_of(collision_free, first),
+    )[0]
     if reachable.size == 1:
         return chosen
     before, after = reachable[:-1], reachable[1:]
     num_steps = after.size
     # each later sample against every solution the sample before it might have taken
     table = select_solutions(
-        candidates[after], admissible[after], rows_of(map_distance, after), candidates[before],
-        continuity_weight, rows_of(collision_free, after))
+        candidates[after],
+        admissible[after],
+        rows_of(map_distance, after),
+        candidates[before],
+        continuity_weight,
+        rows_of(collision_free, after),
+    )
     walk = table.tolist()
     solution = int(chosen[first[0]])
     path = []

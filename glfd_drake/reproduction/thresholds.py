@@ -59,21 +59,25 @@ def resolved_thresholds(thresholds: ReproductionThresholds, robot: ReproductionR
     """The thresholds with every None replaced by the number it stands for."""
     grid = getattr(gha_map, "grid_resolution", None) if gha_map is not None else None
     return {
-        "max_joint_step": float(thresholds.max_joint_step if thresholds.max_joint_step is not None
-                                else _map_epsilon(gha_map, robot)),
+        "max_joint_step": float(
+            thresholds.max_joint_step if thresholds.max_joint_step is not None else _map_epsilon(gha_map, robot)
+        ),
         "step_bound_grows_with_distance": bool(thresholds.step_bound_grows_with_distance),
         "ball_radius": float(_map_parameter(gha_map, "ball_radius", robot.ball_radius)),
         "velocity_scale": float(thresholds.velocity_scale),
         "max_tracking_error_m": float(thresholds.max_tracking_error_m),
         "max_tracking_error_rad": float(thresholds.max_tracking_error_rad),
-        "region_tolerance_m": None if grid is None and thresholds.region_tolerance_m is None else float(
-            thresholds.region_tolerance_m if thresholds.region_tolerance_m is not None else grid),
-        "region_tolerance_rad": float(thresholds.region_tolerance_rad if thresholds.region_tolerance_rad
-                                      is not None else 0.6 * robot.min_tilt_rad),
+        "region_tolerance_m": None
+        if grid is None and thresholds.region_tolerance_m is None
+        else float(thresholds.region_tolerance_m if thresholds.region_tolerance_m is not None else grid),
+        "region_tolerance_rad": float(
+            thresholds.region_tolerance_rad if thresholds.region_tolerance_rad is not None else 0.6 * robot.min_tilt_rad
+        ),
         "require_inside_region": bool(thresholds.require_inside_region),
         "check_collisions": bool(thresholds.check_collisions and robot.collision_checker is not None),
-        "collision_step_rad": float(thresholds.collision_step_rad if thresholds.collision_step_rad
-                                    is not None else robot.edge_step),
+        "collision_step_rad": float(
+            thresholds.collision_step_rad if thresholds.collision_step_rad is not None else robot.edge_step
+        ),
     }
 
 

@@ -42,8 +42,7 @@ def interpolated_motion(q_from: np.ndarray, q_to: np.ndarray, step: float):
     return configs, motion, fraction
 
 
-def inside_region(gha_map, X_WT: np.ndarray, neighbour_index: np.ndarray, tolerance_m: float,
-                  tolerance_rad: float):
+def inside_region(gha_map, X_WT: np.ndarray, neighbour_index: np.ndarray, tolerance_m: float, tolerance_rad: float):
     """Whether each pose has one of its nearest R* poses within the position and tool-axis tolerances.
 
     Returns:
@@ -62,12 +61,19 @@ def inside_region(gha_map, X_WT: np.ndarray, neighbour_index: np.ndarray, tolera
     return close.any(axis=1), distance.min(axis=1)
 
 
-def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory, X_WT: np.ndarray, *,
-                              reachable: np.ndarray | None = None,
-                              thresholds: ReproductionThresholds | None = None, gha_map=None,
-                              neighbour_index: np.ndarray | None = None, k: int = 5,
-                              method: str = "gha",
-                              sample_collision_free: np.ndarray | None = None) -> ReproductionReport:
+def evaluate_joint_trajectory(
+    robot: ReproductionRobot,
+    joints: JointTrajectory,
+    X_WT: np.ndarray,
+    *,
+    reachable: np.ndarray | None = None,
+    thresholds: ReproductionThresholds | None = None,
+    gha_map=None,
+    neighbour_index: np.ndarray | None = None,
+    k: int = 5,
+    method: str = "gha",
+    sample_collision_free: np.ndarray | None = None,
+) -> ReproductionReport:
     """Verifies a joint trajectory against its tool-pose targets; every method's report comes from here.
 
     Checks, per sample i (steps are from sample i-1 to i):
@@ -104,22 +110,33 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
 
     def add(indices, reason, joint=None, value=None):
         for position, index in enumerate(np.atleast_1d(indices)):
-            failures.append(ReproductionFailure(
-                index=int(index), t=float(t[index]), reason=reason,
-                joint=None if joint is None else int(np.atleast_1d(joint)[position]),
-                value=None if value is None else float(np.atleast_1d(value)[position])))
+            failures.append(
+                ReproductionFailure(
+                    index=int(index),
+                    t=float(t[index]),
+                    reason=reason,
+                    joint=None if joint is None else int(np.atleast_1d(joint)[position]),
+                    value=None if value is None else float(np.atleast_1d(value)[position]),
+                )
+            )
 
     # tracking
     X_fk = robot.arm.fk_world(q)
     position_error = np.linalg.norm(X_fk[:, :3, 3] - X_WT[:, :3, 3], axis=1)
     relative = np.einsum("nji,njk->nik", X_fk[:, :3, :3], X_WT[:, :3, :3])
     # angle = atan2(sin, cos) from the skew and trace parts: accurate near 0, where arccos is not
-    skew = np.stack([relative[:, 2, 1] - relative[:, 1, 2], relative[:, 0, 2] - relative[:, 2, 0],
-                     relative[:, 1, 0] - relative[:, 0, 1]], axis=1)
-    rotation_error = np.arctan2(0.5 * np.linalg.norm(skew, axis=1),
-                                0.5 * (np.einsum("nii->n", relative) - 1.0))
+    skew = np.stack(
+        [
+            relative[:, 2, 1] - relative[:, 1, 2],
+            relative[:, 0, 2] - relative[:, 2, 0],
+            relative[:, 1, 0] - relative[:, 0, 1],
+        ],
+        axis=1,
+    )
+    rotation_error = np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (np.einsum("nii->n", relative) - 1.0))
     tracking_ok = (position_error <= resolved["max_tracking_error_m"]) & (
-        rotation_error <= resolved["max_tracking_error_rad"])
+        rotation_error <= resolved["max_tracking_error_rad"]
+    )
     if reachable is None:
         reachable = tracking_ok
     reachable = np.asarray(reachable, dtype=bool)
@@ -142,8 +159,11 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
     # collisions along the path
     colliding_samples = np.zeros(0, dtype=int)
     if resolved["check_collisions"]:
-        known = (np.full(num_samples, -1, dtype=np.int8) if sample_collision_free is None
-                 else np.asarray(sample_collision_free, dtype=np.int8))
+        known = (
+            np.full(num_samples, -1, dtype=np.int8)
+            if sample_collision_free is None
+            else np.asarray(sample_collision_free, dtype=np.int8)
+        )
         free_sample = known == 1
         unknown = np.flatnonzero(known < 0)
         free_sample[unknown] = robot.collision_free(q[unknown])
@@ -159,8 +179,11 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
         starts = colliding_samples[np.r_[True, np.diff(colliding_samples) > 1]] if colliding_samples.size else []
         described = {}
         for index in list(starts)[:20]:
-            at = q[index] if not free_sample[index] else (
-                q[index - 1] + first_fraction[index] * (q[index] - q[index - 1]))
+            at = (
+                q[index]
+                if not free_sample[index]
+                else (q[index - 1] + first_fraction[index] * (q[index] - q[index - 1]))
+            )
             described[int(index)] = robot.describe_collision(at)
         run_start = {}
         for index in colliding_samples:  # every sample of a run of colliding samples quotes its first
@@ -173,11 +196,15 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
     if gha_map is not None and resolved["region_tolerance_m"] is not None:
         if neighbour_index is None:
             neighbour_index = np.asarray(gha_map.nearest_mapped(X_WT, k)[0])
-        inside, distance = inside_region(gha_map, X_WT, neighbour_index, resolved["region_tolerance_m"],
-                                         resolved["region_tolerance_rad"])
+        inside, distance = inside_region(
+            gha_map, X_WT, neighbour_index, resolved["region_tolerance_m"], resolved["region_tolerance_rad"]
+        )
         outside = np.flatnonzero(~inside)
-        add(outside, ReproductionStatus.OUTSIDE_REGION.reason, value=np.where(
-            np.isfinite(distance[outside]), distance[outside], -1.0))
+        add(
+            outside,
+            ReproductionStatus.OUTSIDE_REGION.reason,
+            value=np.where(np.isfinite(distance[outside]), distance[outside], -1.0),
+        )
 
     failures.sort(key=lambda f: (f.index, [s.reason for s in STATUS_PRIORITY].index(f.reason)))
     counting = [f for f in failures if resolved["require_inside_region"] or f.reason != "outside_region"]
@@ -199,10 +226,20 @@ def evaluate_joint_trajectory(robot: ReproductionRobot, joints: JointTrajectory,
     return report
 
 
-def step_failures(robot: ReproductionRobot, t_previous: float | None, q_previous: np.ndarray | None,
-                  p_WT_previous: np.ndarray | None, t: float, q: np.ndarray, X_WT: np.ndarray,
-                  reachable: bool, thresholds: ReproductionThresholds | None = None, gha_map=None,
-                  neighbour_index: np.ndarray | None = None, collision_free: bool | None = None):
+def step_failures(
+    robot: ReproductionRobot,
+    t_previous: float | None,
+    q_previous: np.ndarray | None,
+    p_WT_previous: np.ndarray | None,
+    t: float,
+    q: np.ndarray,
+    X_WT: np.ndarray,
+    reachable: bool,
+    thresholds: ReproductionThresholds | None = None,
+    gha_map=None,
+    neighbour_index: np.ndarray | None = None,
+    collision_free: bool | None = None,
+):
     """The failures `evaluate_joint_trajectory` reports for one sample, given the sample before it.
 
     Runs the very same verification on the two-sample trajectory (previous, current), so a controller
@@ -216,9 +253,16 @@ def step_failures(robot: ReproductionRobot, t_previous: float | None, q_previous
         joints = JointTrajectory([t], np.asarray(q, dtype=float)[None, :])
         known = np.array([-1 if collision_free is None else int(collision_free)], dtype=np.int8)
         index = None if neighbour_index is None else np.asarray(neighbour_index).reshape(1, -1)
-        report = evaluate_joint_trajectory(robot, joints, X, reachable=np.array([reachable]),
-                                           thresholds=thresholds, gha_map=gha_map, neighbour_index=index,
-                                           sample_collision_free=known)
+        report = evaluate_joint_trajectory(
+            robot,
+            joints,
+            X,
+            reachable=np.array([reachable]),
+            thresholds=thresholds,
+            gha_map=gha_map,
+            neighbour_index=index,
+            sample_collision_free=known,
+        )
         return [f for f in report.failures if f.index == 0]
     X_previous = np.eye(4)[None].repeat(2, axis=0)
     X_previous[1] = X[0]
@@ -230,7 +274,14 @@ def step_failures(robot: ReproductionRobot, t_previous: float | None, q_previous
     if neighbour_index is not None:
         row = np.asarray(neighbour_index).reshape(1, -1)
         index = np.concatenate([row, row])
-    report = evaluate_joint_trajectory(robot, joints, X_previous, reachable=np.array([True, reachable]),
-                                       thresholds=thresholds, gha_map=gha_map, neighbour_index=index,
-                                       sample_collision_free=known)
+    report = evaluate_joint_trajectory(
+        robot,
+        joints,
+        X_previous,
+        reachable=np.array([True, reachable]),
+        thresholds=thresholds,
+        gha_map=gha_map,
+        neighbour_index=index,
+        sample_collision_free=known,
+    )
     return [f for f in report.failures if f.index == 1]

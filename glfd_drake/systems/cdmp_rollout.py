@@ -54,8 +54,9 @@ class CdmpRollout(LeafSystem):
         start_at_rest: start each motion at rest instead of with the (scaled) demonstrated velocity.
     """
 
-    def __init__(self, model: CartesianDmp, duration: float | None = None, X_WS=None, X_WG=None,
-                 start_at_rest: bool = False):
+    def __init__(
+        self, model: CartesianDmp, duration: float | None = None, X_WS=None, X_WG=None, start_at_rest: bool = False
+    ):
         LeafSystem.__init__(self)
         model._require_fitted()
         self._model = model
@@ -73,10 +74,14 @@ class CdmpRollout(LeafSystem):
         self._goal_port = self.DeclareAbstractInputPort("X_WG", AbstractValue.Make(RigidTransform()))
 
         self._pose_port = self.DeclareAbstractOutputPort(
-            "X_WT", lambda: AbstractValue.Make(RigidTransform()), self._CalcPose,
-            prerequisites_of_calc={self.all_state_ticket()})
+            "X_WT",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._CalcPose,
+            prerequisites_of_calc={self.all_state_ticket()},
+        )
         self._velocity_port = self.DeclareVectorOutputPort(
-            "V_WT", 6, self._CalcSpatialVelocity, prerequisites_of_calc={self.all_sources_ticket()})
+            "V_WT", 6, self._CalcSpatialVelocity, prerequisites_of_calc={self.all_sources_ticket()}
+        )
 
         self.DeclarePerStepUnrestrictedUpdateEvent(self._CheckReset)
 

@@ -56,9 +56,17 @@ class GhaIkController(LeafSystem):
     before the discrete update of the same instant), see `diagrams.simulate_reproduction`.
     """
 
-    def __init__(self, gha_map, robot, period: float, initial_configuration, k: int = 5,
-                 continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
-                 thresholds: ReproductionThresholds | None = None, avoid_collisions: bool = True):
+    def __init__(
+        self,
+        gha_map,
+        robot,
+        period: float,
+        initial_configuration,
+        k: int = 5,
+        continuity_weight: float = DEFAULT_CONTINUITY_WEIGHT,
+        thresholds: ReproductionThresholds | None = None,
+        avoid_collisions: bool = True,
+    ):
         """
         Args:
             gha_map: the `GhaMap` (R* poses and their configurations).
@@ -90,9 +98,11 @@ class GhaIkController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateConfiguration)
         state_ticket = {self.xd_ticket()}
         self._q_desired_port = self.DeclareVectorOutputPort(
-            "q_desired", 6, self._CalcQDesired, prerequisites_of_calc=state_ticket)
+            "q_desired", 6, self._CalcQDesired, prerequisites_of_calc=state_ticket
+        )
         self._status_port = self.DeclareVectorOutputPort(
-            "status", 1, self._CalcStatus, prerequisites_of_calc=state_ticket)
+            "status", 1, self._CalcStatus, prerequisites_of_calc=state_ticket
+        )
 
     @property
     def period(self) -> float:
@@ -114,17 +124,33 @@ class GhaIkController(LeafSystem):
         q_previous = state[_Q].copy()
         previous_solution = q_previous if state[_HAS_SOLUTION] > 0.5 else None
         q, free, neighbours = choose_configuration(
-            self._robot, self._gha_map, X_WT, previous_solution, self._k, self._continuity_weight,
-            self._avoid_collisions)
+            self._robot,
+            self._gha_map,
+            X_WT,
+            previous_solution,
+            self._k,
+            self._continuity_weight,
+            self._avoid_collisions,
+        )
         reachable = q is not None
         if not reachable:
             q = q_previous
             free = None if state[_Q_FREE] < 0 else bool(state[_Q_FREE] > 0.5)
         started = state[_HAS_SAMPLE] > 0.5
         failures = step_failures(
-            self._robot, state[_T_PREVIOUS] if started else None, q_previous if started else None,
-            state[_P_PREVIOUS] if started else None, t, q, X_WT, reachable, self._thresholds,
-            self._gha_map, neighbours, free)
+            self._robot,
+            state[_T_PREVIOUS] if started else None,
+            q_previous if started else None,
+            state[_P_PREVIOUS] if started else None,
+            t,
+            q,
+            X_WT,
+            reachable,
+            self._thresholds,
+            self._gha_map,
+            neighbours,
+            free,
+        )
         state[_Q] = q
         state[_HAS_SOLUTION] = 1.0 if (reachable or state[_HAS_SOLUTION] > 0.5) else 0.0
         state[_HAS_SAMPLE] = 1.0

@@ -16,8 +16,12 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from glfd_drake.guidance import (
-    DEFAULT_AXIS_SIMILARITY_THRESHOLD, GuidanceVoxels, infer_voxel_size, position_ids,
-    visible_voxels)
+    DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+    GuidanceVoxels,
+    infer_voxel_size,
+    position_ids,
+    visible_voxels,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,15 +44,17 @@ class GuidanceMapArrays:
     voxel_size: float
 
     @classmethod
-    def from_map(cls, gha_map) -> "GuidanceMapArrays":
+    def from_map(cls, gha_map) -> GuidanceMapArrays:
         """Copies the arrays of a `GhaMap` (or anything with `positions`, `tool_axes`, `pose_class` and
         optionally `grid_resolution`)."""
         positions = np.array(gha_map.positions, dtype=float)
         tool_axes = np.array(gha_map.tool_axes, dtype=float)
         pose_class = np.array(gha_map.pose_class, dtype=np.int8)
         if not (positions.shape == tool_axes.shape == (len(pose_class), 3)):
-            raise ValueError(f"map arrays disagree: positions {positions.shape}, tool_axes "
-                             f"{tool_axes.shape}, pose_class {pose_class.shape}")
+            raise ValueError(
+                f"map arrays disagree: positions {positions.shape}, tool_axes "
+                f"{tool_axes.shape}, pose_class {pose_class.shape}"
+            )
         voxel_size = getattr(gha_map, "grid_resolution", None)
         voxel_size = float(voxel_size) if voxel_size else infer_voxel_size(positions)
         for array in (positions, tool_axes, pose_class):
@@ -69,9 +75,16 @@ class GuidanceVoxelFilter(LeafSystem):
     map, however many systems look at it.
     """
 
-    def __init__(self, gha_map, axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
-                 near_distance: float = 0.15, far_opacity: float = 0.15, near_opacity: float = 0.9,
-                 hide_radius: float = 0.10, hide_height_margin: float | None = None):
+    def __init__(
+        self,
+        gha_map,
+        axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+        near_distance: float = 0.15,
+        far_opacity: float = 0.15,
+        near_opacity: float = 0.9,
+        hide_radius: float = 0.10,
+        hide_height_margin: float | None = None,
+    ):
         """
         Args:
             gha_map: the `GhaMap` whose R* guides the demonstration (copied into the default parameter).
@@ -80,27 +93,40 @@ class GuidanceVoxelFilter(LeafSystem):
         """
         super().__init__()
         self._filter_options = dict(
-            axis_similarity_threshold=float(axis_similarity_threshold), near_distance=float(near_distance),
-            far_opacity=float(far_opacity), near_opacity=float(near_opacity), hide_radius=float(hide_radius),
-            hide_height_margin=hide_height_margin)
+            axis_similarity_threshold=float(axis_similarity_threshold),
+            near_distance=float(near_distance),
+            far_opacity=float(far_opacity),
+            near_opacity=float(near_opacity),
+            hide_radius=float(hide_radius),
+            hide_height_margin=hide_height_margin,
+        )
         self._map_parameter_index = self.DeclareAbstractParameter(
-            AbstractValue.Make(GuidanceMapArrays.from_map(gha_map)))
+            AbstractValue.Make(GuidanceMapArrays.from_map(gha_map))
+        )
         self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
-        empty = visible_voxels(np.eye(4), np.zeros((0, 3)), np.zeros(0, dtype=np.int8),
-                               tool_axes=np.zeros((0, 3)), voxel_size=1.0,
-                               pose_position_ids=np.zeros(0, dtype=np.int64))
+        empty = visible_voxels(
+            np.eye(4),
+            np.zeros((0, 3)),
+            np.zeros(0, dtype=np.int8),
+            tool_axes=np.zeros((0, 3)),
+            voxel_size=1.0,
+            pose_position_ids=np.zeros(0, dtype=np.int64),
+        )
         self._voxels_cache = self.DeclareCacheEntry(
             "guidance_voxels",
             ValueProducer(allocate=lambda: AbstractValue.Make(empty), calc=self._CalcVoxelsCache),
-            prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()})
+            prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()},
+        )
         voxels_ticket = {self._voxels_cache.ticket()}
         self._voxels_port = self.DeclareAbstractOutputPort(
-            "voxels", lambda: AbstractValue.Make(empty), self._CalcVoxels,
-            prerequisites_of_calc=voxels_ticket)
+            "voxels", lambda: AbstractValue.Make(empty), self._CalcVoxels, prerequisites_of_calc=voxels_ticket
+        )
         self._tool_inside_red_port = self.DeclareVectorOutputPort(
-            "tool_inside_red", 1, self._CalcToolInsideRed, prerequisites_of_calc=voxels_ticket)
+            "tool_inside_red", 1, self._CalcToolInsideRed, prerequisites_of_calc=voxels_ticket
+        )
         self._tool_class_port = self.DeclareVectorOutputPort(
-            "tool_class", 1, self._CalcToolClass, prerequisites_of_calc=voxels_ticket)
+            "tool_class", 1, self._CalcToolClass, prerequisites_of_calc=voxels_ticket
+        )
         self.set_name("guidance_voxel_filter")
 
     # ---- ports ---------------------------------------------------------------------------------------
@@ -133,7 +159,8 @@ class GuidanceVoxelFilter(LeafSystem):
         except RuntimeError:  # not ours: the root context of a diagram holding this filter
             my_context = self.GetMyMutableContextFromRoot(context)
         my_context.get_mutable_abstract_parameter(self._map_parameter_index).set_value(
-            GuidanceMapArrays.from_map(gha_map))
+            GuidanceMapArrays.from_map(gha_map)
+        )
 
     def GetMapArrays(self, context) -> GuidanceMapArrays:
         """The map arrays currently used in `context` (this system's context)."""
@@ -143,9 +170,17 @@ class GuidanceVoxelFilter(LeafSystem):
     def _CalcVoxelsCache(self, context, abstract_value):
         arrays = self.GetMapArrays(context)
         X_WT = self._X_WT_port.Eval(context).GetAsMatrix4()
-        abstract_value.set_value(visible_voxels(
-            X_WT, arrays.positions, arrays.pose_class, tool_axes=arrays.tool_axes,
-            voxel_size=arrays.voxel_size, pose_position_ids=arrays.position_ids, **self._filter_options))
+        abstract_value.set_value(
+            visible_voxels(
+                X_WT,
+                arrays.positions,
+                arrays.pose_class,
+                tool_axes=arrays.tool_axes,
+                voxel_size=arrays.voxel_size,
+                pose_position_ids=arrays.position_ids,
+                **self._filter_options,
+            )
+        )
 
     def EvalVoxels(self, context) -> GuidanceVoxels:
         """The cached voxels for `context`."""

@@ -57,16 +57,23 @@ TOOL_RGBA_INVALID = (0.80, 0.80, 0.80, 0.5)
 DEFAULT_OPACITY_LEVELS = (0.15, 0.4, 0.65, 0.9)  # the filter's far..near opacities, in 4 steps
 
 # A unit cube as 6 faces x 4 vertices (flat normals per face), 12 outward counter-clockwise triangles.
-_CUBE_FACE_CORNERS = np.array([
-    [[1, -1, -1], [1, 1, -1], [1, 1, 1], [1, -1, 1]],  # +x
-    [[-1, 1, -1], [-1, -1, -1], [-1, -1, 1], [-1, 1, 1]],  # -x
-    [[1, 1, -1], [-1, 1, -1], [-1, 1, 1], [1, 1, 1]],  # +y
-    [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]],  # -y
-    [[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]],  # +z
-    [[-1, 1, -1], [1, 1, -1], [1, -1, -1], [-1, -1, -1]],  # -z
-], dtype=float).reshape(24, 3) * 0.5
-_CUBE_TRIANGLES = np.concatenate([[[4 * f, 4 * f + 1, 4 * f + 2], [4 * f, 4 * f + 2, 4 * f + 3]]
-                                  for f in range(6)]).astype(np.int32)
+_CUBE_FACE_CORNERS = (
+    np.array(
+        [
+            [[1, -1, -1], [1, 1, -1], [1, 1, 1], [1, -1, 1]],  # +x
+            [[-1, 1, -1], [-1, -1, -1], [-1, -1, 1], [-1, 1, 1]],  # -x
+            [[1, 1, -1], [-1, 1, -1], [-1, 1, 1], [1, 1, 1]],  # +y
+            [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]],  # -y
+            [[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]],  # +z
+            [[-1, 1, -1], [1, 1, -1], [1, -1, -1], [-1, -1, -1]],  # -z
+        ],
+        dtype=float,
+    ).reshape(24, 3)
+    * 0.5
+)
+_CUBE_TRIANGLES = np.concatenate(
+    [[[4 * f, 4 * f + 1, 4 * f + 2], [4 * f, 4 * f + 2, 4 * f + 3]] for f in range(6)]
+).astype(np.int32)
 # Per-vertex brightness by face: tops lighter, bottoms darker, so stacked transparent voxels read as 3D.
 _CUBE_FACE_SHADE = np.repeat([0.85, 0.85, 0.75, 0.75, 1.0, 0.55], 4)
 
@@ -115,8 +122,7 @@ def legend_lines() -> list[str]:
     return [line for line, _ in legend_lines_and_colours()]
 
 
-def AddToolArrow(meshcat, path: str, length: float = 0.15, radius: float = 0.008,
-                 rgba=TOOL_RGBA_NO_VOXEL) -> str:
+def AddToolArrow(meshcat, path: str, length: float = 0.15, radius: float = 0.008, rgba=TOOL_RGBA_NO_VOXEL) -> str:
     """Draws an arrow whose tip is the origin of `path`'s frame and which points along its +z axis.
 
     The tool frame T is the TCP with z the forward tool axis, so setting `path`'s transform to X_WT puts the
@@ -145,9 +151,16 @@ class GuidanceMeshcat(LeafSystem):
     back into a computation.
     """
 
-    def __init__(self, meshcat, prefix: str = "guidance", publish_period: float = 1.0 / 60.0,
-                 opacity_levels=DEFAULT_OPACITY_LEVELS, voxel_fill: float = 0.88,
-                 tool_length: float = 0.15, show_hud: bool = True):
+    def __init__(
+        self,
+        meshcat,
+        prefix: str = "guidance",
+        publish_period: float = 1.0 / 60.0,
+        opacity_levels=DEFAULT_OPACITY_LEVELS,
+        voxel_fill: float = 0.88,
+        tool_length: float = 0.15,
+        show_hud: bool = True,
+    ):
         """
         Args:
             meshcat: the `pydrake.geometry.Meshcat` to draw in.
@@ -167,9 +180,21 @@ class GuidanceMeshcat(LeafSystem):
         self._voxel_fill = float(voxel_fill)
         self._show_hud = bool(show_hud)
         self._voxels_port = self.DeclareAbstractInputPort(
-            "voxels", AbstractValue.Make(GuidanceVoxels(
-                np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, np.int8), np.zeros(0), np.zeros(0, int),
-                False, NO_VOXEL, NO_VOXEL, 1.0)))
+            "voxels",
+            AbstractValue.Make(
+                GuidanceVoxels(
+                    np.zeros(0, int),
+                    np.zeros((0, 3)),
+                    np.zeros(0, np.int8),
+                    np.zeros(0),
+                    np.zeros(0, int),
+                    False,
+                    NO_VOXEL,
+                    NO_VOXEL,
+                    1.0,
+                )
+            ),
+        )
         self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
         self._valid_port = self.DeclareVectorInputPort("valid", 1)
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._Publish)
@@ -224,8 +249,11 @@ class GuidanceMeshcat(LeafSystem):
 
     def drawn_voxel_meshes(self) -> dict[str, np.ndarray]:
         """{Meshcat path: map indices of the voxels in that mesh} for the live meshes now shown."""
-        return {self.voxel_path(pose_class, level): indices
-                for (pose_class, level), indices in self._sent_indices.items() if len(indices)}
+        return {
+            self.voxel_path(pose_class, level): indices
+            for (pose_class, level), indices in self._sent_indices.items()
+            if len(indices)
+        }
 
     def voxel_path(self, pose_class, level: int) -> str:
         return f"{self._prefix}/voxels/{PoseClass(pose_class).reason}/{level}"
@@ -272,8 +300,9 @@ class GuidanceMeshcat(LeafSystem):
         self.Draw(voxels, X_WT, valid, time)
         return EventStatus.Succeeded()
 
-    def Draw(self, voxels: GuidanceVoxels, X_WT: RigidTransform, valid: bool = True,
-             time_in_recording: float | None = None):
+    def Draw(
+        self, voxels: GuidanceVoxels, X_WT: RigidTransform, valid: bool = True, time_in_recording: float | None = None
+    ):
         """Draws one update (also usable without a diagram, e.g. by the simulated user study)."""
         meshcat = self._meshcat
         X = X_WT.GetAsMatrix4()
@@ -301,8 +330,9 @@ class GuidanceMeshcat(LeafSystem):
             path = self._status_paths.get(status)
             if path is None:
                 name = f"{self._prefix.strip('/')}_status_{len(self._status_paths)}"
-                path = SetHudText(self._meshcat, name, f"status: {status}", line=0,
-                                  rgb=tuple(min(1.0, 1.3 * c) for c in rgba[:3]))
+                path = SetHudText(
+                    self._meshcat, name, f"status: {status}", line=0, rgb=tuple(min(1.0, 1.3 * c) for c in rgba[:3])
+                )
                 self._status_paths[status] = path
                 if time_in_recording:
                     self._meshcat.SetProperty(path, "visible", False, 0.0)
@@ -348,8 +378,7 @@ class GuidanceMeshcat(LeafSystem):
 
     def _SendMesh(self, path: str, centres: np.ndarray, voxel_size: float, pose_class: int, level: int):
         fill = self._voxel_fill * (1.0 if level == 0 else 1.03)  # overlays enclose the base cubes
-        vertices, faces, colours = voxel_mesh_arrays(centres, fill * voxel_size,
-                                                     CLASS_RGB[PoseClass(pose_class)])
+        vertices, faces, colours = voxel_mesh_arrays(centres, fill * voxel_size, CLASS_RGB[PoseClass(pose_class)])
         self._meshcat.SetTriangleColorMesh(path, vertices, faces, colours)
         self._meshcat.SetProperty(path, "opacity", self.overlay_opacity(level))
         self.num_mesh_sends += 1
@@ -370,8 +399,12 @@ class GuidanceMeshcat(LeafSystem):
             indices = voxels.indices[rows]
             centres = voxels.positions[rows]
             sent_centres, sent_size = self._sent_centres.get(key, (None, None))
-            if (previous is not None and np.array_equal(indices, previous)
-                    and np.array_equal(centres, sent_centres) and voxels.voxel_size == sent_size):
+            if (
+                previous is not None
+                and np.array_equal(indices, previous)
+                and np.array_equal(centres, sent_centres)
+                and voxels.voxel_size == sent_size
+            ):
                 continue
             self._SendMesh(path, centres, voxels.voxel_size, pose_class, level)
             self._sent_centres[key] = (centres, voxels.voxel_size)
@@ -391,8 +424,13 @@ class GuidanceMeshcat(LeafSystem):
             if path is None:
                 path = f"{self._prefix}/recorded/{len(self._recorded_meshes)}"
                 self._recorded_meshes[signature] = path
-                self._SendMesh(f"{path}/{PoseClass(pose_class).reason}", voxels.positions[rows],
-                               voxels.voxel_size, pose_class, level)
+                self._SendMesh(
+                    f"{path}/{PoseClass(pose_class).reason}",
+                    voxels.positions[rows],
+                    voxels.voxel_size,
+                    pose_class,
+                    level,
+                )
                 if time > 0.0:
                     self._meshcat.SetProperty(path, "visible", False, 0.0)
             shown.add(path)
@@ -405,6 +443,7 @@ class GuidanceMeshcat(LeafSystem):
 
 
 # ---- placed objects --------------------------------------------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class PlacedObject:
@@ -444,9 +483,12 @@ def parse_object_spec(spec: str, index: int = 0) -> PlacedObject:
     kind = kind.strip().lower()
     sizes_needed = {"box": 3, "cylinder": 2, "sphere": 1}
     if kind not in sizes_needed or not colon:
-        raise GlfdInputError(f"{where}: expected box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW or "
-                             f"sphere:R@X,Y,Z (unknown shape {kind!r})" if colon else
-                             f"{where}: expected SHAPE:SIZES@X,Y,Z[,YAW], e.g. box:0.1,0.1,0.2@0.6,0,0,0")
+        raise GlfdInputError(
+            f"{where}: expected box:LX,LY,LZ@X,Y,Z,YAW, cylinder:R,L@X,Y,Z,YAW or "
+            f"sphere:R@X,Y,Z (unknown shape {kind!r})"
+            if colon
+            else f"{where}: expected SHAPE:SIZES@X,Y,Z[,YAW], e.g. box:0.1,0.1,0.2@0.6,0,0,0"
+        )
     sizes_text, at, pose_text = rest.partition("@")
     if not at:
         raise GlfdInputError(f"{where}: missing '@X,Y,Z[,YAW]' after the sizes")
@@ -485,8 +527,7 @@ def draw_placed_object(meshcat, placed: PlacedObject, prefix: str = "guidance") 
     return path
 
 
-def place_object(gha_map, guidance_filter, root_context, meshcat, placed: PlacedObject,
-                 prefix: str = "guidance"):
+def place_object(gha_map, guidance_filter, root_context, meshcat, placed: PlacedObject, prefix: str = "guidance"):
     """Adds an object to the scene: updates R* (`GhaMap.update_for_object`), swaps the updated map into the
     filter (invalidating its cached voxels in `root_context`) and draws the object.
 
@@ -538,9 +579,11 @@ class ObjectPlacementControls:
         messages = []
         for _ in range(self._NewClicks(self._PLACE)):
             x, y, yaw, size_x, size_y, height = (self._meshcat.GetSliderValue(s[0]) for s in self._sliders)
-            placed = PlacedObject(name=f"placed_box_{len(self._placed)}_{len(gha_map.objects)}",
-                                  shape=Box(size_x, size_y, height),
-                                  X_WO=RigidTransform(RotationMatrix.MakeZRotation(np.radians(yaw)), [x, y, 0.0]))
+            placed = PlacedObject(
+                name=f"placed_box_{len(self._placed)}_{len(gha_map.objects)}",
+                shape=Box(size_x, size_y, height),
+                X_WO=RigidTransform(RotationMatrix.MakeZRotation(np.radians(yaw)), [x, y, 0.0]),
+            )
             update = place_object(gha_map, guidance_filter, root_context, self._meshcat, placed, self._prefix)
             self._placed.append(placed)
             messages.append(f"placed {placed.name}: {len(update.removed)} poses left R*")
@@ -567,6 +610,7 @@ class ObjectPlacementControls:
         self._meshcat.DeleteButton(self._PLACE)
         self._meshcat.DeleteButton(self._REMOVE)
 
+
 def static_html(meshcat, title: str = "glfd guidance replay") -> str:
     """Meshcat's self-contained page (`StaticHtml`) with the legend added as a fixed overlay.
 
@@ -575,9 +619,11 @@ def static_html(meshcat, title: str = "glfd guidance replay") -> str:
     """
     page = meshcat.StaticHtml()
     items = "".join(f"<div>{html.escape(line)}</div>" for line in legend_lines())
-    overlay = (f'<div id="glfd-legend" style="position:fixed;left:8px;bottom:8px;z-index:10;'
-               f'background:rgba(255,255,255,0.85);font:13px sans-serif;padding:6px 8px;'
-               f'border-radius:4px"><b>{html.escape(title)}</b>{items}</div>')
+    overlay = (
+        f'<div id="glfd-legend" style="position:fixed;left:8px;bottom:8px;z-index:10;'
+        f"background:rgba(255,255,255,0.85);font:13px sans-serif;padding:6px 8px;"
+        f'border-radius:4px"><b>{html.escape(title)}</b>{items}</div>'
+    )
     marker = "</body>"
     position = page.rfind(marker)
     return page[:position] + overlay + page[position:] if position >= 0 else page + overlay

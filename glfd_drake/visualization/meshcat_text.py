@@ -61,8 +61,10 @@ _GLYPH_ROWS = {
     " ": "..... ..... ..... ..... ..... ..... .....",
 }
 # (row, column) of every lit pixel per character, row 0 at the top.
-GLYPHS = {character: np.argwhere(np.array([[c == "#" for c in row] for row in rows.split()]))
-          for character, rows in _GLYPH_ROWS.items()}
+GLYPHS = {
+    character: np.argwhere(np.array([[c == "#" for c in row] for row in rows.split()]))
+    for character, rows in _GLYPH_ROWS.items()
+}
 GLYPH_COLUMNS, GLYPH_ROWS, ADVANCE = 5, 7, 6  # a glyph is 5 x 7 pixels, characters 6 pixels apart
 
 # Camera-attached path, in front of the default camera (three.js cameras look along their -z, y up).
@@ -80,8 +82,9 @@ def text_pixels(text: str) -> np.ndarray:
     return np.concatenate(pixels) if pixels else np.zeros((0, 2), dtype=int)
 
 
-def text_mesh_arrays(text: str, pixel_size: float, rgb, origin=(0.0, 0.0, 0.0),
-                     background_rgb=None, background_depth: float = 1e-4):
+def text_mesh_arrays(
+    text: str, pixel_size: float, rgb, origin=(0.0, 0.0, 0.0), background_rgb=None, background_depth: float = 1e-4
+):
     """Vertices (3, V), faces (3, F) and colours (3, V) of `text` in the x-y plane, facing +z.
 
     Args:
@@ -102,21 +105,33 @@ def text_mesh_arrays(text: str, pixel_size: float, rgb, origin=(0.0, 0.0, 0.0),
         margin = pixel_size
         width = (ADVANCE * max(len(text), 1) - 1) * pixel_size
         height = GLYPH_ROWS * pixel_size
-        back = np.array([[-margin, margin, -background_depth], [width + margin, margin, -background_depth],
-                         [width + margin, -height - margin, -background_depth],
-                         [-margin, -height - margin, -background_depth]])
+        back = np.array(
+            [
+                [-margin, margin, -background_depth],
+                [width + margin, margin, -background_depth],
+                [width + margin, -height - margin, -background_depth],
+                [-margin, -height - margin, -background_depth],
+            ]
+        )
         start = len(vertices)
         vertices = np.vstack([vertices, back])
         faces = np.vstack([faces, start + np.array([[0, 2, 1], [0, 3, 2]], dtype=np.int32)])
         colours = np.vstack([colours, np.tile(np.asarray(background_rgb, dtype=float), (4, 1))])
     vertices = vertices + np.asarray(origin, dtype=float)
-    return (np.asfortranarray(vertices.T), np.asfortranarray(faces.T.astype(np.int32)),
-            np.asfortranarray(colours.T))
+    return (np.asfortranarray(vertices.T), np.asfortranarray(faces.T.astype(np.int32)), np.asfortranarray(colours.T))
 
 
-def SetHudText(meshcat, name: str, text: str, line: int = 0, rgb=(0.1, 0.1, 0.1),
-               background_rgb=None, pixel_size: float = 0.0009,
-               distance: float = 0.25, top_left=(-0.16, 0.14)) -> str:
+def SetHudText(
+    meshcat,
+    name: str,
+    text: str,
+    line: int = 0,
+    rgb=(0.1, 0.1, 0.1),
+    background_rgb=None,
+    pixel_size: float = 0.0009,
+    distance: float = 0.25,
+    top_left=(-0.16, 0.14),
+) -> str:
     """Draws one line of text in the top-left of the default camera's view; returns its Meshcat path.
 
     Args:

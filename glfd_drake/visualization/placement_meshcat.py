@@ -61,8 +61,14 @@ def draw_placement_suggestions(meshcat, suggestions, size, prefix: str = "guidan
         seam = suggestion.seam_points
         _rod_between(meshcat, f"{base}/seam", seam[0], seam[-1], _SEAM_ROD_RADIUS, SEAM_RGBA)
         middle = len(seam) // 2
-        _rod_between(meshcat, f"{base}/tool_axis", seam[middle] - _TOOL_ROD_LENGTH * axis[middle], seam[middle],
-                     0.5 * _SEAM_ROD_RADIUS, TOOL_AXIS_RGBA)
+        _rod_between(
+            meshcat,
+            f"{base}/tool_axis",
+            seam[middle] - _TOOL_ROD_LENGTH * axis[middle],
+            seam[middle],
+            0.5 * _SEAM_ROD_RADIUS,
+            TOOL_AXIS_RGBA,
+        )
         paths.append(base)
     return paths
 

@@ -31,9 +31,12 @@ the nearest grid orientation does not hold for the tool (the paper's remark that
 to the nominal orientations for the guidance to be unambiguous).
 """
 
-from glfd_drake.experiments.user_study.attempt import _Study
-from glfd_drake.experiments.user_study.habits import Participant, _Technique, draw_participant
-from glfd_drake.experiments.user_study.hand_motion import TRACKER_RATE_HZ, _demonstrate, _planned_motion
+from glfd_drake.experiments.user_study.attempt import _Study as _Study
+from glfd_drake.experiments.user_study.habits import Participant, draw_participant
+from glfd_drake.experiments.user_study.habits import _Technique as _Technique
+from glfd_drake.experiments.user_study.hand_motion import TRACKER_RATE_HZ
+from glfd_drake.experiments.user_study.hand_motion import _demonstrate as _demonstrate
+from glfd_drake.experiments.user_study.hand_motion import _planned_motion as _planned_motion
 from glfd_drake.experiments.user_study.records import AttemptRecord, ConditionResult
 from glfd_drake.experiments.user_study.report import CONDITIONS, StudyResult
 from glfd_drake.experiments.user_study.run import DEFAULT_OBJECT_SIZE, DEFAULT_SEAM, run_user_study

@@ -48,8 +48,9 @@ class _Study:
         smoothing_hz: cutoff of the low-pass applied to the tracker data before the fit.
     """
 
-    def __init__(self, gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt,
-                 seed=0, smoothing_hz=5.0):
+    def __init__(
+        self, gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt, seed=0, smoothing_hz=5.0
+    ):
         self.map = gha_map
         self.scenario = gha_map.scenario
         self.shape = shape
@@ -89,15 +90,17 @@ class _Study:
                 continue
             if self.valid(placement):
                 return placement
-        raise GlfdInputError("could not place the weld object on the workbench in 1000 tries; is it "
-                             "larger than the free table?")
+        raise GlfdInputError(
+            "could not place the weld object on the workbench in 1000 tries; is it larger than the free table?"
+        )
 
     # -- an attempt
     def attempt(self, rng, participant, placement, technique):
         """Welds once: returns (reproducible, reason, {reason: failing samples}, samples outside R*, detail)."""
         view, X_WC, _ = self.maps.view(placement)
-        t, p, R = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O,
-                                  self.workbench.surface_z, rng)
+        t, p, R = _planned_motion(
+            placement, technique, participant, self.seam, self.tool_axis_O, self.workbench.surface_z, rng
+        )
         demo = _demonstrate(rng, t, p, R, participant)
         # Zero-phase low-pass of the tracker data first (what `glfd learn --smooth` does): fitted raw,
         # the DMP takes its start velocity from the first, noisy samples and swerves by centimetres.
@@ -114,8 +117,13 @@ class _Study:
         counting = {r for r in failing if self.thresholds.require_inside_region or r != "outside_region"}
         reason = None if report.reproducible else primary_status(counting).reason
         detail = next((f.detail for f in report.failures if f.reason == reason and f.detail), None)
-        return report.reproducible, reason, {k: len(v) for k, v in sorted(failing.items())}, len(
-            failing.get("outside_region", ())), detail
+        return (
+            report.reproducible,
+            reason,
+            {k: len(v) for k, v in sorted(failing.items())},
+            len(failing.get("outside_region", ())),
+            detail,
+        )
 
     # -- what a guided person sees (the screen is the study's: its shown voxels are cached per study)
     def shown_voxels(self, view, placement, technique, participant):

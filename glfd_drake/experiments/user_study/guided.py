@@ -39,12 +39,26 @@ def _run_guided(study, participant, unguided_success_placement) -> list:
     caution = participant.caution_voxels * study.voxel
     records = []
     for attempt in range(1, study.attempts + 1):
-        placement, technique, moves, adjusted, red = _guided_search(study, rng, participant, placement,
-                                                                     habit, caution)
+        placement, technique, moves, adjusted, red = _guided_search(study, rng, participant, placement, habit, caution)
         ok, reason, failing, outside, detail = study.attempt(rng, participant, placement, technique)
-        records.append(AttemptRecord("guided", participant.index, attempt, *placement,
-                                     technique.work_angle_deg, technique.travel_angle_deg, ok, reason,
-                                     failing, outside, moves, adjusted, red, detail))
+        records.append(
+            AttemptRecord(
+                "guided",
+                participant.index,
+                attempt,
+                *placement,
+                technique.work_angle_deg,
+                technique.travel_angle_deg,
+                ok,
+                reason,
+                failing,
+                outside,
+                moves,
+                adjusted,
+                red,
+                detail,
+            )
+        )
         if ok:
             break
         caution += 0.25 * study.voxel
@@ -102,8 +116,9 @@ def _move_toward_clear(study, rng, participant, view, placement, techniques, cau
         shown, off_map = study.screen.shown_voxels(view, here, technique, participant)
         if off_map:
             continue
-        _, p, _ = _planned_motion(here, technique, participant, study.seam, study.tool_axis_O,
-                                  study.workbench.surface_z)
+        _, p, _ = _planned_motion(
+            here, technique, participant, study.seam, study.tool_axis_O, study.workbench.surface_z
+        )
         looks = _path_look_points(p, 0.5 * study.voxel)
         options = [_snap(gx, gy, yaw + turn) for gx, gy in spots]
         keep = [k for k, option in enumerate(options) if option != placement and study.valid(option)]
@@ -111,13 +126,15 @@ def _move_toward_clear(study, rng, participant, view, placement, techniques, cau
             continue
         offsets = np.zeros((len(keep), 1, 3))
         offsets[:, 0, :2] = np.array([options[k][:2] for k in keep]) - np.array(here[:2])
-        seen = looks[None] + offsets + rng.normal(0.0, participant.perception_sigma,
-                                                  size=(len(keep),) + looks.shape)
+        seen = looks[None] + offsets + rng.normal(0.0, participant.perception_sigma, size=(len(keep),) + looks.shape)
         red = np.any((seen < study.screen.bounds[0]) | (seen > study.screen.bounds[1]), axis=2)
         red |= _touches_shown(seen, shown, 0.5 * study.voxel + caution)
         red_counts = red.sum(axis=1)
-        effort = np.hypot(offsets[:, 0, 0] - (x - here[0]), offsets[:, 0, 1] - (y - here[1])) + (
-            0.05 if turn else 0.0) + pitch_change
+        effort = (
+            np.hypot(offsets[:, 0, 0] - (x - here[0]), offsets[:, 0, 1] - (y - here[1]))
+            + (0.05 if turn else 0.0)
+            + pitch_change
+        )
         for k, count, cost in zip(keep, red_counts, effort):
             key = (int(count), float(cost), options[k], technique)
             if best is None or key[:3] < best[:3]:
@@ -143,5 +160,7 @@ def _pitch_candidates(habit: _Technique):
             options.add((round(work, 6), round(habit.travel_angle_deg, 6)))
             options.add((round(work, 6), 0.0))
     options.discard((round(habit.work_angle_deg, 6), round(habit.travel_angle_deg, 6)))
-    return sorted(options, key=lambda wt: (abs(wt[0] - habit.work_angle_deg) + 0.5 * abs(wt[1] - habit.travel_angle_deg),
-                                           wt[0], wt[1]))
+    return sorted(
+        options,
+        key=lambda wt: (abs(wt[0] - habit.work_angle_deg) + 0.5 * abs(wt[1] - habit.travel_angle_deg), wt[0], wt[1]),
+    )

@@ -40,8 +40,10 @@ class _GuidedScreen:
         self.surface_z = surface_z
         self.voxel = gha_map.grid_resolution
         self.position_ids = position_ids(gha_map.positions, self.voxel)
-        self.bounds = (gha_map.positions.min(axis=0) - 0.5 * self.voxel,
-                       gha_map.positions.max(axis=0) + 0.5 * self.voxel)
+        self.bounds = (
+            gha_map.positions.min(axis=0) - 0.5 * self.voxel,
+            gha_map.positions.max(axis=0) + 0.5 * self.voxel,
+        )
         self._shown = {}
 
     def shown_voxels(self, view, placement, technique, participant):
@@ -54,19 +56,20 @@ class _GuidedScreen:
         """
         key = (id(view), placement, technique)
         if key not in self._shown:
-            _, p, R = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O,
-                                      self.surface_z)
+            _, p, R = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O, self.surface_z)
             X = np.eye(4)
             X[:3, :3] = R
             shown, off_map = [], False
             for point in p[[0, len(p) // 4, len(p) // 2, (3 * len(p)) // 4, -1]]:
                 X[:3, 3] = point
-                voxels = visible_voxels(X, view.poses, view.pose_class, voxel_size=self.voxel,
-                                        pose_position_ids=self.position_ids)
+                voxels = visible_voxels(
+                    X, view.poses, view.pose_class, voxel_size=self.voxel, pose_position_ids=self.position_ids
+                )
                 # Collision voxels the box itself fills (centre inside it or within half a voxel) are
                 # the box, not the seam: the torch meets the seam from outside. People read them so.
                 own = (voxels.classes == PoseClass.COLLISION) & inside_box(
-                    voxels.positions, self.size, view.object_X_WO, 0.5 * self.voxel)
+                    voxels.positions, self.size, view.object_X_WO, 0.5 * self.voxel
+                )
                 shown.append(voxels.positions[~own])
                 inside_box_of_map = np.all((point >= self.bounds[0]) & (point <= self.bounds[1]))
                 off_map |= bool(inside_box_of_map and voxels.tool_class == NO_VOXEL)
@@ -75,8 +78,7 @@ class _GuidedScreen:
 
     def red_looks(self, rng, participant, view, placement, technique, caution, shown=None) -> int:
         """How many of the person's looks along the planned motion land on red (or off the map)."""
-        _, p, _ = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O,
-                                  self.surface_z)
+        _, p, _ = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O, self.surface_z)
         looks = _path_look_points(p, 0.5 * self.voxel)
         looks = looks + rng.normal(0.0, participant.perception_sigma, size=looks.shape)
         shown, off_map = self.shown_voxels(view, placement, technique, participant) if shown is None else shown

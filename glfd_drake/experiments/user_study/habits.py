@@ -82,15 +82,25 @@ def draw_participant(rng: np.random.Generator, index: int, workbench: Workbench,
     yaw = facing + rng.choice([0.0, 90.0, -180.0], p=[0.6, 0.2, 0.2])
     upright = rng.random() < 0.3
     return Participant(
-        index=index, placement_style=str(style), preferred_xy=tuple(float(c) for c in centre),
-        placement_sigma=tuple(float(s) for s in sigma), preferred_yaw_deg=float(yaw % 360.0),
+        index=index,
+        placement_style=str(style),
+        preferred_xy=tuple(float(c) for c in centre),
+        placement_sigma=tuple(float(s) for s in sigma),
+        preferred_yaw_deg=float(yaw % 360.0),
         work_angle_deg=float(rng.uniform(0.0, 15.0) if upright else rng.uniform(25.0, 50.0)),
-        travel_angle_deg=float(rng.normal(10.0, 7.0)), roll_deg=float(rng.normal(0.0, 20.0)),
-        right_handed=bool(rng.random() < 0.85), speed=float(rng.uniform(0.02, 0.06)),
-        standoff=float(rng.uniform(0.012, 0.020)), wander_m=float(rng.uniform(0.001, 0.004)),
-        wander_rad=float(np.radians(rng.uniform(1.0, 4.0))), tremor_m=float(rng.uniform(0.001, 0.003)),
-        tremor_hz=float(rng.uniform(8.0, 12.0)), perception_sigma=float(rng.uniform(0.003, 0.010)),
-        caution_voxels=float(rng.uniform(0.0, 0.25)), patience=int(rng.integers(3, 7)))
+        travel_angle_deg=float(rng.normal(10.0, 7.0)),
+        roll_deg=float(rng.normal(0.0, 20.0)),
+        right_handed=bool(rng.random() < 0.85),
+        speed=float(rng.uniform(0.02, 0.06)),
+        standoff=float(rng.uniform(0.012, 0.020)),
+        wander_m=float(rng.uniform(0.001, 0.004)),
+        wander_rad=float(np.radians(rng.uniform(1.0, 4.0))),
+        tremor_m=float(rng.uniform(0.001, 0.003)),
+        tremor_hz=float(rng.uniform(8.0, 12.0)),
+        perception_sigma=float(rng.uniform(0.003, 0.010)),
+        caution_voxels=float(rng.uniform(0.0, 0.25)),
+        patience=int(rng.integers(3, 7)),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +114,8 @@ class _Technique:
 
 def _snap(x, y, yaw_deg):
     """The placement as a person puts the box down (1 cm, 5 degrees); also the key of its R* update."""
-    return (round(round(x / _PLACEMENT_SNAP_M) * _PLACEMENT_SNAP_M, 6),
-            round(round(y / _PLACEMENT_SNAP_M) * _PLACEMENT_SNAP_M, 6),
-            float((round(yaw_deg / _PLACEMENT_SNAP_DEG) * _PLACEMENT_SNAP_DEG) % 360.0))
+    return (
+        round(round(x / _PLACEMENT_SNAP_M) * _PLACEMENT_SNAP_M, 6),
+        round(round(y / _PLACEMENT_SNAP_M) * _PLACEMENT_SNAP_M, 6),
+        float((round(yaw_deg / _PLACEMENT_SNAP_DEG) * _PLACEMENT_SNAP_DEG) % 360.0),
+    )

@@ -51,11 +51,12 @@ def _tool_rotation(technique: _Technique, travel, side) -> np.ndarray:
 
 def _minimum_jerk(u):
     u = np.clip(u, 0.0, 1.0)
-    return u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2)
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 
-def _planned_motion(placement, technique, participant, seam, tool_axis_O, surface_z, rng=None,
-                    approach_height=0.08, retreat_height=0.06):
+def _planned_motion(
+    placement, technique, participant, seam, tool_axis_O, surface_z, rng=None, approach_height=0.08, retreat_height=0.06
+):
     """(t (N,), p (N,3), R (3,3)) the intended TCP motion at the tracker rate; t None for look paths."""
     a, b, travel, side = _weld_geometry(placement, seam, tool_axis_O, participant.right_handed, surface_z)
     R = _tool_rotation(technique, travel, side)
@@ -100,13 +101,17 @@ def _demonstrate(rng, t, p, R, participant: Participant):
     wander = _sinusoid_sum(rng, t, participant.wander_m)
     tremor_phase = rng.uniform(0, 2 * np.pi, size=3)
     modulation = 1.0 + 0.3 * np.sin(2 * np.pi * 0.3 * t + rng.uniform(0, 2 * np.pi))
-    tremor = participant.tremor_m * modulation[:, None] * np.sin(
-        2 * np.pi * participant.tremor_hz * t[:, None] + tremor_phase[None])
+    tremor = (
+        participant.tremor_m
+        * modulation[:, None]
+        * np.sin(2 * np.pi * participant.tremor_hz * t[:, None] + tremor_phase[None])
+    )
     noisy_p = p + wander + tremor + rng.normal(0.0, 0.0005, size=(n, 3))
-    angle_noise = (_sinusoid_sum(rng, t, participant.wander_rad) +
-                   np.radians(0.3) * np.sin(2 * np.pi * participant.tremor_hz * t[:, None] +
-                                            rng.uniform(0, 2 * np.pi, size=3)[None]) +
-                   rng.normal(0.0, np.radians(0.1), size=(n, 3)))
+    angle_noise = (
+        _sinusoid_sum(rng, t, participant.wander_rad)
+        + np.radians(0.3)
+        * np.sin(2 * np.pi * participant.tremor_hz * t[:, None] + rng.uniform(0, 2 * np.pi, size=3)[None])
+        + rng.normal(0.0, np.radians(0.1), size=(n, 3))
+    )
     rotations = Rotation.from_matrix(R) * Rotation.from_rotvec(angle_noise)
     return Demonstration(t, noisy_p, rotations.as_quat(scalar_first=True))
-

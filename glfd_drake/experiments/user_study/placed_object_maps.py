@@ -46,9 +46,9 @@ class _PlacedObjectMaps:
                 # polytope by 6e-16"), e.g. a map pose's nozzle tip resting exactly on the box top when
                 # the box height falls on the task-space grid. A box put down a fraction of a millimetre
                 # off is the same placement to a person; try that.
-                X_WC = RigidTransform(object_pose(x + nudge[0], y + nudge[1], math.radians(yaw_deg),
-                                                  self._surface_z + nudge[2])) @ RigidTransform(
-                    [0.0, 0.0, 0.5 * self._shape.height()])
+                X_WC = RigidTransform(
+                    object_pose(x + nudge[0], y + nudge[1], math.radians(yaw_deg), self._surface_z + nudge[2])
+                ) @ RigidTransform([0.0, 0.0, 0.5 * self._shape.height()])
                 try:
                     update = self._map.update_for_object(self._shape, X_WC, name=_OBJECT_NAME)
                     break
@@ -62,8 +62,16 @@ class _PlacedObjectMaps:
                         raise
             try:
                 m = self._map
-                view = GhaMap(m.poses, m.configs.copy(), m.subspace.copy(), m.region.copy(),
-                              m.pose_class.copy(), m.edges.copy(), m.metadata, scenario=m.scenario)
+                view = GhaMap(
+                    m.poses,
+                    m.configs.copy(),
+                    m.subspace.copy(),
+                    m.region.copy(),
+                    m.pose_class.copy(),
+                    m.edges.copy(),
+                    m.metadata,
+                    scenario=m.scenario,
+                )
             finally:
                 self._map.remove_object(_OBJECT_NAME)
             self.num_updates += 1

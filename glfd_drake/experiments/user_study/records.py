@@ -57,9 +57,12 @@ class ConditionResult:
     records: list
 
     def to_dict(self) -> dict:
-        return {"success_rate": self.success_rate, "attempts": list(self.attempts),
-                "failures": dict(sorted(self.failures.items())),
-                "attempt_log": [record.to_dict() for record in self.records]}
+        return {
+            "success_rate": self.success_rate,
+            "attempts": list(self.attempts),
+            "failures": dict(sorted(self.failures.items())),
+            "attempt_log": [record.to_dict() for record in self.records],
+        }
 
 
 def _summarise(name, records_by_participant, attempts) -> ConditionResult:
@@ -74,4 +77,3 @@ def _summarise(name, records_by_participant, attempts) -> ConditionResult:
                 failures[record.reason] = failures.get(record.reason, 0) + 1
     success_rate = sum(1 for a in needed if a != "failed") / max(len(needed), 1)
     return ConditionResult(name, needed, float(success_rate), failures, records)
-

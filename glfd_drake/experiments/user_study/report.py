@@ -37,8 +37,12 @@ class StudyResult:
     def to_dict(self) -> dict:
         """The study.json content (no timings, so the same seed gives identical JSON)."""
         data = {name: self.conditions[name].to_dict() for name in ("guided", "unguided")}
-        data.update(participants=self.participants, seed=self.seed, settings=self.settings,
-                    participant_traits=[p.to_dict() for p in self.participant_traits])
+        data.update(
+            participants=self.participants,
+            seed=self.seed,
+            settings=self.settings,
+            participant_traits=[p.to_dict() for p in self.participant_traits],
+        )
         return data
 
     def to_json(self) -> str:
@@ -47,17 +51,22 @@ class StudyResult:
     def summary_table(self) -> str:
         """A few lines: per condition success rate, attempts-needed counts and failure reasons."""
         attempts_allowed = self.settings["attempts"]
-        header = (f"{'condition':<10} {'success':>8} " +
-                  " ".join(f"{f'{k} att.':>7}" for k in range(1, attempts_allowed + 1)) +
-                  f" {'failed':>7}  failure reasons (attempts)")
+        header = (
+            f"{'condition':<10} {'success':>8} "
+            + " ".join(f"{f'{k} att.':>7}" for k in range(1, attempts_allowed + 1))
+            + f" {'failed':>7}  failure reasons (attempts)"
+        )
         lines = [header]
         for name in ("unguided", "guided"):
             result = self.conditions[name]
             counts = [sum(1 for a in result.attempts if a == k) for k in range(1, attempts_allowed + 1)]
             failed = sum(1 for a in result.attempts if a == "failed")
             reasons = ", ".join(f"{k} {v}" for k, v in sorted(result.failures.items())) or "-"
-            lines.append(f"{name:<10} {100 * result.success_rate:7.0f}% " +
-                         " ".join(f"{c:>7}" for c in counts) + f" {failed:>7}  {reasons}")
+            lines.append(
+                f"{name:<10} {100 * result.success_rate:7.0f}% "
+                + " ".join(f"{c:>7}" for c in counts)
+                + f" {failed:>7}  {reasons}"
+            )
         return "\n".join(lines)
 
     def write(self, out_dir) -> dict:
@@ -75,6 +84,7 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     # matplotlib loads only when plots are written (about 0.5 s, and its backend must be chosen before
     # pyplot is first imported: a library module should not do that on import).
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -86,13 +96,17 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     for offset, name in zip((-0.5, 0.5), ("unguided", "guided")):
         result = study.conditions[name]
         counts = [sum(1 for a in result.attempts if str(a) == label) for label in labels]
-        axes.bar(np.arange(len(labels)) + offset * width, counts, width, color=colours[name],
-                 label=f"{name} ({100 * result.success_rate:.0f}% success)")
+        axes.bar(
+            np.arange(len(labels)) + offset * width,
+            counts,
+            width,
+            color=colours[name],
+            label=f"{name} ({100 * result.success_rate:.0f}% success)",
+        )
     axes.set_xticks(np.arange(len(labels)), [f"{label}" for label in labels])
     axes.set_xlabel("attempts needed to succeed")
     axes.set_ylabel("participants")
-    axes.set_title(f"Simulated mock-weld study ({study.participants} participants, seed {study.seed})",
-                   fontsize=11)
+    axes.set_title(f"Simulated mock-weld study ({study.participants} participants, seed {study.seed})", fontsize=11)
     axes.yaxis.get_major_locator().set_params(integer=True)
     axes.legend()
     figure.tight_layout()
@@ -103,8 +117,13 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     figure, axes = plt.subplots(figsize=(6, 3.6))
     for offset, name in zip((-0.5, 0.5), ("unguided", "guided")):
         failures = study.conditions[name].failures
-        axes.barh(np.arange(len(reasons)) + offset * width, [failures.get(r, 0) for r in reasons], width,
-                  color=colours[name], label=name)
+        axes.barh(
+            np.arange(len(reasons)) + offset * width,
+            [failures.get(r, 0) for r in reasons],
+            width,
+            color=colours[name],
+            label=name,
+        )
     axes.set_yticks(np.arange(len(reasons)), [r.replace("_", " ") for r in reasons])
     axes.set_xlabel("failed attempts")
     axes.set_title("Why attempts failed (UR5 reproduction)", fontsize=11)

@@ -37,11 +37,21 @@ def _resolve_map(gha_map_or_scenario, progress):
     return GhaMap.build(gha_map_or_scenario, progress=progress)
 
 
-def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, out_dir=None, *,
-                   attempts: int = 3, object_size=DEFAULT_OBJECT_SIZE, seam: Seam = DEFAULT_SEAM,
-                   kernels: int = 50, require_inside_region: bool = False,
-                   reproduction_dt: float = 0.02, smoothing_hz: float = 5.0,
-                   progress: bool = False) -> StudyResult:
+def run_user_study(
+    gha_map_or_scenario,
+    participants: int = 9,
+    seed: int = 0,
+    out_dir=None,
+    *,
+    attempts: int = 3,
+    object_size=DEFAULT_OBJECT_SIZE,
+    seam: Seam = DEFAULT_SEAM,
+    kernels: int = 50,
+    require_inside_region: bool = False,
+    reproduction_dt: float = 0.02,
+    smoothing_hz: float = 5.0,
+    progress: bool = False,
+) -> StudyResult:
     """Runs the simulated mock-weld study, unguided then guided, for `participants` synthetic people.
 
     Args:
@@ -73,12 +83,12 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
     if gha_map.scenario is None:
         raise GlfdInputError("the user study needs the map's scenario (load the map with its scenario)")
     shape = Box(*[float(v) for v in object_size])
-    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt, seed,
-                   smoothing_hz)
+    study = _Study(gha_map, shape, seam, attempts, kernels, require_inside_region, reproduction_dt, seed, smoothing_hz)
     people, unguided, guided = [], [], []
     for index in range(participants):
-        participant = draw_participant(np.random.default_rng([int(seed), index]), index, study.workbench,
-                                       study.tool_axis_O)
+        participant = draw_participant(
+            np.random.default_rng([int(seed), index]), index, study.workbench, study.tool_axis_O
+        )
         people.append(participant)
         unguided_records = _run_unguided(study, participant)
         success = next((r for r in unguided_records if r.reproducible), None)
@@ -86,20 +96,36 @@ def run_user_study(gha_map_or_scenario, participants: int = 9, seed: int = 0, ou
         unguided.append(unguided_records)
         guided.append(guided_records)
         if progress:
-            print(f"participant {index}: unguided {[r.reason or 'ok' for r in unguided_records]}, guided "
-                  f"{[r.reason or 'ok' for r in guided_records]} ({time.perf_counter() - start:.1f} s, "
-                  f"{study.maps.num_updates} object updates)", flush=True)
-    settings = dict(attempts=attempts, object_size=[float(v) for v in object_size],
-                    seam=[seam.p_OS_start.tolist(), seam.p_OS_end.tolist()], kernels=kernels,
-                    reproduction_dt=float(reproduction_dt), smoothing_hz=float(smoothing_hz),
-                    require_inside_region=require_inside_region, tracker_rate_hz=TRACKER_RATE_HZ,
-                    map_scenario=gha_map.metadata.get("scenario_path"),
-                    map_scenario_hash=gha_map.metadata.get("scenario_hash"),
-                    map_grid_resolution=gha_map.grid_resolution, map_poses=int(gha_map.num_poses))
-    result = StudyResult(participants=participants, seed=int(seed),
-                         conditions={"unguided": _summarise("unguided", unguided, attempts),
-                                     "guided": _summarise("guided", guided, attempts)},
-                         participant_traits=people, settings=settings)
+            print(
+                f"participant {index}: unguided {[r.reason or 'ok' for r in unguided_records]}, guided "
+                f"{[r.reason or 'ok' for r in guided_records]} ({time.perf_counter() - start:.1f} s, "
+                f"{study.maps.num_updates} object updates)",
+                flush=True,
+            )
+    settings = dict(
+        attempts=attempts,
+        object_size=[float(v) for v in object_size],
+        seam=[seam.p_OS_start.tolist(), seam.p_OS_end.tolist()],
+        kernels=kernels,
+        reproduction_dt=float(reproduction_dt),
+        smoothing_hz=float(smoothing_hz),
+        require_inside_region=require_inside_region,
+        tracker_rate_hz=TRACKER_RATE_HZ,
+        map_scenario=gha_map.metadata.get("scenario_path"),
+        map_scenario_hash=gha_map.metadata.get("scenario_hash"),
+        map_grid_resolution=gha_map.grid_resolution,
+        map_poses=int(gha_map.num_poses),
+    )
+    result = StudyResult(
+        participants=participants,
+        seed=int(seed),
+        conditions={
+            "unguided": _summarise("unguided", unguided, attempts),
+            "guided": _summarise("guided", guided, attempts),
+        },
+        participant_traits=people,
+        settings=settings,
+    )
     result.object_updates = study.maps.num_updates
     result.object_update_seconds = study.maps.update_seconds
     if out_dir is not None:

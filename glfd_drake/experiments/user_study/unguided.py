@@ -30,9 +30,21 @@ def _run_unguided(study, participant) -> list:
     records = []
     for attempt in range(1, study.attempts + 1):
         ok, reason, failing, outside, detail = study.attempt(rng, participant, placement, technique)
-        records.append(AttemptRecord("unguided", participant.index, attempt, *placement,
-                                     technique.work_angle_deg, technique.travel_angle_deg, ok, reason,
-                                     failing, outside, detail=detail))
+        records.append(
+            AttemptRecord(
+                "unguided",
+                participant.index,
+                attempt,
+                *placement,
+                technique.work_angle_deg,
+                technique.travel_angle_deg,
+                ok,
+                reason,
+                failing,
+                outside,
+                detail=detail,
+            )
+        )
         if ok:
             break
         move = rng.random() < 0.7

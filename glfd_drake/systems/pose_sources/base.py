@@ -57,18 +57,22 @@ class DemoPoseSource(LeafSystem):
         super().__init__()
         self._sample_cache = self.DeclareCacheEntry(
             "pose_sample",
-            ValueProducer(allocate=lambda: AbstractValue.Make(
-                PoseSample(RigidTransform(), False, 0.0)),
-                calc=self._CalcPoseSampleValue),
-            prerequisites_of_calc=set(sample_prerequisites))
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(PoseSample(RigidTransform(), False, 0.0)),
+                calc=self._CalcPoseSampleValue,
+            ),
+            prerequisites_of_calc=set(sample_prerequisites),
+        )
         sample_ticket = {self._sample_cache.ticket()}
         self._X_WT_port = self.DeclareAbstractOutputPort(
-            "X_WT", lambda: AbstractValue.Make(RigidTransform()), self._CalcX_WT,
-            prerequisites_of_calc=sample_ticket)
+            "X_WT", lambda: AbstractValue.Make(RigidTransform()), self._CalcX_WT, prerequisites_of_calc=sample_ticket
+        )
         self._valid_port = self.DeclareVectorOutputPort(
-            "valid", 1, self._CalcValid, prerequisites_of_calc=sample_ticket)
+            "valid", 1, self._CalcValid, prerequisites_of_calc=sample_ticket
+        )
         self._t_sample_port = self.DeclareVectorOutputPort(
-            "t_sample", 1, self._CalcTSample, prerequisites_of_calc=sample_ticket)
+            "t_sample", 1, self._CalcTSample, prerequisites_of_calc=sample_ticket
+        )
 
     # ---- factories -------------------------------------------------------------------------------------
     @classmethod
@@ -77,11 +81,9 @@ class DemoPoseSource(LeafSystem):
         return _SOURCE_CLASSES["replay"](demo, start_time=start_time)
 
     @classmethod
-    def sawyer(cls, trajectory, X_W_SawyerBase=None, start_time: float | None = None,
-               **kwargs) -> DemoPoseSource:
+    def sawyer(cls, trajectory, X_W_SawyerBase=None, start_time: float | None = None, **kwargs) -> DemoPoseSource:
         """A `SawyerPoseSource`: a Sawyer joint trajectory CSV through the Sawyer's FK."""
-        return _SOURCE_CLASSES["sawyer"](trajectory, X_W_SawyerBase=X_W_SawyerBase, start_time=start_time,
-                                         **kwargs)
+        return _SOURCE_CLASSES["sawyer"](trajectory, X_W_SawyerBase=X_W_SawyerBase, start_time=start_time, **kwargs)
 
     @classmethod
     def teleop(cls, meshcat, X_WT_initial=None, **kwargs) -> DemoPoseSource:
@@ -129,7 +131,8 @@ class DemoPoseSource(LeafSystem):
                 raise GlfdInputError(f"--source {spec!r}: port {port} is outside 0..65535")
             return cls.udp(port=port, **kwargs)
         raise GlfdInputError(
-            f"--source {spec!r}: unknown source {kind!r} (use replay:FILE, sawyer:FILE, teleop or udp:PORT)")
+            f"--source {spec!r}: unknown source {kind!r} (use replay:FILE, sawyer:FILE, teleop or udp:PORT)"
+        )
 
     # ---- common interface ------------------------------------------------------------------------------
     def get_X_WT_output_port(self):

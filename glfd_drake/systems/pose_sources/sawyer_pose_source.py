@@ -26,9 +26,16 @@ class SawyerPoseSource(DemoPoseSource, kind="sawyer"):
     are built once in the constructor. ``sawyer_positions`` outputs the interpolated joint angles.
     """
 
-    def __init__(self, trajectory, X_W_SawyerBase=None, start_time: float | None = None,
-                 sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None,
-                 joint_limit_tolerance: float = 1e-6):
+    def __init__(
+        self,
+        trajectory,
+        X_W_SawyerBase=None,
+        start_time: float | None = None,
+        sawyer_urdf=None,
+        weld_tool_sdf=None,
+        X_HandTool=None,
+        joint_limit_tolerance: float = 1e-6,
+    ):
         """
         Args:
             trajectory: the CSV path (``t,q0,...,q6``) or a tuple (t (N,), q (N,7)).
@@ -54,25 +61,30 @@ class SawyerPoseSource(DemoPoseSource, kind="sawyer"):
             if len(t) != len(q) or len(t) == 0 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(q)):
                 raise GlfdInputError("Sawyer trajectory: t must be strictly increasing, one per finite q row")
         self._plant, self._sawyer_instance, self._tool_instance, self._tcp_frame = build_sawyer_plant(
-            X_W_SawyerBase, sawyer_urdf, weld_tool_sdf, X_HandTool)
+            X_W_SawyerBase, sawyer_urdf, weld_tool_sdf, X_HandTool
+        )
         self._X_W_SawyerBase = as_rigid_transform(X_W_SawyerBase)
         lower = self._plant.GetPositionLowerLimits()
         upper = self._plant.GetPositionUpperLimits()
         outside = (q < lower - joint_limit_tolerance) | (q > upper + joint_limit_tolerance)
         if np.any(outside):
             row, joint = map(int, np.argwhere(outside)[0])
-            where = (f"{source_name}:{row + first_data_line}" if first_data_line is not None
-                     else f"{source_name} sample {row}")
+            where = (
+                f"{source_name}:{row + first_data_line}"
+                if first_data_line is not None
+                else f"{source_name} sample {row}"
+            )
             raise GlfdInputError(
                 f"{where}: q{joint} = {q[row, joint]:.6g} rad is outside the Sawyer's joint limits "
-                f"[{lower[joint]:.6g}, {upper[joint]:.6g}]")
+                f"[{lower[joint]:.6g}, {upper[joint]:.6g}]"
+            )
         self._q = q
         self._clock = TimedSamples(t, start_time)
         self._plant_context = self._plant.CreateDefaultContext()
         super().__init__([self.time_ticket()])
         self._sawyer_positions_port = self.DeclareVectorOutputPort(
-            "sawyer_positions", SAWYER_NUM_JOINTS, self._CalcSawyerPositions,
-            prerequisites_of_calc={self.time_ticket()})
+            "sawyer_positions", SAWYER_NUM_JOINTS, self._CalcSawyerPositions, prerequisites_of_calc={self.time_ticket()}
+        )
         self.set_name("demo_pose_source_sawyer")
 
     @property
@@ -107,6 +119,5 @@ class SawyerPoseSource(DemoPoseSource, kind="sawyer"):
     def _CalcPoseSample(self, context) -> PoseSample:
         tau, q, valid = self._InterpolatedPositions(context)
         self._plant.SetPositions(self._plant_context, self._sawyer_instance, q)
-        X_WT = self._plant.CalcRelativeTransform(self._plant_context, self._plant.world_frame(),
-                                                 self._tcp_frame)
+        X_WT = self._plant.CalcRelativeTransform(self._plant_context, self._plant.world_frame(), self._tcp_frame)
         return PoseSample(X_WT, valid, self._clock.clamp(tau))

@@ -46,15 +46,15 @@ def read_sawyer_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
     header = [f.strip() for f in rows[header_line]]
     if header != expected:
         raise GlfdInputError(
-            f"{path}:{header_line + 1}: header is {','.join(header)!r}; expected {','.join(expected)!r}")
+            f"{path}:{header_line + 1}: header is {','.join(header)!r}; expected {','.join(expected)!r}"
+        )
     times, positions = [], []
     for n in range(header_line + 1, len(rows)):
         row = rows[n]
         if not any(f.strip() for f in row):
             continue
         if len(row) != len(expected):
-            raise GlfdInputError(
-                f"{path}:{n + 1}: {len(row)} fields; expected {len(expected)} ({','.join(expected)})")
+            raise GlfdInputError(f"{path}:{n + 1}: {len(row)} fields; expected {len(expected)} ({','.join(expected)})")
         values = []
         for name, field in zip(expected, row):
             try:
@@ -65,8 +65,7 @@ def read_sawyer_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
                 raise GlfdInputError(f"{path}:{n + 1}: {name} = {field.strip()!r} is not finite")
             values.append(value)
         if times and not values[0] > times[-1]:
-            raise GlfdInputError(
-                f"{path}:{n + 1}: t = {values[0]!r} does not increase (previous t = {times[-1]!r})")
+            raise GlfdInputError(f"{path}:{n + 1}: t = {values[0]!r} does not increase (previous t = {times[-1]!r})")
         times.append(values[0])
         positions.append(values[1:])
     if not times:

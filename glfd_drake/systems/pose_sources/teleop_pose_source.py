@@ -35,12 +35,22 @@ class TeleopPoseSource(DemoPoseSource, kind="teleop"):
     Meshcat. ``valid`` is always true.
     """
 
-    def __init__(self, meshcat, X_WT_initial=None, period: float = 1.0 / 60.0,
-                 position_lower=(-1.5, -1.5, -0.5), position_upper=(1.5, 1.5, 2.0),
-                 position_step: float = 0.005, angle_step_deg: float = 1.0, keyboard: bool = True,
-                 gamepad: bool = True, gamepad_linear_speed: float = 0.15,
-                 gamepad_angular_speed_deg: float = 45.0, gamepad_deadzone: float = 0.15,
-                 name_prefix: str = "Tool"):
+    def __init__(
+        self,
+        meshcat,
+        X_WT_initial=None,
+        period: float = 1.0 / 60.0,
+        position_lower=(-1.5, -1.5, -0.5),
+        position_upper=(1.5, 1.5, 2.0),
+        position_step: float = 0.005,
+        angle_step_deg: float = 1.0,
+        keyboard: bool = True,
+        gamepad: bool = True,
+        gamepad_linear_speed: float = 0.15,
+        gamepad_angular_speed_deg: float = 45.0,
+        gamepad_deadzone: float = 0.15,
+        name_prefix: str = "Tool",
+    ):
         """
         Args:
             meshcat: the `pydrake.geometry.Meshcat` to add the controls to.
@@ -73,13 +83,21 @@ class TeleopPoseSource(DemoPoseSource, kind="teleop"):
         self._reset_button = f"Reset {name_prefix.lower()} pose"
         for k, name in enumerate(self._slider_names):
             keys = (_TELEOP_DECREMENT_KEYS[k], _TELEOP_INCREMENT_KEYS[k]) if keyboard else ("", "")
-            meshcat.AddSlider(name, self._lower[k], self._upper[k], self._steps[k],
-                              self._to_slider_units(self._initial)[k], keys[0], keys[1])
+            meshcat.AddSlider(
+                name,
+                self._lower[k],
+                self._upper[k],
+                self._steps[k],
+                self._to_slider_units(self._initial)[k],
+                keys[0],
+                keys[1],
+            )
         meshcat.AddButton(self._reset_button, "KeyH" if keyboard else "")
         super().__init__([self.xd_ticket()])
         initial_sliders = np.array([meshcat.GetSliderValue(name) for name in self._slider_names])
-        self._state_index = self.DeclareDiscreteState(np.concatenate(
-            [self._to_slider_units(self._initial), initial_sliders, [0.0, 0.0]]))
+        self._state_index = self.DeclareDiscreteState(
+            np.concatenate([self._to_slider_units(self._initial), initial_sliders, [0.0, 0.0]])
+        )
         self.DeclareInitializationDiscreteUpdateEvent(self._ReadMeshcat)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._ReadMeshcat)
         self.set_name("demo_pose_source_teleop")
@@ -109,14 +127,13 @@ class TeleopPoseSource(DemoPoseSource, kind="teleop"):
         if pad.index is None:
             return np.zeros(6)
         axes = np.zeros(4)
-        axes[:min(4, len(pad.axes))] = np.asarray(pad.axes, dtype=float)[:4]
+        axes[: min(4, len(pad.axes))] = np.asarray(pad.axes, dtype=float)[:4]
         axes[np.abs(axes) < self._gamepad_deadzone] = 0.0
         buttons = np.zeros(16)
-        buttons[:min(16, len(pad.button_values))] = np.asarray(pad.button_values, dtype=float)[:16]
+        buttons[: min(16, len(pad.button_values))] = np.asarray(pad.button_values, dtype=float)[:16]
         # Standard mapping: axes 0/1 left stick x/y (y down positive), 2/3 right stick; buttons 12-15 d-pad
         # up, down, left, right.
-        command = np.array([axes[0], -axes[1], -axes[3],
-                            buttons[15] - buttons[14], buttons[12] - buttons[13], axes[2]])
+        command = np.array([axes[0], -axes[1], -axes[3], buttons[15] - buttons[14], buttons[12] - buttons[13], axes[2]])
         return command * self._gamepad_rates
 
     def _ReadMeshcat(self, context, discrete_state):
@@ -142,7 +159,8 @@ class TeleopPoseSource(DemoPoseSource, kind="teleop"):
                 pose[3:] = np.where(np.abs(pose[3:]) > 180.0, (pose[3:] + 180.0) % 360.0 - 180.0, pose[3:])
                 sliders = self._SetSliders(pose)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.concatenate([pose, sliders, [clicks, context.get_time()]]))
+            np.concatenate([pose, sliders, [clicks, context.get_time()]])
+        )
         return EventStatus.Succeeded()
 
     def _SetSliders(self, values: np.ndarray) -> np.ndarray:

@@ -43,8 +43,13 @@ def encode_udp_ascii(t: float, p, q_wxyz) -> bytes:
 
 def encode_udp_binary(t: float, p, q_wxyz) -> bytes:
     """One binary datagram: magic ``GLP1`` + 8 little-endian float64 (t, x, y, z, qw, qx, qy, qz)."""
-    return struct.pack(_UDP_BINARY_FORMAT, UDP_BINARY_MAGIC, float(t), *np.asarray(p, float).tolist(),
-                       *np.asarray(q_wxyz, float).tolist())
+    return struct.pack(
+        _UDP_BINARY_FORMAT,
+        UDP_BINARY_MAGIC,
+        float(t),
+        *np.asarray(p, float).tolist(),
+        *np.asarray(q_wxyz, float).tolist(),
+    )
 
 
 def parse_udp_datagram(data: bytes) -> tuple[float, np.ndarray, np.ndarray] | None:

@@ -73,9 +73,17 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
     counted once per silence. The socket is bound in the constructor; close it with `close()`.
     """
 
-    def __init__(self, port: int = 0, host: str = "127.0.0.1", period: float = 0.005,
-                 timeout: float = 0.1, X_WS=None, X_BT=None, X_WT_initial=None,
-                 max_datagrams_per_update: int = 10000):
+    def __init__(
+        self,
+        port: int = 0,
+        host: str = "127.0.0.1",
+        period: float = 0.005,
+        timeout: float = 0.1,
+        X_WS=None,
+        X_BT=None,
+        X_WT_initial=None,
+        max_datagrams_per_update: int = 10000,
+    ):
         """
         Args:
             port: UDP port to listen on (0: an ephemeral port, see `port`).
@@ -101,12 +109,14 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
         self._X_WS = as_rigid_transform(X_WS)
         self._X_BT = as_rigid_transform(X_BT)
         self._max_datagrams = int(max_datagrams_per_update)
-        initial = _UdpReceiverState(as_rigid_transform(X_WT_initial), 0.0, False, False, -math.inf, False,
-                                    UdpPacketCounters())
+        initial = _UdpReceiverState(
+            as_rigid_transform(X_WT_initial), 0.0, False, False, -math.inf, False, UdpPacketCounters()
+        )
         super().__init__([self.all_state_ticket()])
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self._counters_port = self.DeclareVectorOutputPort(
-            "packet_counters", 5, self._CalcPacketCounters, prerequisites_of_calc={self.all_state_ticket()})
+            "packet_counters", 5, self._CalcPacketCounters, prerequisites_of_calc={self.all_state_ticket()}
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._ReadSocket)
         self.set_name("demo_pose_source_udp")
 
@@ -162,13 +172,20 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
             accepted += 1
             X_WT = self._X_WS @ rigid_transform_from_position_quaternion(p_SB, q_SB) @ self._X_BT
             t_sample, has_sample, valid = t, True, True
-        if (not timed_out and math.isfinite(last_receive)
-                and time.monotonic() - last_receive > self._timeout):
+        if not timed_out and math.isfinite(last_receive) and time.monotonic() - last_receive > self._timeout:
             timed_out, valid = True, False
             timeouts += 1
-        state.get_mutable_abstract_state(self._state_index).set_value(_UdpReceiverState(
-            X_WT, t_sample, has_sample, valid, last_receive, timed_out,
-            UdpPacketCounters(received, accepted, malformed, stale, timeouts)))
+        state.get_mutable_abstract_state(self._state_index).set_value(
+            _UdpReceiverState(
+                X_WT,
+                t_sample,
+                has_sample,
+                valid,
+                last_receive,
+                timed_out,
+                UdpPacketCounters(received, accepted, malformed, stale, timeouts),
+            )
+        )
         return EventStatus.Succeeded()
 
     def _CalcPoseSample(self, context) -> PoseSample:
