@@ -38,7 +38,86 @@ def test_imported_modules_sees_function_local_imports(tmp_path):
 def test_systems_and_drawing_modules_import_no_diagram_builder_experiment_or_cli(layer):
     modules = _modules_of(layer)
     assert modules
-    upward = {str(path.relative_to(PACKAGE)): sorted(name for name in _imported_modules(path)
-                                                    if name.startswith(UPPER_LAYERS))
-              for path in modules}
+    upward = {
+        str(path.relative_to(PACKAGE)): sorted(
+            name for name in _imported_modules(path) if name.startswith(UPPER_LAYERS)
+        )
+        for path in modules
+    }
     assert {module: names for module, names in upward.items() if names} == {}
+
+
+CORES = (
+    "glfd_drake.kinematics",
+    "glfd_drake.taskspace",
+    "glfd_drake.gha",
+    "glfd_drake.cdmp",
+    "glfd_drake.reproduction",
+    "glfd_drake.guidance",
+    "glfd_drake.demo",
+    "glfd_drake.scenario",
+    "glfd_drake.sawyer_model",
+    "glfd_drake.quaternions",
+    "glfd_drake.atomic_files",
+    "glfd_drake.errors",
+)
+ABOVE_THE_CORES = ("glfd_drake.systems", "glfd_drake.visualization") + UPPER_LAYERS
+
+
+def _package_modules() -> dict[str, Path]:
+    modules = {}
+    for path in PACKAGE.rglob("*.py"):
+        if "__pycache__" in path.parts:
+            continue
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        modules[name] = path
+    return modules
+
+
+def test_numerical_cores_import_nothing_above_them():
+    modules = _package_modules()
+    upward = {
+        name: sorted(imported for imported in _imported_modules(path) if imported.startswith(ABOVE_THE_CORES))
+        for name, path in modules.items()
+        if name.startswith(CORES)
+    }
+    assert len(upward) > 20
+    assert {name: found for name, found in upward.items() if found} == {}
+
+
+def test_the_package_has_no_import_cycle():
+    modules = _package_modules()
+    graph = {
+        name: {imported for imported in _imported_modules(path) if imported in modules and imported != name}
+        for name, path in modules.items()
+    }
+    # Tarjan's strongly connected components: any component of more than one module is a cycle.
+    index, low, stack, on_stack, cycles, counter = {}, {}, [], set(), [], [0]
+
+    def connect(module):
+        index[module] = low[module] = counter[0]
+        counter[0] += 1
+        stack.append(module)
+        on_stack.add(module)
+        for target in sorted(graph[module]):
+            if target not in index:
+                connect(target)
+                low[module] = min(low[module], low[target])
+            elif target in on_stack:
+                low[module] = min(low[module], index[target])
+        if low[module] == index[module]:
+            component = []
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.append(member)
+                if member == module:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for module in sorted(graph):
+        if module not in index:
+            connect(module)
+    assert cycles == []
