@@ -13,6 +13,17 @@ import sys
 from glfd_drake.errors import GlfdInputError
 
 
+def _add_package_path_option(parser):
+    """--package-path, for every subcommand that loads a scene."""
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a package directory (holding package.xml) for the scene's package://NAME/... model URLs; repeatable",
+    )
+
+
 def _add_demo_parser(subparsers):
     parser = subparsers.add_parser(
         "demo",
@@ -40,6 +51,7 @@ def _add_demo_parser(subparsers):
     parser.add_argument("--seed", type=int, default=0, help="seed of the study run (default 0)")
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_package_path_option(parser)
     return parser
 
 
@@ -57,6 +69,7 @@ def _run_demo(args) -> int:
         study_participants=participants,
         study_seed=args.seed,
         html=not args.no_html,
+        package_paths=args.package_path,
     )
 
 
@@ -75,6 +88,7 @@ def _add_validate_parser(subparsers):
     parser.add_argument("--cache-dir", default=None, metavar="DIR", help="map cache directory")
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_package_path_option(parser)
     return parser
 
 
@@ -88,6 +102,7 @@ def _run_validate(args) -> int:
         cache_dir=args.cache_dir,
         progress=not args.quiet,
         html=not args.no_html,
+        package_paths=args.package_path,
     )
 
 
@@ -132,11 +147,13 @@ def _add_map_parser(subparsers):
         metavar="K",
         help="edges per edge-check chunk (default 4096; part of the --resume key)",
     )
+    _add_package_path_option(parser)
     return parser
 
 
 def _run_map(args) -> int:
     from glfd_drake.gha.region import GhaMap
+    from glfd_drake.scenario import load_scenario
 
     executor = chunk_options = None
     if args.chunk_poses is not None or args.chunk_edges is not None:
@@ -155,7 +172,7 @@ def _run_map(args) -> int:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
     try:
         gha_map = GhaMap.build(
-            args.scenario,
+            load_scenario(args.scenario, package_paths=args.package_path),
             progress=not args.quiet,
             seed=args.seed,
             executor=executor,
@@ -180,6 +197,7 @@ def _run_map(args) -> int:
 def _add_inspect_parser(subparsers):
     parser = subparsers.add_parser("inspect", help="print the summary of a saved map")
     parser.add_argument("map", help="map file (.npz) written by `glfd map`")
+    _add_package_path_option(parser)
     return parser
 
 
@@ -191,7 +209,7 @@ def _run_inspect(args) -> int:
     if not Path(args.map).exists():
         raise GlfdInputError(f"{args.map}: no such map file")
     try:
-        gha_map = GhaMap.load(args.map)
+        gha_map = GhaMap.load(args.map, package_paths=args.package_path)
         note = None
     except StaleMapError as error:
         # Still show what the file holds, but say plainly that it no longer fits its scenario.
@@ -250,6 +268,7 @@ def _add_guide_parser(subparsers):
     parser.add_argument(
         "--ghost", action="store_true", help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)"
     )
+    _add_package_path_option(parser)
     return parser
 
 
@@ -266,6 +285,7 @@ def _run_guide(args) -> int:
         realtime_rate=args.realtime,
         duration=args.duration,
         ghost=args.ghost,
+        package_paths=args.package_path,
     )
 
 
@@ -427,6 +447,7 @@ def _add_reproduce_parser(subparsers):
         "--scenario", default=None, help="scenario YAML of the map (default: the one recorded in the map)"
     )
     parser.add_argument("--meshcat", action="store_true", help="play the joint trajectory in Meshcat")
+    _add_package_path_option(parser)
     return parser
 
 
@@ -444,12 +465,8 @@ def _run_reproduce(args) -> int:
         raise GlfdInputError(f"--dt must be positive, got {args.dt}")
     if args.k < 1:
         raise GlfdInputError(f"-k must be at least 1, got {args.k}")
-    gha_map = GhaMap.load(args.map, scenario=args.scenario)
+    gha_map = GhaMap.load(args.map, scenario=args.scenario, package_paths=args.package_path, require_scenario=True)
     scenario = gha_map.scenario
-    if scenario is None:
-        raise GlfdInputError(
-            f"{args.map}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; pass --scenario"
-        )
     demo = Demonstration.load(args.demo)
     trajectory = demo
     if args.model is not None or args.fit:
@@ -489,7 +506,7 @@ def _run_reproduce(args) -> int:
     return 0 if report.reproducible else 3
 
 
-def _load_map_for_experiment(map_path, scenario_path, progress=True):
+def _load_map_for_experiment(map_path, scenario_path, package_paths=(), progress=True):
     """The map of `map_path`, or (None) the scenario's map from the user cache (built on first use)."""
     from pathlib import Path
 
@@ -498,16 +515,11 @@ def _load_map_for_experiment(map_path, scenario_path, progress=True):
     if map_path is not None:
         if not Path(map_path).is_file():
             raise GlfdInputError(f"{map_path}: no such map file")
-        gha_map = GhaMap.load(map_path, scenario=scenario_path)
-        if gha_map.scenario is None:
-            raise GlfdInputError(
-                f"{map_path}: its scenario file {gha_map.metadata.get('scenario_path')!r} is gone; pass --scenario"
-            )
-        return gha_map
+        return GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
     from glfd_drake.experiments.map_cache import cached_map
     from glfd_drake.scenario import load_scenario
 
-    cached = cached_map(load_scenario(scenario_path), progress=progress)
+    cached = cached_map(load_scenario(scenario_path, package_paths=package_paths), progress=progress)
     print(f"map: {cached.path} ({'built' if cached.built else 'loaded'} in {cached.seconds:.1f} s)")
     return cached.gha_map
 
@@ -526,13 +538,14 @@ def _add_study_parser(subparsers):
     parser.add_argument("--map", default=None, help="map .npz (default: the scenario's map from the user cache)")
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the map's, or the default scene)")
     parser.add_argument("--attempts", type=int, default=3, help="attempts per condition (default 3)")
+    _add_package_path_option(parser)
     return parser
 
 
 def _run_study(args) -> int:
     from glfd_drake.experiments.user_study import run_user_study
 
-    gha_map = _load_map_for_experiment(args.map, args.scenario)
+    gha_map = _load_map_for_experiment(args.map, args.scenario, args.package_path)
     result = run_user_study(
         gha_map, participants=args.participants, seed=args.seed, out_dir=args.out, attempts=args.attempts, progress=True
     )
@@ -602,6 +615,7 @@ def _add_suggest_parser(subparsers):
         default=None,
         help="write a self-contained Meshcat page of the scene with the ghost placements",
     )
+    _add_package_path_option(parser)
     return parser
 
 
@@ -618,7 +632,7 @@ def _run_suggest(args) -> int:
         raise GlfdInputError(f"--count must be at least 1, got {args.count}")
     if not 0 < args.yaw_step <= 360:
         raise GlfdInputError(f"--yaw-step must be in (0, 360], got {args.yaw_step}")
-    gha_map = _load_map_for_experiment(args.map, args.scenario)
+    gha_map = _load_map_for_experiment(args.map, args.scenario, args.package_path)
     yaws = np.arange(0.0, 360.0 - 1e-9, args.yaw_step)
     result = suggest_placements(
         gha_map,

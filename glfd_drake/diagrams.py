@@ -41,7 +41,7 @@ def _robot_and_carried_directives(scenario) -> list:
     return kept
 
 
-def _add_display_plant(builder, scene_graph, directives, name: str, sawyer_X_WBase=None):
+def _add_display_plant(builder, scene_graph, scenario, directives, name: str, sawyer_X_WBase=None):
     """A finalized MultibodyPlant registered with `scene_graph`, posed from a position input.
 
     The plant is for drawing only: it is not added to the diagram (no dynamics to integrate); a
@@ -50,18 +50,17 @@ def _add_display_plant(builder, scene_graph, directives, name: str, sawyer_X_WBa
     Returns:
         (plant, to_pose system, sawyer instance or None).
     """
-    from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
+    from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-    from glfd_drake.scenario import glfd_package_map
+    from glfd_drake.scenario import process_scenario_directives
 
     plant = MultibodyPlant(time_step=0.0)
     plant.set_name(name)
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     parser = Parser(plant)
-    parser.package_map().AddMap(glfd_package_map())
-    ProcessModelDirectives(ModelDirectives(directives=list(directives)), plant, parser)
+    process_scenario_directives(scenario, plant, parser, list(directives))
     sawyer_instance = None
     if sawyer_X_WBase is not None:
         sawyer_instance = _add_sawyer_models(plant, parser, sawyer_X_WBase)
@@ -135,7 +134,7 @@ def AddGuidanceScene(builder, scenario, meshcat, sawyer_source=None, prefix: str
 
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     sawyer_X = sawyer_source.X_W_SawyerBase if sawyer_source is not None else None
-    plant, to_pose, sawyer = _add_display_plant(builder, scene_graph, scenario.directives, "plant", sawyer_X)
+    plant, to_pose, sawyer = _add_display_plant(builder, scene_graph, scenario, scenario.directives, "plant", sawyer_X)
     robot = robot_model_instance_index(scenario, plant)
     home = builder.AddNamedSystem(
         "home_configuration", ConstantVectorSource(np.asarray(scenario.home_configuration, float))
@@ -193,7 +192,9 @@ def AddGhostRobot(builder, scenario, meshcat, opacity: float = 0.35, prefix: str
         number += 1
         prefix = f"{base_prefix}_{number}"
     scene_graph = builder.AddNamedSystem("ghost_scene_graph", SceneGraph())
-    plant, to_pose, _ = _add_display_plant(builder, scene_graph, _robot_and_carried_directives(scenario), "ghost_plant")
+    plant, to_pose, _ = _add_display_plant(
+        builder, scene_graph, scenario, _robot_and_carried_directives(scenario), "ghost_plant"
+    )
     robot = robot_model_instance_index(scenario, plant)
     selector = builder.AddNamedSystem(
         "ghost_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))]))
@@ -321,7 +322,7 @@ def AddPlaybackRobot(builder, scenario, meshcat=None, prefix: str = "reproductio
     from glfd_drake.scenario import robot_model_instance_index
 
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
-    plant, to_pose, _ = _add_display_plant(builder, scene_graph, scenario.directives, "plant")
+    plant, to_pose, _ = _add_display_plant(builder, scene_graph, scenario, scenario.directives, "plant")
     robot = robot_model_instance_index(scenario, plant)
     selector = builder.AddNamedSystem(
         "robot_positions", MatrixGain(_positions_selector(plant, [(robot, plant.num_positions(robot))]))

@@ -5,16 +5,34 @@ A scenario file has one top-level mapping ``scenario:`` with the fields of `Scen
     scenario:
       robot_model_instance: ur5          # the model instance whose 6 joints the map is about
       tcp_frame: tcp                     # the TCP frame; "tool0" means the bare flange
-      home_configuration: [0, -1.57, ...]
-      directives:                        # Drake ModelDirectives; files as package://glfd_drake/...
+      robot: ur5                         # the UR model (kinematics.ur.UR_MODELS), default ur5
+      home_configuration: [0, -1.57, ...]  # collision-free (checked at load)
+      package_paths: [../my_cell]        # optional: package directories (with package.xml), relative to this file
+      directives:                        # Drake ModelDirectives
       - add_model: {name: ur5, file: package://glfd_drake/ur5/ur5.urdf}
       - add_weld: {parent: world, child: ur5::base_link}
       task_space: {lower: [...], upper: [...], step: 0.05, ...}
       map: {epsilon: 1.0, ball_radius: 0.08, ...}
+      workbench: workbench               # optional: the model instance whose top is the work surface
+      sawyer_base: {translation: [...], rotation: !Rpy {deg: [...]}}   # optional, default beside the bench
+      validation: {wall: wall}           # optional: the body the validation experiment goes around
 
-Model files resolve through the Drake package ``glfd_drake``, which `glfd_package_map` points at the
-``models/`` directory of this package (the checkout's ``models/`` or, in an installed wheel,
-``glfd_drake/models``).
+Model files (``file:`` of ``add_model`` and ``add_directives``) are
+
+* ``package://glfd_drake/...``: the ``models/`` directory of this package (`glfd_package_map`; the
+  checkout's ``models/`` or, in an installed wheel, ``glfd_drake/models``);
+* ``package://NAME/...`` for a package directory named in ``package_paths:`` (relative to the scene
+  file) or given to `load_scenario` (``glfd ... --package-path DIR``): a directory holding a ROS-style
+  ``package.xml`` whose ``<name>`` is NAME (Drake's `PackageMap`);
+* a path without a scheme (``fixtures/clamp.sdf``, ``../parts/jig.urdf``): relative to the scene file's
+  directory, so a scene and its models move together (nested ``add_directives`` files name their own
+  models by ``package://`` or absolute ``file://`` URLs, as Drake resolves those itself);
+* an absolute ``file:///...`` URL.
+
+Nothing but the map-relevant part of the scene enters its content hash (`scenario_hash`): the directives
+as written (so relative paths keep the hash when the scene moves), the robot, TCP, home, task space and
+map parameters, and the bytes of every model file; ``workbench``, ``sawyer_base``, ``validation`` and
+``package_paths`` do not change what a map holds.
 
 Task-space convention (what `TaskSpaceParams` means; `glfd_drake.taskspace.TaskSpace` builds it):
 
@@ -38,13 +56,16 @@ and cylinder models already enclose the real links) and checks edges at ``map.ed
 Euclidean joint-space norm, which bounds every joint's step between checked samples by edge_step.
 """
 
+import copy
 import dataclasses
 import hashlib
 import math
+import types
 import typing
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.schema import Transform
 from pydrake.multibody.parsing import ModelDirective
 
 from glfd_drake.errors import GlfdInputError
@@ -129,35 +150,68 @@ class MapParams:
 
 
 @dataclasses.dataclass
+class ValidationSettings:
+    """What the validation experiment (`glfd validate`) goes around.
+
+    Attributes:
+        wall: the body with one box collision geometry the tool path goes over: a body name unique in
+            the plant, "model::body", or a model instance with a single body.
+    """
+
+    wall: str = "wall"
+
+
+@dataclasses.dataclass
 class Scenario:
     """A robot world plus the task space and map parameters that the map of it is built from.
 
     Attributes:
         directives: Drake model directives that build the plant (robot, tool, workbench, obstacles).
         robot_model_instance: Name of the model instance of the 6-joint UR arm.
+        robot: The UR model of that arm (a key of `glfd_drake.kinematics.ur.UR_MODELS`, e.g. "ur10e"):
+            its DH parameters are the analytic IK's, and the plant's kinematics must match them.
         tcp_frame: Name of the TCP frame, unique in the plant or scoped ("weld_tool::tcp"); "tool0"
             makes the bare flange the TCP.
         home_configuration: A collision-free configuration (rad) of the robot's 6 joints.
         task_space: The task space.
         map: The map parameters.
+        package_paths: Package directories (each with a package.xml), relative to the scene file.
+        workbench: The model instance whose highest horizontal faces are the work surface (placement,
+            the study, the Sawyer's default place).
+        sawyer_base: Pose of the demonstration Sawyer's base in the world; None: beside the workbench
+            (`glfd_drake.sawyer_model.sawyer_base_pose`).
+        validation: What the validation experiment goes around.
 
-    `load_scenario` also sets ``path`` (the file it was read from, or None) and ``content_hash`` (see
-    `scenario_hash`); they are not YAML fields.
+    `load_scenario` also sets ``path`` (the file it was read from, or None), ``content_hash`` (see
+    `scenario_hash`), ``extra_package_paths`` (package directories given by the caller) and
+    ``base_directory`` (where relative paths resolve; default the scene file's directory); they are not
+    YAML fields.
     """
 
     directives: list[ModelDirective] = dataclasses.field(default_factory=list)
     robot_model_instance: str = "ur5"
+    robot: str = "ur5"
     tcp_frame: str = "tcp"
     home_configuration: list[float] = dataclasses.field(
         default_factory=lambda: [0.0, -math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0]
     )
     task_space: TaskSpaceParams = dataclasses.field(default_factory=TaskSpaceParams)
     map: MapParams = dataclasses.field(default_factory=MapParams)
+    package_paths: list[str] = dataclasses.field(default_factory=list)
+    workbench: str = "workbench"
+    sawyer_base: Transform | None = None
+    validation: ValidationSettings = dataclasses.field(default_factory=ValidationSettings)
 
     # Not YAML fields (ClassVar is invisible to dataclasses and hence to yaml_load_typed); load_scenario
     # sets them on the instance.
     path: typing.ClassVar[Path | None] = None
     content_hash: typing.ClassVar[str | None] = None
+    extra_package_paths: typing.ClassVar[tuple] = ()
+    base_directory: typing.ClassVar[Path | None] = None
+
+
+# Fields that do not change what a map of the scenario holds: left out of its content hash.
+_SETTINGS_OUTSIDE_THE_HASH = ("package_paths", "workbench", "sawyer_base", "validation")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -188,6 +242,100 @@ def glfd_package_map():
     package_map = PackageMap.MakeEmpty()
     package_map.Add(_GLFD_PACKAGE, str(models_directory()))
     return package_map
+
+
+def scene_directory(scenario: Scenario) -> Path | None:
+    """Where the scene's relative paths (model files, package_paths) resolve: its file's directory."""
+    if scenario.base_directory is not None:
+        return Path(scenario.base_directory)
+    return Path(scenario.path).parent if scenario.path is not None else None
+
+
+def _package_directories(scenario: Scenario, file_name: str) -> list[tuple[str, Path]]:
+    """(how to name it in a message, directory) of every package the scene and the caller add."""
+    directory = scene_directory(scenario)
+    named = []
+    for index, text in enumerate(scenario.package_paths):
+        where = f"scenario.package_paths[{index}]"
+        if directory is None and not Path(text).is_absolute():
+            _fail(file_name, f"{where} '{text}' is relative, but the scenario has no file to be relative to")
+        named.append((f"{where} '{text}'", (directory / text if directory is not None else Path(text)).resolve()))
+    for text in scenario.extra_package_paths:
+        named.append((f"--package-path '{text}'", Path(text).resolve()))
+    return named
+
+
+def scenario_package_map(scenario: Scenario, file_name: str | None = None):
+    """The Drake PackageMap of a scenario: ``glfd_drake`` plus every package directory it names.
+
+    Raises:
+        GlfdInputError: a package directory that is missing, has no package.xml, or whose package name
+            is already taken (by ``glfd_drake`` or another directory).
+    """
+    file_name = file_name or _file_label(scenario)
+    package_map = glfd_package_map()
+    for where, directory in _package_directories(scenario, file_name):
+        package_xml = directory / "package.xml"
+        if not directory.is_dir():
+            _fail(file_name, f"{where}: no such package directory ({directory})")
+        if not package_xml.is_file():
+            _fail(file_name, f"{where}: {directory} has no package.xml (a Drake/ROS package needs one)")
+        try:
+            package_map.AddPackageXml(str(package_xml))
+        except Exception as error:  # Drake: a malformed package.xml or a name that is already taken
+            _fail(file_name, f"{where}: {package_xml}: {error}")
+    return package_map
+
+
+def _has_scheme(url: str) -> bool:
+    return "://" in url
+
+
+def resolve_model_file(scenario: Scenario, url: str, file_name: str | None = None) -> str:
+    """A directive's model file as Drake resolves it: URLs unchanged, a relative path as the absolute
+    ``file://`` URL of the file next to the scene."""
+    if _has_scheme(url):
+        return url
+    directory = scene_directory(scenario)
+    path = Path(url)
+    if not path.is_absolute():
+        if directory is None:
+            _fail(file_name or _file_label(scenario), f"model file '{url}' is relative, but the scenario has no file")
+        path = directory / path
+    return "file://" + str(path.resolve())
+
+
+def resolved_directives(scenario: Scenario, directives=None) -> list:
+    """Copies of `directives` (default the scenario's) with relative model paths resolved
+    (`resolve_model_file`); the scenario's own directives stay as written (they are what is hashed)."""
+    resolved = []
+    for directive in scenario.directives if directives is None else directives:
+        if (directive.add_model is not None and not _has_scheme(directive.add_model.file)) or (
+            directive.add_directives is not None and not _has_scheme(directive.add_directives.file)
+        ):
+            directive = copy.deepcopy(directive)
+            if directive.add_model is not None:
+                directive.add_model.file = resolve_model_file(scenario, directive.add_model.file)
+            if directive.add_directives is not None:
+                directive.add_directives.file = resolve_model_file(scenario, directive.add_directives.file)
+        resolved.append(directive)
+    return resolved
+
+
+def process_scenario_directives(scenario: Scenario, plant, parser, directives=None) -> None:
+    """Adds `directives` (default the scenario's) to an unfinalized plant through `parser`, with the
+    scenario's packages and relative model paths: the one way every plant of a scene is built.
+
+    Raises:
+        GlfdInputError: naming the scenario file and Drake's message (unknown model, frame or file).
+    """
+    from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+
+    parser.package_map().AddMap(scenario_package_map(scenario))
+    try:
+        ProcessModelDirectives(ModelDirectives(directives=resolved_directives(scenario, directives)), plant, parser)
+    except Exception as error:  # Drake names the model, frame or file
+        raise GlfdInputError(f"{_file_label(scenario)}: scenario.directives: {error}") from None
 
 
 def default_scenario_path() -> Path:
@@ -228,7 +376,7 @@ def _check_yaml_against_schema(value, schema, where: str, file_name: str) -> Non
     if value is None:
         return
     origin = typing.get_origin(schema)
-    if origin is typing.Union:
+    if origin is typing.Union or origin is types.UnionType:
         arguments = [a for a in typing.get_args(schema) if a is not type(None)]
         if len(arguments) == 1:
             _check_yaml_against_schema(value, arguments[0], where, file_name)
@@ -332,53 +480,87 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
         _fail(file_name, "scenario.tcp_frame must not be empty")
     if not scenario.directives:
         _fail(file_name, "scenario.directives is empty")
+    robot_parameters(scenario)
+    for name, value in (("workbench", scenario.workbench), ("validation.wall", scenario.validation.wall)):
+        if not value:
+            _fail(file_name, f"scenario.{name} must not be empty")
+    if scenario.sawyer_base is not None:
+        if scenario.sawyer_base.base_frame not in (None, "world"):
+            _fail(file_name, f"scenario.sawyer_base.base_frame must be world, got '{scenario.sawyer_base.base_frame}'")
+        try:
+            scenario.sawyer_base.GetDeterministicValue()
+        except Exception as error:  # a random distribution, or a malformed rotation
+            _fail(file_name, f"scenario.sawyer_base must be a fixed pose: {error}")
 
 
 def _resolve_model_url(url: str, package_map, file_name: str, where: str) -> Path:
     try:
         resolved = Path(package_map.ResolveUrl(url))
     except Exception as error:  # Drake raises RuntimeError naming the URL
-        raise GlfdInputError(f"{file_name}: {where}: cannot resolve model file '{url}': {error}") from None
+        hint = ""
+        if url.startswith("package://"):
+            hint = " (name its package directory in scenario.package_paths or with --package-path)"
+        raise GlfdInputError(f"{file_name}: {where}: cannot resolve model file '{url}': {error}{hint}") from None
     if not resolved.is_file():
         raise GlfdInputError(f"{file_name}: {where}: model file '{url}' does not exist ({resolved})")
     return resolved
 
 
 def _referenced_model_files(
-    directives, package_map, file_name: str, where: str = "scenario.directives", _depth: int = 0
+    scenario, directives, package_map, file_name: str, where: str = "scenario.directives", _depth: int = 0
 ) -> list[tuple[str, Path]]:
-    """(url, path) of every model and nested directives file the directives use, in order."""
+    """(url as written, path) of every model and nested directives file the directives use, in order.
+
+    Top-level relative paths resolve next to the scene file (`resolve_model_file`); nested directives
+    files are Drake's to resolve (package:// or file:// URLs).
+    """
     from pydrake.multibody.parsing import LoadModelDirectives
 
     if _depth > 16:
         raise GlfdInputError(f"{file_name}: {where}: add_directives nest deeper than 16 levels")
+
+    def resolve(url, here):
+        if _depth > 0 or _has_scheme(url):
+            return _resolve_model_url(url, package_map, file_name, here)
+        path = Path(resolve_model_file(scenario, url, file_name).removeprefix("file://"))
+        if not path.is_file():
+            raise GlfdInputError(f"{file_name}: {here}: model file '{url}' does not exist ({path})")
+        return path
+
     files = []
     for index, directive in enumerate(directives):
         here = f"{where}[{index}]"
         if directive.add_model is not None:
-            path = _resolve_model_url(directive.add_model.file, package_map, file_name, f"{here}.add_model")
-            files.append((directive.add_model.file, path))
+            files.append((directive.add_model.file, resolve(directive.add_model.file, f"{here}.add_model")))
         if directive.add_directives is not None:
             url = directive.add_directives.file
-            path = _resolve_model_url(url, package_map, file_name, f"{here}.add_directives")
+            path = resolve(url, f"{here}.add_directives")
             files.append((url, path))
             try:
                 nested = LoadModelDirectives(str(path)).directives
             except Exception as error:
                 raise GlfdInputError(f"{file_name}: {here}.add_directives: {url}: {error}") from None
-            files.extend(_referenced_model_files(nested, package_map, str(path), f"{url}:directives", _depth + 1))
+            files.extend(
+                _referenced_model_files(scenario, nested, package_map, str(path), f"{url}:directives", _depth + 1)
+            )
     return files
 
 
-def load_scenario(path=None) -> Scenario:
+def load_scenario(path=None, package_paths=(), base_directory=None) -> Scenario:
     """Reads, validates and returns a scenario; `default_scenario_path()` when path is None.
 
     Validation covers unknown keys (named with their dotted path), types, task-space bounds, map
-    parameters, that every referenced model file exists, and -- by building the plant once -- that the
-    directives, the robot model instance, the TCP frame and the home configuration fit together.
+    parameters, the robot model, that every package directory and referenced model file exists, and --
+    by building the plant once -- that the directives, the robot model instance, its kinematics (the
+    `robot:` model's DH parameters), the TCP frame and the home configuration fit together, the home
+    configuration inside the joint limits and free of collisions.
 
     Args:
         path: A scenario YAML file.
+        package_paths: More package directories (each with a package.xml) for ``package://NAME/...``
+            model URLs, e.g. from ``--package-path``; relative to the current directory.
+        base_directory: Where the scene's relative paths resolve instead of the file's directory (a
+            map-build worker loading a copy of the scene).
 
     Returns:
         The Scenario, with ``path`` and ``content_hash`` set.
@@ -409,9 +591,11 @@ def load_scenario(path=None) -> Scenario:
         scenario = yaml_load_typed(schema=Scenario, data=text, child_name=_SCENARIO_KEY)
     except Exception as error:  # pydrake raises RuntimeError/ValueError/TypeError naming the field
         raise GlfdInputError(f"{file_name}: {error}") from None
-    _validate_fields(scenario, file_name)
-    _referenced_model_files(scenario.directives, glfd_package_map(), file_name)
     scenario.path = path.resolve()
+    scenario.extra_package_paths = tuple(str(Path(p).resolve()) for p in package_paths)
+    scenario.base_directory = None if base_directory is None else Path(base_directory).resolve()
+    _validate_fields(scenario, file_name)
+    _referenced_model_files(scenario, scenario.directives, scenario_package_map(scenario, file_name), file_name)
     _validate_with_plant(scenario, file_name)
     scenario.content_hash = scenario_hash(scenario)
     return scenario
@@ -421,15 +605,22 @@ def scenario_hash(scenario: Scenario) -> str:
     """A stable SHA-256 (hex) of what a map of this scenario depends on.
 
     It hashes the scenario's canonical YAML (so edits that change nothing, e.g. comments, keep the hash,
-    and scenarios changed in code do change it) together with the bytes of every model file the
-    directives reference (so editing a URDF/SDF, e.g. the wall's size, invalidates maps).
+    and scenarios changed in code do change it) without the settings no map depends on
+    (``package_paths``, ``workbench``, ``sawyer_base``, ``validation``), together with the model URLs as
+    written and the bytes of every model file the directives reference (so editing a URDF/SDF, e.g. the
+    wall's size, invalidates maps, while moving a scene with its relative model files does not).
     """
     from pydrake.common.yaml import yaml_dump_typed
 
     digest = hashlib.sha256()
-    digest.update(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY).encode())
-    file_name = str(scenario.path) if scenario.path is not None else "<scenario>"
-    for url, model_path in _referenced_model_files(scenario.directives, glfd_package_map(), file_name):
+    defaults = Scenario()
+    map_relevant = dataclasses.replace(
+        scenario, **{name: getattr(defaults, name) for name in _SETTINGS_OUTSIDE_THE_HASH}
+    )
+    digest.update(yaml_dump_typed(map_relevant, child_name=_SCENARIO_KEY).encode())
+    file_name = _file_label(scenario)
+    package_map = scenario_package_map(scenario, file_name)
+    for url, model_path in _referenced_model_files(scenario, scenario.directives, package_map, file_name):
         digest.update(b"\0" + url.encode() + b"\0")
         digest.update(model_path.read_bytes())
     return digest.hexdigest()
@@ -445,14 +636,7 @@ def _file_label(scenario: Scenario) -> str:
 
 
 def _process_directives(scenario: Scenario, plant, parser, extra_directives=None) -> None:
-    from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
-
-    parser.package_map().AddMap(glfd_package_map())
-    directives = list(scenario.directives) + list(extra_directives or [])
-    try:
-        ProcessModelDirectives(ModelDirectives(directives=directives), plant, parser)
-    except Exception as error:  # Drake names the model, frame or file
-        raise GlfdInputError(f"{_file_label(scenario)}: scenario.directives: {error}") from None
+    process_scenario_directives(scenario, plant, parser, list(scenario.directives) + list(extra_directives or []))
 
 
 def robot_model_instance_index(scenario: Scenario, plant):
@@ -521,7 +705,8 @@ def make_plant(scenario: Scenario, extra_directives=None):
 
 
 def _validate_with_plant(scenario: Scenario, file_name: str) -> None:
-    plant, robot = make_plant(scenario)
+    robot_diagram = make_robot_diagram(scenario)
+    plant, robot = robot_diagram.plant(), robot_diagram.robot_model_instance
     if plant.num_positions(robot) != 6:
         _fail(
             file_name,
@@ -532,12 +717,47 @@ def _validate_with_plant(scenario: Scenario, file_name: str) -> None:
     for frame_name in ("base_link", "tool0"):
         if not plant.HasFrameNamed(frame_name, robot):
             _fail(file_name, f"the robot model '{scenario.robot_model_instance}' has no frame '{frame_name}'")
-    lower = plant.GetPositionLowerLimits()[_robot_position_indices(plant, robot)]
-    upper = plant.GetPositionUpperLimits()[_robot_position_indices(plant, robot)]
+    lower, upper, _ = robot_joint_limits(plant, robot)
     home = np.asarray(scenario.home_configuration)
     outside = np.flatnonzero((home < lower) | (home > upper))
     if outside.size:
         _fail(file_name, f"scenario.home_configuration joint(s) {outside.tolist()} outside the joint limits")
+    _ur_arm_of_plant(scenario, plant, robot)  # the plant's kinematics must be the `robot:` model's
+    if plant.num_positions() == plant.num_positions(robot):
+        collisions = _home_collisions(robot_diagram, home)
+        if collisions:
+            _fail(
+                file_name,
+                "scenario.home_configuration collides: "
+                + "; ".join(collisions)
+                + " (a map grows from collision-free configurations; choose a free home)",
+            )
+
+
+def _home_collisions(robot_diagram, q) -> list[str]:
+    """'A with B (depth d mm)' for every penetrating geometry pair involving the robot or its tool at q."""
+    plant, robot = robot_diagram.plant(), robot_diagram.robot_model_instance
+    context = robot_diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, robot, np.asarray(q, dtype=float))
+    scene_graph = robot_diagram.scene_graph()
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    carried = set(carried_model_instances(plant, robot))
+
+    def body_of(geometry_id):
+        return plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+
+    def name_of(body):
+        return f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"
+
+    deepest = {}
+    for pair in query.ComputePointPairPenetration():
+        body_a, body_b = body_of(pair.id_A), body_of(pair.id_B)
+        if body_a.model_instance() in carried or body_b.model_instance() in carried:
+            key = (name_of(body_a), name_of(body_b))
+            deepest[key] = max(deepest.get(key, 0.0), pair.depth)
+    return [f"{a} with {b} (depth {1e3 * depth:.1f} mm)" for (a, b), depth in sorted(deepest.items())]
 
 
 def _robot_position_indices(plant, robot) -> np.ndarray:
@@ -644,17 +864,34 @@ def make_ur_arm(scenario: Scenario, params=None):
 
     Args:
         scenario: The scenario.
-        params: UrParameters of the arm (default UR5); its joint limits are replaced by the plant's.
+        params: UrParameters of the arm (default: the scenario's ``robot:`` model); its joint limits are
+            replaced by the plant's.
 
     Returns:
         A glfd_drake.kinematics.ur.UrArm.
     """
+    plant, robot = make_plant(scenario)
+    return _ur_arm_of_plant(scenario, plant, robot, params)
+
+
+def robot_parameters(scenario: Scenario):
+    """The `UrParameters` of the scenario's ``robot:`` model (GlfdInputError naming the known ones)."""
     from glfd_drake.kinematics import ur
 
-    params = ur.UR5 if params is None else params
-    plant, robot = make_plant(scenario)
+    try:
+        return ur.ur_model(scenario.robot)
+    except KeyError:
+        raise GlfdInputError(
+            f"{_file_label(scenario)}: scenario.robot '{scenario.robot}' is not a UR model this package knows "
+            f"(known: {', '.join(ur.UR_MODELS)})"
+        ) from None
+
+
+def _ur_arm_of_plant(scenario: Scenario, plant, robot, params=None):
+    from glfd_drake.kinematics import ur
+
+    params = robot_parameters(scenario) if params is None else params
     context = plant.CreateDefaultContext()
-    indices = _robot_position_indices(plant, robot)
     base_frame = plant.GetFrameByName("base_link", robot)
     flange_frame = plant.GetFrameByName("tool0", robot)
     tcp = tcp_frame(scenario, plant)
@@ -663,9 +900,7 @@ def make_ur_arm(scenario: Scenario, params=None):
     X_WB = base_frame.CalcPoseInWorld(context).GetAsMatrix4()
     X_FT = plant.CalcRelativeTransform(context, flange_frame, tcp).GetAsMatrix4()
 
-    lower = plant.GetPositionLowerLimits()[indices]
-    upper = plant.GetPositionUpperLimits()[indices]
-    velocity = plant.GetVelocityUpperLimits()[indices]
+    lower, upper, velocity = robot_joint_limits(plant, robot)
     params = dataclasses.replace(params, lower=lower, upper=upper, velocity=velocity)
     arm = ur.UrArm(params, X_WB=X_WB, X_FT=X_FT)
 
@@ -683,7 +918,8 @@ def make_ur_arm(scenario: Scenario, params=None):
         if not np.allclose(arm.fk_world(q), X_WT_plant, atol=1e-9):
             raise GlfdInputError(
                 f"{_file_label(scenario)}: the plant's kinematics of "
-                f"'{scenario.robot_model_instance}' do not match the {params.name} DH model"
+                f"'{scenario.robot_model_instance}' do not match the {params.name} DH model "
+                f"(scenario.robot: {scenario.robot}; is the URDF the {params.name}'s?)"
             )
     return arm
 

@@ -22,6 +22,7 @@ def run_guide(
     meshcat=None,
     out=None,
     ghost: bool = False,
+    package_paths=(),
 ) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
@@ -37,6 +38,7 @@ def run_guide(
         meshcat: an existing Meshcat to draw in (default: a new one on localhost).
         out: where progress lines go (default: sys.stdout at call time).
         ghost: show the ghost UR5 following the demonstrated pose through a `GhaIkController`.
+        package_paths: package directories for the scene's ``package://`` model URLs.
 
     Returns:
         The exit code (0).
@@ -46,7 +48,6 @@ def run_guide(
 
     from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.gha.region import GhaMap
-    from glfd_drake.scenario import load_scenario
     from glfd_drake.systems.pose_sources import DemoPoseSource
     from glfd_drake.visualization.guidance_meshcat import (
         ObjectPlacementControls,
@@ -63,8 +64,9 @@ def run_guide(
         raise GlfdInputError(f"--realtime {realtime_rate}: must be a finite rate >= 0")
     if duration is not None and not duration > 0:
         raise GlfdInputError(f"--duration {duration}: must be positive")
-    gha_map = GhaMap.load(map_path, scenario=scenario_path)
-    scenario = gha_map.scenario if gha_map.scenario is not None else load_scenario(scenario_path)
+    # The map's own scene (or --scenario, checked against the map's hash); never a substitute.
+    gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
+    scenario = gha_map.scenario
     if meshcat is None:
         meshcat = Meshcat(MeshcatParams(host="localhost"))
     print(f"Meshcat: {meshcat.web_url()}", file=out, flush=True)

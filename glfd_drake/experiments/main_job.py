@@ -148,6 +148,7 @@ def run_main_job(
     study_participants: int = DEFAULT_STUDY_PARTICIPANTS,
     study_seed: int = DEFAULT_STUDY_SEED,
     html: bool = True,
+    package_paths=(),
 ) -> int:
     """Runs the pipeline on a scenario (default: the embedded workbench-with-wall scene).
 
@@ -161,6 +162,7 @@ def run_main_job(
         study_participants: synthetic participants of the short user-study run (0 skips it).
         study_seed: its seed.
         html: write the Meshcat replay pages of the validation.
+        package_paths: package directories for the scene's ``package://`` model URLs.
 
     Returns:
         0 when every stage ran and the validation effect holds, 3 when the effect does not hold (bad
@@ -176,7 +178,7 @@ def run_main_job(
     def emit(line=""):
         print(line, file=out, flush=True)
 
-    scenario = load_scenario(scenario_path)
+    scenario = load_scenario(scenario_path, package_paths=package_paths)
     drake_logger = logging.getLogger("drake")
     level = drake_logger.level
     drake_logger.setLevel(logging.WARNING)  # collision checkers announce their per-thread contexts at INFO
@@ -200,7 +202,14 @@ def run_main_job(
 
 
 def run_validate(
-    scenario_path=None, map_path=None, out=None, out_dir=None, cache_dir=None, progress: bool = True, html: bool = True
+    scenario_path=None,
+    map_path=None,
+    out=None,
+    out_dir=None,
+    cache_dir=None,
+    progress: bool = True,
+    html: bool = True,
+    package_paths=(),
 ) -> int:
     """`glfd validate`: the validation experiment alone, on the cached map of the scenario (or a map file).
 
@@ -212,6 +221,7 @@ def run_validate(
         cache_dir: the map cache directory.
         progress: tqdm progress bars.
         html: write the Meshcat replay pages.
+        package_paths: package directories for the scene's ``package://`` model URLs.
 
     Returns:
         0 when the effect holds, 3 when it does not.
@@ -231,12 +241,10 @@ def run_validate(
         if map_path is not None:
             if not Path(map_path).is_file():
                 raise GlfdInputError(f"{map_path}: no such map file")
-            gha_map = GhaMap.load(map_path, scenario=scenario_path)
-            if gha_map.scenario is None:
-                raise GlfdInputError(f"{map_path}: its scenario file is gone; pass --scenario")
+            gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
             print(f"Map {map_path}", file=out)
         else:
-            cached = cached_map(load_scenario(scenario_path), cache_dir, progress=progress)
+            cached = cached_map(load_scenario(scenario_path, package_paths=package_paths), cache_dir, progress=progress)
             gha_map = cached.gha_map
             print(f"Map {cached.path} ({'built' if cached.built else 'cached'}, {cached.seconds:.1f} s)", file=out)
         result = run_validation(gha_map, out_dir, html=html, check=False, progress=progress)

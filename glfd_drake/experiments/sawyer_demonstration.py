@@ -113,11 +113,10 @@ class SawyerDemonstrator:
         """
         from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
         from pydrake.math import RigidTransform
-        from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
         from pydrake.planning import RobotDiagramBuilder
 
         from glfd_drake.sawyer_model import SAWYER_BASE_BESIDE_WORKBENCH, AddSawyerWithTool
-        from glfd_drake.scenario import glfd_package_map
+        from glfd_drake.scenario import process_scenario_directives
 
         if X_W_SawyerBase is None:
             X_W_SawyerBase = SAWYER_BASE_BESIDE_WORKBENCH
@@ -128,8 +127,7 @@ class SawyerDemonstrator:
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = builder.parser()
-        parser.package_map().AddMap(glfd_package_map())
-        ProcessModelDirectives(ModelDirectives(directives=environment_directives(scenario)), plant, parser)
+        process_scenario_directives(scenario, plant, parser, environment_directives(scenario))
         self._sawyer, self._tool = AddSawyerWithTool(plant, X_W_SawyerBase)
         plant.Finalize()
         if plant.num_positions() != 7:

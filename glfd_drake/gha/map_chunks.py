@@ -77,13 +77,16 @@ class ScenarioSpec:
     """What a worker needs to rebuild a scenario: its canonical YAML text and its content hash.
 
     The YAML (the scenario as loaded, dumped with pydrake's yaml_dump_typed) refers to models by
-    `package://glfd_drake/...` URLs, which every worker resolves in its own installed package; the hash
-    (which covers those model files' bytes) tells whether the worker's models are the driver's.
+    `package://glfd_drake/...` URLs, which every worker resolves in its own installed package, by paths
+    relative to the scene's directory (`base_directory`) and by URLs of the packages in `package_paths`;
+    the hash (which covers those model files' bytes) tells whether the worker's models are the driver's.
     """
 
     yaml_text: str
     content_hash: str
     label: str
+    base_directory: str | None = None
+    package_paths: tuple = ()
 
     @staticmethod
     def of(scenario) -> ScenarioSpec:
@@ -91,10 +94,15 @@ class ScenarioSpec:
         # loading or inspecting a map never needs.
         from pydrake.common.yaml import yaml_dump_typed
 
-        from glfd_drake.scenario import _SCENARIO_KEY
+        from glfd_drake.scenario import _SCENARIO_KEY, scene_directory
 
+        directory = scene_directory(scenario)
         return ScenarioSpec(
-            yaml_dump_typed(scenario, child_name=_SCENARIO_KEY), scenario_hash_of(scenario), scenario_label(scenario)
+            yaml_dump_typed(scenario, child_name=_SCENARIO_KEY),
+            scenario_hash_of(scenario),
+            scenario_label(scenario),
+            None if directory is None else str(directory),
+            tuple(scenario.extra_package_paths),
         )
 
 
@@ -132,7 +140,7 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
     path = directory / f"{spec.content_hash}.yaml"
     if not path.exists() or path.read_text() != spec.yaml_text:
         write_text_atomically(path, spec.yaml_text)  # workers of one machine may race here
-    scenario = load_scenario(path)
+    scenario = load_scenario(path, package_paths=spec.package_paths, base_directory=spec.base_directory)
     if scenario.content_hash != spec.content_hash:
         raise GlfdInputError(
             f"worker on {socket.gethostname()}: scenario {spec.label} rebuilt here hashes to "

@@ -9,6 +9,15 @@ path and hash, every map and task-space parameter, the package version and build
 A map belongs to one scenario: reading refuses other format versions and maps whose scenario's content
 hash changed (`StaleMapError`). `GhaMap.save` / `GhaMap.load` wrap `write_map_file` / `read_map_file`;
 this module knows nothing of how a map is built or updated.
+
+The scenario is recorded portably: `scenario_relative_path`, the scene file relative to the map file's
+directory (written at save time), next to the absolute `scenario_path` and the `scenario_hash`; package
+directories given to `load_scenario` (``--package-path``) likewise as `package_paths` (absolute and
+relative). Reading looks for the scene at the relative path first, then at the absolute one, and takes
+the first whose content hash is the map's, so a map and its scene moved together still load, and a map
+is never paired with a scene that is not its own: with none of them found, the map loads without a
+scenario (`MapFileContents.scenario` is None, `missing_scenario_message` says why) and the callers that
+need one refuse.
 """
 
 from __future__ import annotations
@@ -32,14 +41,14 @@ class StaleMapError(GlfdInputError):
     """A map file that does not belong to the scenario it is used with (or to this package's format)."""
 
 
-def load_scenario_argument(scenario):
+def load_scenario_argument(scenario, package_paths=()):
     """The Scenario for a Scenario, a scenario YAML path, or None (the default scenario)."""
     if scenario is None or isinstance(scenario, (str, os.PathLike)):
         # Lazy: glfd_drake.scenario imports pydrake (about a second); a map is read, summarised and
         # inspected (`glfd inspect`) without it when no scenario is loaded.
         from glfd_drake.scenario import load_scenario
 
-        return load_scenario(scenario)
+        return load_scenario(scenario, package_paths=package_paths)
     return scenario
 
 
@@ -74,6 +83,14 @@ def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Pat
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    metadata = dict(metadata)
+    directory = path.resolve().parent
+    if metadata.get("scenario_path"):
+        metadata["scenario_relative_path"] = _relative_to(metadata["scenario_path"], directory)
+    metadata["package_paths"] = [
+        {"absolute": str(Path(entry["absolute"])), "relative": _relative_to(entry["absolute"], directory)}
+        for entry in metadata.get("package_paths") or []
+    ]
     arrays = {name: arrays[name] for name in MAP_ARRAY_NAMES}
     if ik_free_mask is not None:
         arrays["ik_free_mask"] = ik_free_mask
@@ -98,7 +115,62 @@ class MapFileContents:
     scenario: object
 
 
-def read_map_file(path, scenario=None, check_scenario=True) -> MapFileContents:
+def _relative_to(target, directory: Path) -> str:
+    """`target` relative to `directory` (POSIX separators), or absolute when on another drive."""
+    try:
+        return Path(os.path.relpath(Path(target).resolve(), directory)).as_posix()
+    except ValueError:  # Windows: another drive
+        return str(Path(target).resolve())
+
+
+def _recorded_locations(map_path: Path, absolute, relative) -> list[Path]:
+    """Where a recorded file may be: next to the map (relative) first, then where it was (absolute)."""
+    locations = []
+    if relative:
+        locations.append((map_path.resolve().parent / relative).resolve())
+    if absolute and Path(absolute).resolve() not in locations:
+        locations.append(Path(absolute).resolve())
+    return locations
+
+
+def _recorded_package_paths(map_path: Path, metadata: dict) -> tuple:
+    """The package directories the map was built with, each where it is found (relative first)."""
+    found = []
+    for entry in metadata.get("package_paths") or []:
+        locations = _recorded_locations(map_path, entry.get("absolute"), entry.get("relative"))
+        existing = [location for location in locations if (location / "package.xml").is_file()]
+        if existing:
+            found.append(str(existing[0]))
+    return tuple(found)
+
+
+def recorded_scenario_locations(map_path, metadata: dict) -> list[Path]:
+    """The places a map's scenario file may be, in the order they are tried."""
+    return _recorded_locations(Path(map_path), metadata.get("scenario_path"), metadata.get("scenario_relative_path"))
+
+
+def missing_scenario_message(map_path, metadata: dict) -> str:
+    """Why a map has no scenario: which files were looked for; how to point at the scene."""
+    locations = recorded_scenario_locations(map_path, metadata)
+    if not locations:
+        return f"{map_path}: the map records no scenario file; pass --scenario"
+    looked = " or ".join(f"'{location}'" for location in locations)
+    return f"{map_path}: its scenario file {looked} is gone; pass --scenario (the map is never used with another scene)"
+
+
+def _recorded_scenario(map_path: Path, metadata: dict, package_paths):
+    """The first recorded scene location that exists and hashes to the map's hash (or, when none does,
+    the first that exists, so that the caller reports the map stale); None when none exists."""
+    package_paths = tuple(package_paths) or _recorded_package_paths(map_path, metadata)
+    existing = [location for location in recorded_scenario_locations(map_path, metadata) if location.is_file()]
+    for location in existing:
+        candidate = load_scenario_argument(location, package_paths)
+        if scenario_hash_of(candidate) == metadata.get("scenario_hash"):
+            return candidate
+    return existing[0] if existing else None
+
+
+def read_map_file(path, scenario=None, check_scenario=True, package_paths=()) -> MapFileContents:
     """The contents of a map file, refusing other format versions and maps of a different (or changed)
     scenario. The arguments, and the errors raised (GlfdInputError, StaleMapError), are `GhaMap.load`'s."""
     path = Path(path)
@@ -122,10 +194,12 @@ def read_map_file(path, scenario=None, check_scenario=True) -> MapFileContents:
         )
     loaded_scenario = None
     if check_scenario:
-        if scenario is None and metadata.get("scenario_path") and Path(metadata["scenario_path"]).exists():
-            scenario = metadata["scenario_path"]
+        if scenario is None:
+            scenario = _recorded_scenario(path, metadata, package_paths)
+        elif not package_paths:
+            package_paths = _recorded_package_paths(path, metadata)
         if scenario is not None:
-            loaded_scenario = load_scenario_argument(scenario)
+            loaded_scenario = load_scenario_argument(scenario, package_paths)
             actual = scenario_hash_of(loaded_scenario)
             if actual != metadata.get("scenario_hash"):
                 raise StaleMapError(

@@ -19,9 +19,17 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha import map_build, object_updates
 from glfd_drake.gha.map_collision import MAP_COLLISION_PADDING, pad_map_checker
-from glfd_drake.gha.map_file import MAP_ARRAY_NAMES, MAP_FORMAT_VERSION, StaleMapError, read_map_file, write_map_file
+from glfd_drake.gha.map_file import (
+    MAP_ARRAY_NAMES,
+    MAP_FORMAT_VERSION,
+    StaleMapError,
+    missing_scenario_message,
+    read_map_file,
+    write_map_file,
+)
 from glfd_drake.gha.object_updates import ObjectUpdate
 from glfd_drake.gha.pose_class import PoseClass
 
@@ -208,20 +216,28 @@ class GhaMap:
         return write_map_file(path, arrays, metadata, self.ik_free_mask)
 
     @staticmethod
-    def load(path, scenario=None, check_scenario=True) -> GhaMap:
+    def load(path, scenario=None, check_scenario=True, package_paths=(), require_scenario=False) -> GhaMap:
         """Reads a map file, refusing other format versions and maps of a different (or changed) scenario.
 
         Args:
             path: the .npz file.
             scenario: the Scenario (or YAML path) the map is to be used with. When None, the scenario file
-                recorded in the map is used if it still exists (and must still hash the same).
+                recorded in the map is used if it still exists (next to the map at the recorded relative
+                path, or at the recorded absolute path) and still hashes the same; if none exists, the
+                map's ``scenario`` is None (`map_file.missing_scenario_message` says which were tried).
             check_scenario: set False only to inspect a map whose scenario is gone or changed.
+            package_paths: package directories for the scene's ``package://`` URLs (default: those the
+                map was built with, where they are found).
+            require_scenario: refuse (GlfdInputError naming the files tried) when the map's scenario is
+                gone, for callers that need it -- never substituting another scene.
 
         Raises:
             GlfdInputError: unreadable file or missing arrays.
             StaleMapError: other format version, or the scenario's hash differs from the map's.
         """
-        contents = read_map_file(path, scenario, check_scenario)
+        contents = read_map_file(path, scenario, check_scenario, package_paths)
+        if require_scenario and contents.scenario is None:
+            raise GlfdInputError(missing_scenario_message(path, contents.metadata))
         gha_map = GhaMap(metadata=contents.metadata, scenario=contents.scenario, **contents.arrays)
         gha_map.ik_free_mask = contents.ik_free_mask
         if contents.metadata.get("objects"):

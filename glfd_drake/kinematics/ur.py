@@ -1,4 +1,4 @@
-"""Vectorised analytic forward and inverse kinematics of the Universal Robots arms (UR3, UR5, UR10, UR5e).
+"""Vectorised analytic forward and inverse kinematics of the Universal Robots arms (CB3, e-Series, UR20/UR30).
 
 Conventions (the URDF in ``models/ur5/ur5.urdf`` is written to match them exactly):
 
@@ -36,7 +36,14 @@ __all__ = [
     "UR3",
     "UR5",
     "UR10",
+    "UR3E",
     "UR5E",
+    "UR10E",
+    "UR16E",
+    "UR20",
+    "UR30",
+    "UR_MODELS",
+    "ur_model",
     "fk",
     "ik",
     "wrap_to_pi",
@@ -163,11 +170,30 @@ def _ur(name, d1, a2, a3, d4, d5, d6, velocity):
 
 
 _PI = math.pi
-# Published DH parameters (Universal Robots, "DH parameters for calculations of kinematics and dynamics").
+_DEG = math.pi / 180.0
+# Published DH parameters (Universal Robots, "DH parameters for calculations of kinematics and dynamics"; the
+# same numbers as ur_analytic_ik's dh_parameters.hh) and the joint speed limits of each model's data sheet
+# (base, shoulder, elbow, wrist 1-3).
 UR3 = _ur("ur3", 0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819, (_PI, _PI, _PI, 2 * _PI, 2 * _PI, 2 * _PI))
 UR5 = _ur("ur5", 0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823, (_PI,) * 6)
-UR10 = _ur("ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922, (2 * _PI / 3, 2 * _PI / 3, _PI, _PI, _PI, _PI))
+_UR10_SPEEDS = (2 * _PI / 3, 2 * _PI / 3, _PI, _PI, _PI, _PI)
+UR10 = _ur("ur10", 0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922, _UR10_SPEEDS)
+UR3E = _ur("ur3e", 0.15185, -0.24355, -0.2132, 0.13105, 0.08535, 0.0921, (_PI, _PI, _PI, 2 * _PI, 2 * _PI, 2 * _PI))
 UR5E = _ur("ur5e", 0.1625, -0.425, -0.3922, 0.1333, 0.0997, 0.0996, (_PI,) * 6)
+UR10E = _ur("ur10e", 0.1807, -0.6127, -0.57155, 0.17415, 0.11985, 0.11655, _UR10_SPEEDS)
+UR16E = _ur("ur16e", 0.1807, -0.4784, -0.36, 0.17415, 0.11985, 0.11655, _UR10_SPEEDS)
+# UR20 and UR30 have the same DH structure (alpha, zero a1/a4/a5/a6 and d2/d3), so the same analytic IK holds.
+_UR20_SPEEDS = (120 * _DEG, 120 * _DEG, 150 * _DEG, 210 * _DEG, 210 * _DEG, 210 * _DEG)
+UR20 = _ur("ur20", 0.2363, -0.8620, -0.7287, 0.2010, 0.1593, 0.1543, _UR20_SPEEDS)
+UR30 = _ur("ur30", 0.2363, -0.6370, -0.5037, 0.2010, 0.1593, 0.1543, _UR20_SPEEDS)
+
+#: Every model by its name (the scenario's ``robot:`` key).
+UR_MODELS = {params.name: params for params in (UR3, UR5, UR10, UR3E, UR5E, UR10E, UR16E, UR20, UR30)}
+
+
+def ur_model(name: str) -> UrParameters:
+    """The parameters of a UR model by name ("ur3", ..., "ur30"; case-insensitive); KeyError if unknown."""
+    return UR_MODELS[str(name).lower()]
 
 
 def wrap_to_pi(angles):
