@@ -14,6 +14,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial.transform import Rotation
+from test_models import _penetrating_body_pairs as penetrating_pairs
 
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.kinematics import ur
@@ -53,17 +54,6 @@ def model(request):
         plant_context=plant.GetMyContextFromRoot(context),
         scene_graph_context=scene_graph.GetMyContextFromRoot(context),
     )
-
-
-def penetrating_pairs(model, q):
-    plant = model["plant"]
-    plant.SetPositions(model["plant_context"], q)
-    query = model["scene_graph"].get_query_output_port().Eval(model["scene_graph_context"])
-    inspector = query.inspector()
-    return {
-        tuple(sorted(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)))
-        for p in query.ComputePointPairPenetration()
-    }
 
 
 def test_every_generated_urdf_is_what_the_generator_writes():
