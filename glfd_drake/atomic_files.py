@@ -2,7 +2,9 @@
 
 Everything is written to a temporary file in the destination folder and renamed over the target with
 `os.replace`, which is atomic on POSIX and Windows; on any error the temporary file is removed and the
-previous file, if any, is left as it was.
+previous file, if any, is left as it was. The file gets the permissions a plain `open(path, "w")` would
+give it: those of the file it replaces, else 0666 minus the umask (`tempfile.mkstemp` alone would make
+every output 0600, unreadable for the colleague the map or demonstration is for).
 """
 
 from __future__ import annotations
@@ -13,6 +15,28 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+
+def _current_umask() -> int:
+    """The process's umask (read from /proc on Linux, where setting it to read it would race other threads)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _output_mode(path: Path) -> int:
+    """The permission bits of a new output file: the replaced file's, else 0666 minus the umask."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_current_umask()
 
 
 @contextlib.contextmanager
@@ -30,8 +54,11 @@ def atomic_output(path, suffix: str = ".tmp"):
     directory = path.parent if str(path.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=suffix)
-    os.close(handle)
     try:
+        try:
+            os.fchmod(handle, _output_mode(path))
+        finally:
+            os.close(handle)
         yield Path(temporary)
         os.replace(temporary, path)
     except BaseException:

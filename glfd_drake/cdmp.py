@@ -61,6 +61,8 @@ from glfd_drake import quaternions
 from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.demo import Demonstration
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import decode_json_object, read_npz_arrays
+from glfd_drake.size_limits import MAX_KERNEL_MATRIX_ELEMENTS, MAX_TRAJECTORY_SAMPLES, check_size
 
 MODEL_FORMAT_VERSION = 1
 
@@ -377,6 +379,13 @@ class CartesianDmp:
             if int(n_kernels) < 2:
                 raise GlfdInputError(f"n_kernels must be at least 2, got {n_kernels}")
             self.n_kernels = int(n_kernels)
+        fit_samples = max(demo.num_samples, 8 * self.n_kernels)  # short demos are resampled to 8 per kernel
+        check_size(
+            fit_samples * self.n_kernels,
+            MAX_KERNEL_MATRIX_ELEMENTS,
+            f"DMP fit basis matrix elements ({fit_samples:,} samples x {self.n_kernels} kernels)",
+            "use fewer kernels or resample the demonstration to a lower rate",
+        )
         if demo.num_samples < 4 * self.n_kernels:
             # Too few samples to constrain the kernels (and for finite-difference accelerations):
             # fit to the C2 spline through them instead (positions CubicSpline, RotationSpline).
@@ -544,11 +553,25 @@ class CartesianDmp:
             raise GlfdInputError(f"integrator must be one of {', '.join(_INTEGRATORS)}, got {integrator!r}")
         tau = self.tau if duration is None else float(duration)
         if not (np.isfinite(tau) and tau > 0.0):
-            raise GlfdInputError(f"duration must be positive, got {duration}")
+            where = "" if duration is not None else " (the model's demonstrated duration tau)"
+            raise GlfdInputError(f"duration must be positive, got {tau!r}{where}")
         if not (np.isfinite(dt) and dt > 0.0):
             raise GlfdInputError(f"dt must be positive, got {dt}")
-        if not settle_time >= 0.0:
-            raise GlfdInputError(f"settle_time must be >= 0, got {settle_time}")
+        if not (np.isfinite(settle_time) and settle_time >= 0.0):
+            raise GlfdInputError(f"settle_time must be finite and >= 0, got {settle_time}")
+        implied = (tau + settle_time) / dt + 1  # computed in floats first: an absurd dt must not allocate
+        check_size(
+            implied,
+            MAX_TRAJECTORY_SAMPLES,
+            f"rollout samples ((duration {tau:g} s + settle {settle_time:g} s) / dt {dt:g} s)",
+            "use a larger dt or a shorter duration",
+        )
+        check_size(
+            implied * self.n_kernels,
+            MAX_KERNEL_MATRIX_ELEMENTS,
+            f"rollout basis matrix elements (samples x {self.n_kernels} kernels)",
+            "use a larger dt or fewer kernels",
+        )
         n_steps = max(4, int(round(tau / dt)))
         h = tau / n_steps
         n_total = n_steps + int(round(settle_time / h)) + 1
@@ -635,26 +658,33 @@ class CartesianDmp:
     def load(cls, path) -> CartesianDmp:
         """Reads a model written by `save` (allow_pickle=False); bad files raise GlfdInputError."""
         path = Path(path)
-        expected = {"weights", "tau", "p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start"}
-        try:
-            with np.load(path, allow_pickle=False) as archive:
-                missing = sorted(({"metadata"} | expected) - set(archive.files))
-                if missing:
-                    raise GlfdInputError(f"{path}: not a CartesianDmp model, missing array(s) {', '.join(missing)}")
-                metadata = json.loads(str(archive["metadata"]))
-                arrays = {name: np.asarray(archive[name], dtype=float) for name in expected}
-        except GlfdInputError:
-            raise
-        except (OSError, ValueError, json.JSONDecodeError) as error:
-            raise GlfdInputError(f"{path}: cannot read CartesianDmp model: {error}") from None
+        expected = ("weights", "tau", "p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start")
+        archive = read_npz_arrays(path, "CartesianDmp model", ("metadata", *expected))
+        missing = [name for name in ("metadata", *expected) if name not in archive]
+        if missing:
+            raise GlfdInputError(f"{path}: not a CartesianDmp model, missing array(s) {', '.join(missing)}")
+        metadata = decode_json_object(archive["metadata"], path, "metadata")
+        for name in expected:
+            if archive[name].dtype.kind not in "iuf":
+                raise GlfdInputError(f"{path}: array '{name}' must be numeric, got {archive[name].dtype}")
+        arrays = {name: np.asarray(archive[name], dtype=float) for name in expected}
         if metadata.get("format") != "glfd_drake.CartesianDmp":
             raise GlfdInputError(f"{path}: not a CartesianDmp model (format {metadata.get('format')!r})")
-        if metadata.get("format_version", 0) > MODEL_FORMAT_VERSION:
+        version = metadata.get("format_version", 0)
+        if not isinstance(version, int) or version > MODEL_FORMAT_VERSION:
             raise GlfdInputError(
-                f"{path}: model format version {metadata['format_version']} is newer than "
-                f"this package understands ({MODEL_FORMAT_VERSION})"
+                f"{path}: model format version {version!r} is not one this package understands "
+                f"(up to {MODEL_FORMAT_VERSION})"
             )
-        model = cls(**metadata["settings"])
+        settings = metadata.get("settings")
+        if not isinstance(settings, dict):
+            raise GlfdInputError(f"{path}: metadata field 'settings' must be a JSON object, got {settings!r}")
+        try:
+            model = cls(**settings)
+        except GlfdInputError as error:
+            raise GlfdInputError(f"{path}: metadata 'settings': {error}") from None
+        except (TypeError, ValueError) as error:
+            raise GlfdInputError(f"{path}: metadata 'settings' are not CartesianDmp settings ({error})") from None
         shapes = {
             "weights": (model.n_kernels, 6),
             "tau": (),
@@ -668,6 +698,10 @@ class CartesianDmp:
         for name, shape in shapes.items():
             if arrays[name].shape != shape or not np.isfinite(arrays[name]).all():
                 raise GlfdInputError(f"{path}: array '{name}' must be finite with shape {shape}")
+        if not arrays["tau"] > 0.0:
+            raise GlfdInputError(
+                f"{path}: array 'tau' (the demonstrated duration) must be positive, got {arrays['tau']}"
+            )
         model.weights = arrays["weights"]
         model.tau = float(arrays["tau"])
         for name in ("p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start"):

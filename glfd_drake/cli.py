@@ -1,16 +1,31 @@
 """The `glfd` command line: each subcommand parses its arguments and calls library functions.
 
 Each subcommand is a pair `_add_<name>_parser(subparsers)` / `_run_<name>(args) -> int`, registered in
-`_SUBCOMMANDS`. Exit codes: 0 success, 2 bad input (a `GlfdInputError` or argparse error), 3 a
-well-formed request whose answer is "no" (e.g. a motion that is not reproducible).
+`_SUBCOMMANDS`. Each parser also declares its numeric ranges, input files and output paths
+(`cli_checks.declare_checks`); `main` checks them all before the subcommand starts working. Exit codes: 0
+success, 2 bad input (a `GlfdInputError`, an argparse error, an unusable input or output file), 3 a
+well-formed request whose answer is "no" (e.g. a motion that is not reproducible), 128 + the signal number
+when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP) after saving what can be saved.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from pathlib import Path
 
+from glfd_drake.cli_checks import at_least, check_arguments, declare_checks, non_negative, positive
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.interrupts import signal_number_of, signals_raise_interrupted
+
+# Upper bounds of the count options: far above any real use, far below what would exhaust the memory or run
+# for days (the sizes that follow from periods and rates are checked where they are computed, size_limits.py).
+MAX_KERNELS = 2000  # DMP kernels per channel (the fit solves a K x K system)
+MAX_NEAREST_POSES = 1000  # -k: R* poses every sample's IK solutions are compared with
+MAX_STUDY_PARTICIPANTS = 10_000  # 2-3 s each
+MAX_STUDY_ATTEMPTS = 100
+MAX_SUGGESTIONS = 1000
 
 
 def _add_package_path_option(parser):
@@ -52,15 +67,18 @@ def _add_demo_parser(subparsers):
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={"--participants": at_least(0, MAX_STUDY_PARTICIPANTS), "--seed": non_negative()},
+        inputs=["--scenario"],
+        output_directories=["--out", "--cache-dir"],
+    )
 
 
 def _run_demo(args) -> int:
     from glfd_drake.experiments.main_job import DEFAULT_STUDY_PARTICIPANTS, run_main_job
 
     participants = DEFAULT_STUDY_PARTICIPANTS if args.participants is None else args.participants
-    if participants < 0:
-        raise GlfdInputError(f"--participants must be >= 0, got {participants}")
     return run_main_job(
         scenario_path=args.scenario,
         out_dir=args.out,
@@ -89,7 +107,7 @@ def _add_validate_parser(subparsers):
     parser.add_argument("--no-html", action="store_true", help="do not write the Meshcat replay pages")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(parser, inputs=["--scenario", "--map"], output_directories=["--out", "--cache-dir"])
 
 
 def _run_validate(args) -> int:
@@ -148,7 +166,26 @@ def _add_map_parser(subparsers):
         help="edges per edge-check chunk (default 4096; part of the --resume key)",
     )
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={
+            "--seed": non_negative(),
+            "--workers": at_least(1),
+            "--chunk-poses": at_least(1),
+            "--chunk-edges": at_least(1),
+        },
+        inputs=["scenario"],
+        outputs=[_map_output],
+        output_directories=["--resume"],
+    )
+
+
+def _map_output(args):
+    """The file `glfd map -o` writes (`.npz` appended to another suffix, as `write_map_file` does)."""
+    from glfd_drake.gha.map_file import map_file_path
+
+    # A directory is refused as itself (not silently turned into DIR.npz beside it).
+    return [("-o", Path(args.output) if Path(args.output).is_dir() else map_file_path(args.output))]
 
 
 def _run_map(args) -> int:
@@ -179,6 +216,9 @@ def _run_map(args) -> int:
             resume_dir=args.resume,
             chunk_options=chunk_options,
         )
+    except KeyboardInterrupt as interruption:
+        interruption.add_note(_what_an_interrupted_build_kept(args.resume))
+        raise
     finally:
         if executor is not None:
             executor.close()
@@ -194,11 +234,22 @@ def _run_map(args) -> int:
     return 0
 
 
+def _what_an_interrupted_build_kept(resume_dir) -> str:
+    """Says where the finished chunks of an interrupted `glfd map` are, or that none were kept."""
+    if resume_dir is None:
+        return "no map was written and nothing was kept (with --resume DIR a build keeps its finished chunks)"
+    chunks = sorted(Path(resume_dir).glob("*/*.npz"))
+    return (
+        f"no map was written; {len(chunks)} finished chunk file(s) are kept in {resume_dir}: "
+        f"run the same command again to resume"
+    )
+
+
 def _add_inspect_parser(subparsers):
     parser = subparsers.add_parser("inspect", help="print the summary of a saved map")
     parser.add_argument("map", help="map file (.npz) written by `glfd map`")
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(parser, inputs=["map"])
 
 
 def _run_inspect(args) -> int:
@@ -269,7 +320,18 @@ def _add_guide_parser(subparsers):
         "--ghost", action="store_true", help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)"
     )
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={"--realtime": non_negative(), "--duration": positive()},
+        inputs=["map", "--scenario", _source_file],
+        outputs=["--record", "--html"],
+    )
+
+
+def _source_file(args):
+    """The file inside ``--source replay:FILE`` / ``sawyer:FILE`` (an input like any other)."""
+    kind, _, argument = args.source.partition(":")
+    return [("--source", Path(argument))] if kind.strip().lower() in ("replay", "sawyer") and argument else []
 
 
 def _run_guide(args) -> int:
@@ -330,7 +392,12 @@ def _add_learn_parser(subparsers):
     )
     parser.add_argument("--phase", choices=["sigmoid", "exponential"], default="sigmoid")
     parser.add_argument("--weights", choices=["least_squares", "lwr"], default="least_squares")
-    return parser
+    return declare_checks(
+        parser,
+        numbers={"--kernels": at_least(2, MAX_KERNELS), "--resample": positive(), "--smooth": positive()},
+        inputs=["demo"],
+        outputs=["--output"],
+    )
 
 
 def _run_learn(args) -> int:
@@ -391,7 +458,12 @@ def _add_rollout_parser(subparsers):
         metavar="S",
         help="extra time after the motion while the DMP settles at the goal",
     )
-    return parser
+    return declare_checks(
+        parser,
+        numbers={"--duration": positive(), "--dt": positive(), "--settle": non_negative()},
+        inputs=["model"],
+        outputs=["--output"],
+    )
 
 
 def _run_rollout(args) -> int:
@@ -448,7 +520,17 @@ def _add_reproduce_parser(subparsers):
     )
     parser.add_argument("--meshcat", action="store_true", help="play the joint trajectory in Meshcat")
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={
+            "--kernels": at_least(2, MAX_KERNELS),
+            "--dt": positive(),
+            "--duration": positive(),
+            "-k": at_least(1, MAX_NEAREST_POSES),
+        },
+        inputs=["map", "demo", "--model", "--scenario"],
+        outputs=["--output", "--report"],
+    )
 
 
 def _run_reproduce(args) -> int:
@@ -461,10 +543,6 @@ def _run_reproduce(args) -> int:
 
     if not Path(args.map).exists():
         raise GlfdInputError(f"{args.map}: no such map file")
-    if not args.dt > 0:
-        raise GlfdInputError(f"--dt must be positive, got {args.dt}")
-    if args.k < 1:
-        raise GlfdInputError(f"-k must be at least 1, got {args.k}")
     gha_map = GhaMap.load(args.map, scenario=args.scenario, package_paths=args.package_path, require_scenario=True)
     scenario = gha_map.scenario
     demo = Demonstration.load(args.demo)
@@ -539,7 +617,16 @@ def _add_study_parser(subparsers):
     parser.add_argument("--scenario", default=None, help="scenario YAML (default: the map's, or the default scene)")
     parser.add_argument("--attempts", type=int, default=3, help="attempts per condition (default 3)")
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={
+            "--participants": at_least(1, MAX_STUDY_PARTICIPANTS),
+            "--seed": non_negative(),
+            "--attempts": at_least(1, MAX_STUDY_ATTEMPTS),
+        },
+        inputs=["--map", "--scenario"],
+        output_directories=["--out"],
+    )
 
 
 def _run_study(args) -> int:
@@ -616,7 +703,18 @@ def _add_suggest_parser(subparsers):
         help="write a self-contained Meshcat page of the scene with the ghost placements",
     )
     _add_package_path_option(parser)
-    return parser
+    return declare_checks(
+        parser,
+        numbers={
+            "--count": at_least(1, MAX_SUGGESTIONS),
+            "--yaw-step": positive(360.0),
+            "--step": positive(),
+            "--margin": non_negative(),
+            "--standoff": non_negative(),
+        },
+        inputs=["map", "--scenario"],
+        outputs=["--html"],
+    )
 
 
 def _run_suggest(args) -> int:
@@ -628,10 +726,6 @@ def _run_suggest(args) -> int:
     spec = args.object if "@" in args.object else args.object + "@0,0,0"
     placed = parse_object_spec(spec)
     seam = parse_seam_spec(args.seam)
-    if args.count < 1:
-        raise GlfdInputError(f"--count must be at least 1, got {args.count}")
-    if not 0 < args.yaw_step <= 360:
-        raise GlfdInputError(f"--yaw-step must be in (0, 360], got {args.yaw_step}")
     gha_map = _load_map_for_experiment(args.map, args.scenario, args.package_path)
     yaws = np.arange(0.0, 360.0 - 1e-9, args.yaw_step)
     result = suggest_placements(
@@ -683,12 +777,25 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = make_parser().parse_args(argv)
-    try:
-        return int(args._run(args) or 0)
-    except GlfdInputError as error:
-        print(f"glfd {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    """Runs one `glfd` subcommand and returns its exit code (argparse errors exit 2 through SystemExit)."""
+    with signals_raise_interrupted():
+        args = make_parser().parse_args(argv)
+        try:
+            check_arguments(args)
+            return int(args._run(args) or 0)
+        except GlfdInputError as error:
+            print(f"glfd {args.command}: error: {error}", file=sys.stderr)
+            return 2
+        except OSError as error:  # an output that became unwritable mid-way (disk full, folder removed)
+            where = f"{error.filename}: " if error.filename else ""
+            print(f"glfd {args.command}: error: {where}{error.strerror or error}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as interruption:  # Ctrl-C, SIGTERM, SIGHUP (see glfd_drake.interrupts)
+            number = signal_number_of(interruption)
+            print(f"glfd {args.command}: interrupted by {signal.Signals(number).name}", file=sys.stderr)
+            for note in getattr(interruption, "__notes__", ()):
+                print(f"glfd {args.command}: {note}", file=sys.stderr)
+            return 128 + number
 
 
 if __name__ == "__main__":

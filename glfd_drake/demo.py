@@ -27,12 +27,23 @@ from scipy.spatial.transform import Rotation, RotationSpline
 from glfd_drake import quaternions
 from glfd_drake.atomic_files import savez_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_npz_arrays, read_text_input
+from glfd_drake.size_limits import MAX_TRAJECTORY_SAMPLES, check_size
 
 CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 """Columns of the demonstration CSV, in the order we write them."""
 
 MIN_SAMPLES = 5
 """Fewest samples a demonstration may have: velocities and accelerations need a few neighbours."""
+
+MAX_ABS_TIME = 1e10
+"""Largest |t| accepted, s: epoch seconds (about 1.7e9 now) fit until the year 2286; anything larger is a
+time column in another unit (milliseconds, microseconds) or a damaged cell, and would lose the sub-millisecond
+resolution a demonstration needs."""
+
+MAX_ABS_POSITION = 1e3
+"""Largest |x|, |y|, |z| accepted, m: no workcell is a kilometre across; larger is a unit error or a damaged
+cell (1e308 would overflow every later computation)."""
 
 QUATERNION_NORM_TOLERANCE = 1e-2
 """Quaternions whose norm is within this of 1 are normalised; others are rejected as badly scaled."""
@@ -79,6 +90,14 @@ def _validated_arrays(t, p, q, source=None, line_numbers=None):
         if bad.any():
             i = int(np.argmax(bad))
             raise GlfdInputError(f"{_where(source, i, line_numbers)}: field '{name}' is NaN or infinite")
+    for name, values, limit, unit in (("t", t[:, None], MAX_ABS_TIME, "s"), ("p", p, MAX_ABS_POSITION, "m")):
+        bad = (np.abs(values) > limit).any(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise GlfdInputError(
+                f"{_where(source, i, line_numbers)}: field '{name}' = {np.abs(values[i]).max():.6g} {unit} is "
+                f"beyond the plausible range (|{name}| <= {limit:g} {unit}; check the column's unit)"
+            )
     steps = np.diff(t)
     if (steps <= 0.0).any():
         i = int(np.argmax(steps <= 0.0)) + 1
@@ -201,6 +220,12 @@ class Demonstration:
         dt = 1.0 / float(rate_hz) if dt is None else float(dt)
         if not np.isfinite(dt) or dt <= 0.0:
             raise GlfdInputError(f"the sample period must be positive, got {dt}")
+        check_size(
+            self.duration / dt + 1,
+            MAX_TRAJECTORY_SAMPLES,
+            f"resampled demonstration samples ({self.duration:g} s at {1.0 / dt:g} Hz)",
+            "resample at a lower rate",
+        )
         n_steps = max(1, int(round(self.duration / dt)))
         t_new = np.linspace(self.t[0], self.t[-1], n_steps + 1)
         p_new = CubicSpline(self.t, self.p, axis=0)(t_new)
@@ -255,10 +280,7 @@ class Demonstration:
                 NaN/inf, non-increasing time, too few samples or a bad quaternion.
         """
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise GlfdInputError(f"{path}: cannot read demonstration: {error.strerror}") from None
+        text = read_text_input(path, "demonstration")
         header = None
         rows, line_numbers = [], []
         for line_number, row in enumerate(csv.reader(io.StringIO(text)), start=1):
@@ -313,16 +335,10 @@ class Demonstration:
     def from_npz(cls, path) -> Demonstration:
         """Reads a demonstration `.npz` with arrays t, p, q (loaded with allow_pickle=False)."""
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as archive:
-                missing = [name for name in ("t", "p", "q") if name not in archive.files]
-                if missing:
-                    raise GlfdInputError(f"{path}: missing array(s) {', '.join(missing)}")
-                arrays = {name: archive[name] for name in ("t", "p", "q")}
-        except GlfdInputError:
-            raise
-        except (OSError, ValueError) as error:
-            raise GlfdInputError(f"{path}: cannot read demonstration .npz: {error}") from None
+        arrays = read_npz_arrays(path, "demonstration", ("t", "p", "q"))
+        missing = [name for name in ("t", "p", "q") if name not in arrays]
+        if missing:
+            raise GlfdInputError(f"{path}: missing array(s) {', '.join(missing)}")
         for name, array in arrays.items():
             if not np.issubdtype(array.dtype, np.number):
                 raise GlfdInputError(f"{path}: array '{name}' is not numeric ({array.dtype})")

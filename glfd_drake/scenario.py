@@ -69,6 +69,7 @@ from pydrake.common.schema import Transform
 from pydrake.multibody.parsing import ModelDirective
 
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 
 _SCENARIO_KEY = "scenario"
 _GLFD_PACKAGE = "glfd_drake"
@@ -574,7 +575,7 @@ def load_scenario(path=None, package_paths=(), base_directory=None) -> Scenario:
     file_name = str(path)
     if not path.is_file():
         raise GlfdInputError(f"scenario file '{file_name}' does not exist")
-    text = path.read_text()
+    text = read_text_input(path, "scenario")
     try:
         document = yaml_load(data=text)
     except Exception as error:

@@ -36,3 +36,24 @@ def test_figure_format_follows_the_destination_suffix(tmp_path):
     path = save_figure_atomically(figure, tmp_path / "plot.png", dpi=20)
     plt.close(figure)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_new_files_follow_the_umask_and_replaced_files_keep_their_mode(tmp_path):
+    import os
+    import stat
+
+    previous = os.umask(0o027)
+    try:
+        fresh = write_text_atomically(tmp_path / "fresh.csv", "a\n")
+        assert stat.S_IMODE(fresh.stat().st_mode) == 0o640  # 0666 minus the umask, as open() would give
+        os.umask(0o002)
+        assert stat.S_IMODE(write_text_atomically(tmp_path / "group.csv", "a\n").stat().st_mode) == 0o664
+        shared = tmp_path / "shared.csv"
+        shared.write_text("old\n")
+        shared.chmod(0o604)
+        write_text_atomically(shared, "new\n")
+        assert stat.S_IMODE(shared.stat().st_mode) == 0o604 and shared.read_text() == "new\n"
+        savez_atomically(shared.with_suffix(".npz"), a=np.zeros(2))
+        assert stat.S_IMODE(shared.with_suffix(".npz").stat().st_mode) == 0o664
+    finally:
+        os.umask(previous)

@@ -32,6 +32,7 @@ import numpy as np
 from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.json_values import json_default
+from glfd_drake.input_files import decode_json_object, read_npz_arrays
 
 MAP_FORMAT_VERSION = 1
 MAP_ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
@@ -68,6 +69,14 @@ def scenario_label(scenario) -> str:
     return str(path) if path is not None else "<scenario>"
 
 
+def map_file_path(path) -> Path:
+    """The file a map given `path` is written to: `path` itself, with `.npz` appended when it has another suffix."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    return path
+
+
 def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Path:
     """Writes a map to `path` (.npz added if missing) atomically (temporary file, then rename).
 
@@ -80,9 +89,7 @@ def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Pat
     Returns:
         The path written.
     """
-    path = Path(path)
-    if path.suffix != ".npz":
-        path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    path = map_file_path(path)
     metadata = dict(metadata)
     directory = path.resolve().parent
     if metadata.get("scenario_path"):
@@ -170,22 +177,47 @@ def _recorded_scenario(map_path: Path, metadata: dict, package_paths):
     return existing[0] if existing else None
 
 
+def _check_map_arrays(path, arrays: dict, ik_free_mask) -> None:
+    """Refuses arrays whose shapes, kinds or edge indices do not make a map (a damaged or foreign file)."""
+    poses = arrays["poses"]
+    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
+        raise GlfdInputError(f"{path}: not a glfd map file: 'poses' has shape {poses.shape}, expected (N, 4, 4)")
+    count = poses.shape[0]
+    expected = {
+        "configs": ((count, 6), "f"),
+        "subspace": ((count,), "i"),
+        "region": ((count,), "b"),
+        "pose_class": ((count,), "i"),
+    }
+    for name, (shape, kind) in expected.items():
+        array = arrays[name]
+        if array.shape != shape or array.dtype.kind not in (kind, "u" if kind == "i" else kind):
+            raise GlfdInputError(
+                f"{path}: not a glfd map file: '{name}' is {array.dtype} {array.shape}, expected shape {shape}"
+            )
+    if poses.dtype.kind != "f" or not np.isfinite(poses).all():
+        raise GlfdInputError(f"{path}: not a glfd map file: 'poses' must be finite floating-point poses")
+    edges = arrays["edges"]
+    if edges.ndim != 2 or edges.shape[1] != 2 or edges.dtype.kind not in "iu":
+        raise GlfdInputError(f"{path}: not a glfd map file: 'edges' is {edges.dtype} {edges.shape}, expected (E, 2)")
+    if edges.size and (edges.min() < 0 or edges.max() >= count):
+        raise GlfdInputError(f"{path}: not a glfd map file: 'edges' index poses outside 0..{count - 1}")
+    if ik_free_mask is not None and ik_free_mask.shape != (count,):
+        raise GlfdInputError(f"{path}: not a glfd map file: 'ik_free_mask' has shape {ik_free_mask.shape}")
+
+
 def read_map_file(path, scenario=None, check_scenario=True, package_paths=()) -> MapFileContents:
     """The contents of a map file, refusing other format versions and maps of a different (or changed)
     scenario. The arguments, and the errors raised (GlfdInputError, StaleMapError), are `GhaMap.load`'s."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [name for name in MAP_ARRAY_NAMES + ("metadata",) if name not in data.files]
-            if missing:
-                raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
-            arrays = {name: data[name] for name in MAP_ARRAY_NAMES}
-            ik_free_mask = data["ik_free_mask"] if "ik_free_mask" in data.files else None
-            metadata = json.loads(str(data["metadata"]))
-    except (OSError, ValueError) as error:
-        if isinstance(error, GlfdInputError):
-            raise
-        raise GlfdInputError(f"{path}: cannot read map file: {error}") from None
+    data = read_npz_arrays(path, "map file", MAP_ARRAY_NAMES + ("metadata", "ik_free_mask"))
+    missing = [name for name in MAP_ARRAY_NAMES + ("metadata",) if name not in data]
+    if missing:
+        raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
+    metadata = decode_json_object(data["metadata"], path, "metadata")
+    arrays = {name: data[name] for name in MAP_ARRAY_NAMES}
+    ik_free_mask = data.get("ik_free_mask")
+    _check_map_arrays(path, arrays, ik_free_mask)
     version = metadata.get("format_version")
     if version != MAP_FORMAT_VERSION:
         raise StaleMapError(

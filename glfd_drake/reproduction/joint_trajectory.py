@@ -14,6 +14,7 @@ import numpy as np
 
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 
 
 @dataclass
@@ -62,10 +63,7 @@ class JointTrajectory:
                 of cells, a non-numeric or non-finite cell, or times that do not increase.
         """
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as error:
-            raise GlfdInputError(f"{path}: cannot read joint trajectory ({error.strerror})") from error
+        text = read_text_input(path, "joint trajectory")
         lines = text.splitlines()
         if not lines:
             raise GlfdInputError(f"{path}: empty file, expected header '{cls.CSV_HEADER}'")

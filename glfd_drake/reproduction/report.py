@@ -12,12 +12,12 @@ import json
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
-from pathlib import Path
 
 import numpy as np
 
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 
 #: Human names of the six UR joints, for messages ("wrist 3 joint").
 JOINT_NAMES = ("shoulder pan", "shoulder lift", "elbow", "wrist 1", "wrist 2", "wrist 3")
@@ -201,10 +201,7 @@ class ReproductionReport:
         """Reads a report from a JSON file path, or from JSON text."""
         text = str(path_or_text)
         if not text.lstrip().startswith("{"):
-            try:
-                text = Path(path_or_text).read_text(encoding="utf-8")
-            except OSError as error:
-                raise GlfdInputError(f"{path_or_text}: cannot read report ({error.strerror})") from error
+            text = read_text_input(path_or_text, "reproduction report")
         try:
             return cls.from_dict(json.loads(text))
         except (json.JSONDecodeError, KeyError, TypeError) as error:

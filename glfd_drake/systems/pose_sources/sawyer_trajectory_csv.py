@@ -15,6 +15,7 @@ import numpy as np
 
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 from glfd_drake.sawyer_model import SAWYER_NUM_JOINTS
 
 __all__ = ["read_sawyer_trajectory_csv", "write_sawyer_trajectory_csv"]
@@ -35,10 +36,7 @@ def read_sawyer_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray]:
     """
     path = Path(path)
     expected = ["t"] + [f"q{j}" for j in range(SAWYER_NUM_JOINTS)]
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise GlfdInputError(f"{path}: cannot read Sawyer trajectory: {error.strerror}") from None
+    text = read_text_input(path, "Sawyer trajectory")
     rows = list(csv.reader(text.splitlines()))
     header_line = next((n for n, row in enumerate(rows) if any(f.strip() for f in row)), None)
     if header_line is None:

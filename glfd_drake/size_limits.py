@@ -1,0 +1,54 @@
+"""Size limits: requests whose size is absurd are refused, with the size in the message, before allocating.
+
+A typo in a period or a rate (`--dt 1e-9`, `--resample 1e9`, `--yaw-step 1e-6`) asks for billions of
+samples; numpy would try to allocate them, the machine would swap, and the kernel would kill the process
+minutes later without a word. Each core computes the size a request implies from its arguments first and
+calls `check_size`, which refuses sizes above these limits. The limits are far above any real use (a
+demonstration at 1 kHz for over half an hour; a placement search over a million candidate poses of a
+box) and far below what would exhaust a workstation's memory.
+"""
+
+from __future__ import annotations
+
+import math
+
+from glfd_drake.errors import GlfdInputError
+
+__all__ = [
+    "MAX_TRAJECTORY_SAMPLES",
+    "MAX_KERNEL_MATRIX_ELEMENTS",
+    "MAX_PLACEMENT_CANDIDATES",
+    "MAX_SEAM_SAMPLES",
+    "check_size",
+]
+
+MAX_TRAJECTORY_SAMPLES = 2_000_000
+"""Samples of a resampled demonstration or a DMP rollout: 33 minutes at 1 kHz (about 200 MB of arrays)."""
+
+MAX_KERNEL_MATRIX_ELEMENTS = 100_000_000
+"""Samples x kernels of a DMP fit or rollout's basis matrix, its largest array: 800 MB of float64."""
+
+MAX_PLACEMENT_CANDIDATES = 200_000
+"""Placements (x, y, yaw) a `glfd suggest` search scores: each one scores every seam pose against R*."""
+
+MAX_SEAM_SAMPLES = 100_000
+"""Samples along one weld seam."""
+
+
+def check_size(count: float, limit: int, what: str, advice: str = "") -> int:
+    """Refuses a request of `count` items when it exceeds `limit`; returns the count as an int.
+
+    Args:
+        count: the size the request implies (a float is fine: it may be infinite or astronomically large).
+        limit: the largest size allowed.
+        what: what is counted, with the request that implies it, e.g. "rollout samples (duration 4 s / dt 1e-09 s)".
+        advice: what to change, appended to the message.
+
+    Raises:
+        GlfdInputError: with the size and the limit in the message.
+    """
+    if not (math.isfinite(count) and count <= limit):
+        size = f"{count:,.0f}" if math.isfinite(count) and count < 1e21 else f"{count:.3g}"
+        message = f"{what}: {size} is more than the {limit:,} allowed"
+        raise GlfdInputError(f"{message}; {advice}" if advice else message)
+    return int(count)
