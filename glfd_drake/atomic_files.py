@@ -4,7 +4,8 @@ Everything is written to a temporary file in the destination folder and renamed 
 `os.replace`, which is atomic on POSIX and Windows; on any error the temporary file is removed and the
 previous file, if any, is left as it was. The file gets the permissions a plain `open(path, "w")` would
 give it: those of the file it replaces, else 0666 minus the umask (`tempfile.mkstemp` alone would make
-every output 0600, unreadable for the colleague the map or demonstration is for).
+every output 0600, unreadable for the colleague the map or demonstration is for). `check_output_file` and
+`check_output_directory` say before any work starts whether an output can be written at all.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from glfd_drake.errors import GlfdInputError
 
 
 def _current_umask() -> int:
@@ -92,4 +95,55 @@ def save_figure_atomically(figure, path, **savefig_options) -> Path:
     path = Path(path)
     with atomic_output(path, suffix=path.suffix or ".png") as temporary:
         figure.savefig(temporary, **savefig_options)
+    return path
+
+
+def _nearest_existing(path: Path) -> Path:
+    """The path itself or its nearest ancestor that exists (what must accept new files)."""
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _check_can_create_in(directory: Path, label: str, path: Path) -> None:
+    """Creates and removes a probe file in `directory`: the only reliable test (ACLs, read-only mounts, root)."""
+    try:
+        handle, probe = tempfile.mkstemp(dir=directory, prefix=".glfd-write-probe-")
+    except OSError as error:
+        raise GlfdInputError(f"{label} {path}: cannot write in {directory}: {error.strerror or error}") from None
+    os.close(handle)
+    os.unlink(probe)
+
+
+def check_output_file(path, label: str = "output") -> Path:
+    """Refuses an output file that could not be written: a directory, under a file, in an unwritable folder.
+
+    Args:
+        path: the file to be written (its missing folders are created when it is written).
+        label: the option that names it, for the message.
+
+    Returns:
+        The path.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise GlfdInputError(f"{label} {path}: is a directory; give the name of a file to write")
+    if path.exists() and not path.is_file():
+        raise GlfdInputError(f"{label} {path}: exists and is not a regular file")
+    existing = _nearest_existing(path.parent)
+    if not existing.is_dir():
+        raise GlfdInputError(f"{label} {path}: cannot be created: {existing} is not a directory")
+    _check_can_create_in(existing, label, path)
+    return path
+
+
+def check_output_directory(path, label: str = "output directory") -> Path:
+    """Refuses an output directory that is a file, lies under a file or cannot be written in."""
+    path = Path(path)
+    existing = _nearest_existing(path)
+    if not existing.is_dir():
+        what = "is a file, not a directory" if existing == Path(os.path.abspath(path)) else f"{existing} is a file"
+        raise GlfdInputError(f"{label} {path}: cannot be used as a directory: {what}")
+    _check_can_create_in(existing, label, path)
     return path

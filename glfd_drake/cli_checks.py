@@ -12,10 +12,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from glfd_drake.atomic_files import check_output_directory, check_output_file
 from glfd_drake.errors import GlfdInputError
 
 __all__ = [
@@ -26,8 +26,6 @@ __all__ = [
     "finite",
     "declare_checks",
     "check_arguments",
-    "check_output_file",
-    "check_output_directory",
 ]
 
 
@@ -159,57 +157,6 @@ def declare_checks(
 
 def _format(value) -> str:
     return repr(value) if isinstance(value, float) else str(value)
-
-
-def _nearest_existing(path: Path) -> Path:
-    """The path itself or its nearest ancestor that exists (what must accept new files)."""
-    path = Path(os.path.abspath(path))
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
-def _check_can_create_in(directory: Path, label: str, path: Path) -> None:
-    """Creates and removes a probe file in `directory`: the only reliable test (ACLs, read-only mounts, root)."""
-    try:
-        handle, probe = tempfile.mkstemp(dir=directory, prefix=".glfd-write-probe-")
-    except OSError as error:
-        raise GlfdInputError(f"{label} {path}: cannot write in {directory}: {error.strerror or error}") from None
-    os.close(handle)
-    os.unlink(probe)
-
-
-def check_output_file(path, label: str = "output") -> Path:
-    """Refuses an output file that could not be written: a directory, under a file, in an unwritable folder.
-
-    Args:
-        path: the file to be written (its missing folders are created when it is written).
-        label: the option that names it, for the message.
-
-    Returns:
-        The path.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise GlfdInputError(f"{label} {path}: is a directory; give the name of a file to write")
-    if path.exists() and not path.is_file():
-        raise GlfdInputError(f"{label} {path}: exists and is not a regular file")
-    existing = _nearest_existing(path.parent)
-    if not existing.is_dir():
-        raise GlfdInputError(f"{label} {path}: cannot be created: {existing} is not a directory")
-    _check_can_create_in(existing, label, path)
-    return path
-
-
-def check_output_directory(path, label: str = "output directory") -> Path:
-    """Refuses an output directory that is a file, lies under a file or cannot be written in."""
-    path = Path(path)
-    existing = _nearest_existing(path)
-    if not existing.is_dir():
-        what = "is a file, not a directory" if existing == Path(os.path.abspath(path)) else f"{existing} is a file"
-        raise GlfdInputError(f"{label} {path}: cannot be used as a directory: {what}")
-    _check_can_create_in(existing, label, path)
-    return path
 
 
 def _same_file(a: Path, b: Path) -> bool:

@@ -326,10 +326,7 @@ class Demonstration:
 
     def to_csv(self, path) -> None:
         """Writes the DESIGN.md CSV atomically (temporary file in the same folder, then rename)."""
-        data = np.column_stack([self.t, self.p, self.q])
-        buffer = io.StringIO()
-        np.savetxt(buffer, data, delimiter=",", fmt="%.12g", header=",".join(CSV_COLUMNS), comments="")
-        write_text_atomically(path, buffer.getvalue())
+        write_samples(path, self.t, self.p, self.q)
 
     @classmethod
     def from_npz(cls, path) -> Demonstration:
@@ -346,7 +343,7 @@ class Demonstration:
 
     def to_npz(self, path) -> None:
         """Writes the `.npz` format atomically."""
-        savez_atomically(path, t=self.t, p=self.p, q=self.q)
+        write_samples(path, self.t, self.p, self.q)
 
     @classmethod
     def load(cls, path) -> Demonstration:
@@ -357,3 +354,29 @@ class Demonstration:
         if suffix == ".csv":
             return cls.from_csv(path)
         raise GlfdInputError(f"{path}: unknown demonstration format (expected .csv or .npz)")
+
+
+def write_samples(path, t, p, q) -> Path:
+    """Writes tool-pose samples in the demonstration format of `path`'s suffix (`.npz`, else CSV), atomically.
+
+    The one writer of both forms. `Demonstration.to_csv` / `to_npz` call it with validated arrays; a recorder
+    calls it directly for a recording too short to be a `Demonstration` (fewer than `MIN_SAMPLES`), which is
+    still the user's data and is kept.
+
+    Args:
+        path: destination file.
+        t, p, q: (N,), (N, 3), (N, 4) arrays (w, x, y, z quaternions).
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    t, p, q = (np.asarray(a, dtype=float) for a in (t, p, q))
+    if path.suffix.lower() == ".npz":
+        return savez_atomically(path, t=t, p=p.reshape(-1, 3), q=q.reshape(-1, 4))
+    buffer = io.StringIO()
+    data = np.column_stack([t, p.reshape(-1, 3), q.reshape(-1, 4)])
+    # Times with every digit: epoch timestamps (1.7e9 s) at 12 digits would round to 10 ms and collide.
+    formats = ["%.17g"] + ["%.12g"] * (len(CSV_COLUMNS) - 1)
+    np.savetxt(buffer, data, delimiter=",", fmt=formats, header=",".join(CSV_COLUMNS), comments="")
+    return write_text_atomically(path, buffer.getvalue())

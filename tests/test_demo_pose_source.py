@@ -535,6 +535,52 @@ def test_udp_stream_poses_validity_and_counters():
         source.close()
 
 
+def test_udp_stream_recovers_from_a_stray_timestamp_and_from_a_tracker_clock_reset():
+    """The documented rule: |t| > 1e10 is malformed; one out-of-sequence timestamp costs only itself;
+    out-of-sequence datagrams for longer than the timeout, or one after a silence, reset the clock, and
+    t_sample (hence the recording) continues from the last sample by the wall-clock time between them."""
+    timeout = 0.05
+    source = DemoPoseSource.udp(port=0, timeout=timeout)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        simulator, context, recorder = _build(source, record_period=0.005)
+        step = iter(np.arange(1, 10000) * 0.01)
+
+        def send_and_step(t, z=0.3):
+            sender.sendto(encode_udp_ascii(t, [0.5, 0.0, z], [1, 0, 0, 0]), source.address)
+            simulator.AdvanceTo(next(step))
+            return _outputs(source, context)[1:]
+
+        assert send_and_step(100.0) == (1.0, 100.0)
+        assert send_and_step(1e300) == (0.0, 100.0)  # malformed, not a timestamp the stream must exceed
+        assert send_and_step(100.02) == (1.0, 100.02)
+        assert send_and_step(5e9) == (0.0, 100.02)  # a stray jump ahead: out of sequence, costs only itself
+        assert send_and_step(100.04) == (1.0, 100.04)
+        assert source.GetPacketCounters(context).clock_resets == 0
+        # The tracker's clock restarts at 3 s while it keeps streaming: stale until the run outlasts the timeout.
+        assert send_and_step(3.0)[0] == 0.0
+        time.sleep(1.5 * timeout)
+        before = time.monotonic()
+        valid, t_reset = send_and_step(3.01)
+        assert valid == 1.0 and source.GetPacketCounters(context).clock_resets == 1
+        assert 100.04 + 1.5 * timeout <= t_reset <= 100.04 + (time.monotonic() - before) + 1.5 * timeout + 1.0
+        assert send_and_step(3.02) == (1.0, pytest.approx(t_reset + 0.01, abs=1e-9))  # the tracker's steps again
+        # A silence longer than the timeout, then a restarted tracker: accepted at once.
+        time.sleep(2 * timeout)
+        simulator.AdvanceTo(next(step))
+        valid, t_restart = send_and_step(0.5)
+        assert valid == 1.0 and t_restart > t_reset + 0.01
+        counters = source.GetPacketCounters(context)
+        assert (counters.accepted, counters.malformed, counters.stale, counters.clock_resets) == (6, 1, 2, 2)
+        assert "2 clock resets" in counters.describe()
+        recorded = recorder.demonstration()  # every accepted sample, in one strictly increasing clock
+        assert recorded.num_samples == 6 and np.all(np.diff(recorded.t) > 0)
+        np.testing.assert_allclose(recorded.t[:3], [100.0, 100.02, 100.04])
+    finally:
+        sender.close()
+        source.close()
+
+
 def test_udp_source_survives_a_closed_socket_and_a_flood():
     source = DemoPoseSource.udp(port=0, max_datagrams_per_update=50)
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

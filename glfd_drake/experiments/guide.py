@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from pathlib import Path
 
-from glfd_drake.atomic_files import write_text_atomically
+from glfd_drake.atomic_files import check_output_file, write_text_atomically
+from glfd_drake.demo import MIN_SAMPLES
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.interrupts import signal_number_of, signals_deferred
 
 
 def run_guide(
@@ -41,39 +44,86 @@ def run_guide(
         package_paths: package directories for the scene's ``package://`` model URLs.
 
     Returns:
-        The exit code (0).
+        The exit code: 0 when the source ended (or a live source was stopped with Ctrl-C).
+
+    Raises:
+        GlfdInputError: on bad arguments or files (before anything runs), or when a requested output
+            could not be written at the end.
+        Interrupted: SIGTERM or SIGHUP, or Ctrl-C before a recorded source ended, after saving the
+            recording and the page.
     """
     from pydrake.geometry import Meshcat, MeshcatParams
-    from pydrake.systems.analysis import Simulator
 
-    from glfd_drake.diagrams import build_guidance_diagram
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.systems.pose_sources import DemoPoseSource
-    from glfd_drake.visualization.guidance_meshcat import (
-        ObjectPlacementControls,
-        parse_object_spec,
-        place_object,
-        static_html,
-    )
+    from glfd_drake.visualization.guidance_meshcat import parse_object_spec
 
     out = sys.stdout if out is None else out
+
+    def say(message):  # a closed terminal (SIGHUP) must not stop the recording from being saved
+        try:
+            print(message, file=out, flush=True)
+        except (OSError, ValueError):
+            pass
+
     placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
     if not Path(map_path).is_file():
         raise GlfdInputError(f"{map_path}: no such map file")
     if realtime_rate < 0 or not math.isfinite(realtime_rate):
         raise GlfdInputError(f"--realtime {realtime_rate}: must be a finite rate >= 0")
-    if duration is not None and not duration > 0:
-        raise GlfdInputError(f"--duration {duration}: must be positive")
+    if duration is not None and not (duration > 0 and math.isfinite(duration)):
+        raise GlfdInputError(f"--duration {duration}: must be positive and finite")
+    # Before anything runs: a session must never end on an output it cannot write.
+    for label, path in (("--record", record_path), ("--html", html_path)):
+        if path is not None:
+            check_output_file(path, label)
     # The map's own scene (or --scenario, checked against the map's hash); never a substitute.
     gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
     scenario = gha_map.scenario
     if meshcat is None:
         meshcat = Meshcat(MeshcatParams(host="localhost"))
-    print(f"Meshcat: {meshcat.web_url()}", file=out, flush=True)
-    source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat)
+    say(f"Meshcat: {meshcat.web_url()}")
+    # Recorded samples play from simulator time 0, whatever their clock (epoch timestamps of a tracker
+    # would otherwise wait 1.7e9 s for the simulator to reach them); the recording keeps their own times.
+    kind = source_spec.partition(":")[0].strip().lower()
+    source_options = {"start_time": 0.0} if kind in ("replay", "sawyer") else {}
+    source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat, **source_options)
+    try:
+        return _run_session(
+            say,
+            gha_map,
+            scenario,
+            source,
+            meshcat,
+            placed_objects,
+            record_path,
+            html_path,
+            realtime_rate,
+            duration,
+            ghost,
+        )
+    finally:
+        if hasattr(source, "close"):
+            source.close()
+
+
+def _run_session(
+    say, gha_map, scenario, source, meshcat, placed_objects, record_path, html_path, realtime_rate, duration, ghost
+) -> int:
+    """Runs the guidance diagram until the source ends, `duration`, or a signal; then saves what was asked.
+
+    A signal (Ctrl-C, SIGTERM, SIGHUP) ends the session like the source's end: the recording and the page
+    are saved (further signals wait until they are written), then the signal is passed on (exit 128 + N),
+    except Ctrl-C on a live source (teleop, udp), which is the documented way to end it (exit 0).
+    """
+    from pydrake.systems.analysis import Simulator
+
+    from glfd_drake.diagrams import build_guidance_diagram
+    from glfd_drake.visualization.guidance_meshcat import ObjectPlacementControls, place_object
+
     if hasattr(source, "address"):  # the UDP source: say where to send (udp:0 binds an ephemeral port)
         host, port = source.address
-        print(f"listening for tracker datagrams on {host}:{port}", file=out, flush=True)
+        say(f"listening for tracker datagrams on {host}:{port}")
     diagram = build_guidance_diagram(
         scenario, gha_map, source, meshcat, record=record_path is not None, ghost_follows_controller=ghost
     )
@@ -82,7 +132,7 @@ def run_guide(
     guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
     for placed in placed_objects:
         update = place_object(gha_map, guidance_filter, root_context, meshcat, placed)
-        print(f"placed {placed.name}: {len(update.removed)} poses left R*", file=out, flush=True)
+        say(f"placed {placed.name}: {len(update.removed)} poses left R*")
 
     gui = diagram.GetSubsystemByName("guidance_meshcat")
     visualizer = diagram.GetSubsystemByName("meshcat_visualizer")
@@ -90,39 +140,68 @@ def run_guide(
         visualizer.StartRecording()
         gui.StartRecording()
     end_time = duration
-    if end_time is None and hasattr(source, "end_time"):
+    if end_time is None and source.end_time() is not None:
         end_time = source.end_time()
     live = end_time is None
     simulator.set_target_realtime_rate(realtime_rate if not live else max(realtime_rate, 1.0))
-    simulator.Initialize()
-    controls = ObjectPlacementControls(meshcat, gha_map.positions.min(axis=0), gha_map.positions.max(axis=0))
+    interruption = None
     try:
+        simulator.Initialize()
+        controls = ObjectPlacementControls(meshcat, gha_map.positions.min(axis=0), gha_map.positions.max(axis=0))
         if live:
-            print("running until Ctrl-C", file=out, flush=True)
+            say("running until Ctrl-C")
         # Advance in short steps so the object-placement buttons are answered between steps.
         while live or root_context.get_time() < end_time:
             step_end = root_context.get_time() + 0.1
             simulator.AdvanceTo(step_end if live else min(step_end, end_time))
             for message in controls.Poll(gha_map, guidance_filter, root_context):
-                print(message, file=out, flush=True)
-    except KeyboardInterrupt:
-        print("interrupted", file=out, flush=True)
+                say(message)
+    except KeyboardInterrupt as caught:  # Ctrl-C, SIGTERM, SIGHUP (glfd_drake.interrupts)
+        interruption = caught
+        say(f"interrupted ({caught}): saving what the session produced")
+    with signals_deferred():
+        problems = _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, record_path, html_path)
+    if interruption is not None and not (live and signal_number_of(interruption) == signal.SIGINT):
+        raise interruption
+    if problems:
+        raise GlfdInputError("; ".join(problems))
+    return 0
+
+
+def _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, record_path, html_path) -> list:
+    """Writes the recording and the replay page (each on its own: one failing never costs the other), prints
+    the final status and the UDP packet counters; returns what could not be saved."""
+    from glfd_drake.visualization.guidance_meshcat import static_html
+
+    problems = []
     diagram.ForcedPublish(root_context)
     voxels = diagram.GetOutputPort("voxels").Eval(root_context)
-    print(f"t = {root_context.get_time():.3f} s, status: {voxels.status_text}", file=out, flush=True)
-
+    say(f"t = {root_context.get_time():.3f} s, status: {voxels.status_text}")
+    if hasattr(source, "GetPacketCounters"):
+        counters = source.GetPacketCounters(source.GetMyContextFromRoot(root_context))
+        say(f"udp datagrams: {counters.describe()}")
     if record_path is not None:
         recorder = diagram.GetSubsystemByName("demo_recorder")
-        if recorder.num_samples:
-            print(f"wrote {recorder.Save(record_path)} ({recorder.num_samples} samples)", file=out)
+        if not recorder.num_samples:
+            say(f"no valid samples: {record_path} not written")
         else:
-            print(f"no valid samples: {record_path} not written", file=out)
+            try:
+                path = recorder.Save(record_path)
+                short = (
+                    f"; fewer than the {MIN_SAMPLES} samples a demonstration needs to be learnt from"
+                    if recorder.num_samples < MIN_SAMPLES
+                    else ""
+                )
+                say(f"wrote {path} ({recorder.num_samples} samples{short})")
+            except (OSError, GlfdInputError) as error:
+                problems.append(f"--record {record_path}: not written: {error}")
     if html_path is not None:
         gui.StopRecording()
         visualizer.StopRecording()
         visualizer.PublishRecording()
-        path = write_text_atomically(html_path, static_html(meshcat))
-        print(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets in {gui.num_recorded_meshes} meshes)", file=out)
-    if hasattr(source, "close"):
-        source.close()
-    return 0
+        try:
+            path = write_text_atomically(html_path, static_html(meshcat))
+            say(f"wrote {path} ({gui.num_recorded_voxel_sets} voxel sets in {gui.num_recorded_meshes} meshes)")
+        except OSError as error:
+            problems.append(f"--html {html_path}: not written: {error}")
+    return problems

@@ -26,7 +26,7 @@ Output ports (every source):
   for ``udp``. `DemoRecorder` (`demo_recorder`) uses it to record each sample once, with the source's clock.
 
 Source-specific output ports: ``sawyer_positions`` (7-vector, Sawyer joint angles, so a diagram can draw the
-Sawyer) on the ``sawyer`` source; ``packet_counters`` (5-vector, see `UdpPacketCounters`) on the ``udp`` source.
+Sawyer) on the ``sawyer`` source; ``packet_counters`` (6-vector, see `UdpPacketCounters`) on the ``udp`` source.
 
 Time and pacing: the ``replay`` and ``sawyer`` sources are pure functions of the context time (simulated time).
 To play a demonstration in real time, run the Simulator with ``simulator.set_target_realtime_rate(1.0)``;

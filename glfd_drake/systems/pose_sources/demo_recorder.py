@@ -8,8 +8,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
+from scipy.spatial.transform import Rotation
 
-from glfd_drake.demo import Demonstration
+from glfd_drake import quaternions
+from glfd_drake.demo import MIN_SAMPLES, Demonstration, write_samples
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.systems.pose_sources.base import DemoPoseSource
 
@@ -70,27 +72,35 @@ class DemoRecorder(LeafSystem):
         self._X.clear()
 
     def demonstration(self):
-        """The recording as a `Demonstration` (t, p, q wxyz)."""
+        """The recording as a `Demonstration` (t, p, q wxyz); needs at least `demo.MIN_SAMPLES` samples."""
         if not self._t:
             raise GlfdInputError("the recorder has no valid samples to save")
         return Demonstration.from_poses(np.asarray(self._t), np.asarray(self._X))
 
     def Save(self, path) -> Path:
-        """Writes the recording as a demonstration CSV (atomically, by Demonstration.to_csv).
+        """Writes the recording as a demonstration CSV (``.npz`` writes the NPZ form), atomically.
+
+        A recording shorter than a demonstration may be (`demo.MIN_SAMPLES`) is written all the same, in the
+        same format: it is what the demonstrator did, and `Demonstration.load` names the problem when it is
+        read back.
 
         Args:
-            path: destination ``.csv`` (``.npz`` writes the NPZ form).
+            path: destination ``.csv`` or ``.npz``.
 
         Returns:
             The path written.
+
+        Raises:
+            GlfdInputError: when nothing valid was recorded.
         """
-        path = Path(path)
-        demo = self.demonstration()
-        if path.suffix.lower() == ".npz":
-            demo.to_npz(path)
-        else:
-            demo.to_csv(path)
-        return path
+        if not self._t:
+            raise GlfdInputError("the recorder has no valid samples to save")
+        X = np.asarray(self._X)
+        if len(self._t) >= MIN_SAMPLES:
+            demo = self.demonstration()
+            return write_samples(path, demo.t, demo.p, demo.q)
+        q = Rotation.from_matrix(X[:, :3, :3]).as_quat(scalar_first=True)
+        return write_samples(path, np.asarray(self._t), X[:, :3, 3], quaternions.make_continuous(q))
 
 
 def AddDemoRecorder(builder, source: DemoPoseSource, period: float = 0.01) -> DemoRecorder:

@@ -11,7 +11,8 @@ Spoken by `UdpPoseSource` (which parses) and `UdpPoseSender` (which encodes); a 
 ``t`` is the tracker's timestamp in seconds (any epoch, strictly increasing), ``x,y,z`` the position in metres
 and ``qw,qx,qy,qz`` the orientation as a unit quaternion, all of the tracked body B in the stream's frame S.
 A quaternion whose norm is off by more than 1e-3 is malformed (trackers send unit quaternions; a badly scaled
-one means a broken bridge); a valid one is renormalised.
+one means a broken bridge); a valid one is renormalised. So is a timestamp beyond 1e10 s (`demo.MAX_ABS_TIME`:
+epoch seconds fit, a damaged or mis-scaled one such as 1e300 would make every later one look stale).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+
+from glfd_drake.demo import MAX_ABS_TIME
 
 __all__ = [
     "UDP_BINARY_MAGIC",
@@ -77,7 +80,7 @@ def parse_udp_datagram(data: bytes) -> tuple[float, np.ndarray, np.ndarray] | No
             values = np.array([float(f) for f in fields], dtype=float)
         except ValueError:
             return None
-    if not np.all(np.isfinite(values)):
+    if not np.all(np.isfinite(values)) or abs(values[0]) > MAX_ABS_TIME:
         return None
     q = values[4:8]
     norm = float(np.linalg.norm(q))

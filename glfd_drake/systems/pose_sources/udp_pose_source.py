@@ -3,9 +3,19 @@
 The datagrams are those of `glfd_drake.systems.pose_sources.udp_datagrams`: the pose of the tracked body B
 in the stream's frame S (both default to the world frame and the tool TCP; pass ``X_WS`` and ``X_BT`` to
 calibrate). Each datagram is classified, in arrival order, as accepted, malformed (wrong size/magic, not 8
-finite numbers, bad quaternion) or stale (timestamp not after the last accepted one); a malformed or stale
-datagram makes ``valid`` false until the next accepted one, and so does silence for longer than ``timeout``
-seconds of wall-clock time. Nothing a sender does can raise inside the diagram.
+finite numbers, bad quaternion, |t| beyond 1e10 s) or stale (timestamp out of sequence: not after the last
+accepted one, or more than ``max_clock_jump`` after it); a malformed or stale datagram makes ``valid`` false
+until the next accepted one, and so does silence for longer than ``timeout`` seconds of wall-clock time.
+Nothing a sender does can raise inside the diagram.
+
+**Clock resets.** A tracker that restarts, or whose clock is stepped, sends timestamps out of sequence from
+then on. So that the stream recovers, the source takes the tracker's clock to have been reset when
+out-of-sequence datagrams keep arriving for longer than ``timeout`` (one stray timestamp, early or far
+ahead, costs only itself), or when the first datagram after a silence longer than ``timeout`` is out of
+sequence (the tracker was restarted). The datagram is then accepted and counted in ``clock_resets``, and
+``t_sample`` is re-anchored: it continues from the previous sample by the wall-clock time between the two,
+so that it stays strictly increasing and a recording (`DemoRecorder`) goes on without a gap or a jump.
+Between resets ``t_sample`` moves exactly as the tracker's clock does.
 """
 
 from __future__ import annotations
@@ -38,6 +48,7 @@ class UdpPacketCounters:
         malformed: datagrams rejected for their content (size, magic, numbers, quaternion).
         stale: well-formed datagrams rejected because their timestamp did not increase.
         timeouts: times the stream went silent for longer than the timeout (counted once per silence).
+        clock_resets: times the tracker's clock was taken to have been reset (see the module docstring).
     """
 
     received: int = 0
@@ -45,9 +56,17 @@ class UdpPacketCounters:
     malformed: int = 0
     stale: int = 0
     timeouts: int = 0
+    clock_resets: int = 0
 
     def as_vector(self) -> np.ndarray:
-        return np.array([self.received, self.accepted, self.malformed, self.stale, self.timeouts], float)
+        return np.array(dataclasses.astuple(self), float)
+
+    def describe(self) -> str:
+        """The counters in words, e.g. for the end of a `glfd guide` session."""
+        return ", ".join(
+            f"{value} {field.name.replace('_', ' ')}"
+            for field, value in zip(dataclasses.fields(self), dataclasses.astuple(self))
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,12 +74,16 @@ class _UdpReceiverState:
     """The UDP source's abstract state: the latest accepted sample and what happened since."""
 
     X_WT: RigidTransform
-    t_sample: float
+    t_sample: float  # the output timestamp: the tracker's, re-anchored at each clock reset
     has_sample: bool
     valid: bool
     last_receive_monotonic: float  # time.monotonic() of the last datagram (any kind), -inf before any
     timed_out: bool
     counters: UdpPacketCounters
+    t_tracker: float = 0.0  # the tracker's timestamp of the last accepted datagram
+    last_accept_monotonic: float = -math.inf  # time.monotonic() when it arrived
+    out_of_sequence_since: float = math.inf  # time.monotonic() of the first of the current out-of-sequence run
+    silent_since_accept: bool = False  # a silence timeout happened since the last accepted datagram
 
 
 class UdpPoseSource(DemoPoseSource, kind="udp"):
@@ -83,6 +106,7 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
         X_BT=None,
         X_WT_initial=None,
         max_datagrams_per_update: int = 10000,
+        max_clock_jump: float = 1e5,
     ):
         """
         Args:
@@ -95,6 +119,8 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
             X_BT: pose of the tool TCP T in the tracked body B (marker-to-TCP offset; identity if None).
             X_WT_initial: pose shown before the first sample (identity if None).
             max_datagrams_per_update: bound on the work of one update; the rest waits for the next one.
+            max_clock_jump: largest step (s) of the tracker's timestamp between two accepted datagrams; a
+                larger one is out of sequence (a stray timestamp), like one that does not increase.
         """
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -109,13 +135,17 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
         self._X_WS = as_rigid_transform(X_WS)
         self._X_BT = as_rigid_transform(X_BT)
         self._max_datagrams = int(max_datagrams_per_update)
+        self._max_clock_jump = float(max_clock_jump)
         initial = _UdpReceiverState(
             as_rigid_transform(X_WT_initial), 0.0, False, False, -math.inf, False, UdpPacketCounters()
         )
         super().__init__([self.all_state_ticket()])
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self._counters_port = self.DeclareVectorOutputPort(
-            "packet_counters", 5, self._CalcPacketCounters, prerequisites_of_calc={self.all_state_ticket()}
+            "packet_counters",
+            len(dataclasses.fields(UdpPacketCounters)),
+            self._CalcPacketCounters,
+            prerequisites_of_calc={self.all_state_ticket()},
         )
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._ReadSocket)
         self.set_name("demo_pose_source_udp")
@@ -146,9 +176,8 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
 
     def _ReadSocket(self, context, state):
         current: _UdpReceiverState = context.get_abstract_state(self._state_index).get_value()
-        X_WT, t_sample, has_sample, valid = current.X_WT, current.t_sample, current.has_sample, current.valid
-        last_receive, timed_out = current.last_receive_monotonic, current.timed_out
-        received, accepted, malformed, stale, timeouts = (int(v) for v in current.counters.as_vector())
+        fields = {field.name: getattr(current, field.name) for field in dataclasses.fields(current)}
+        counts = dataclasses.asdict(current.counters)
         for _ in range(self._max_datagrams):
             try:
                 data = self._socket.recv(UDP_MAX_DATAGRAM)
@@ -156,36 +185,43 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
                 break
             except OSError:  # closed socket, or an ICMP error surfaced on the socket: nothing to read now
                 break
-            received += 1
-            last_receive = time.monotonic()
-            timed_out = False
+            now = time.monotonic()
+            counts["received"] += 1
+            fields["last_receive_monotonic"], fields["timed_out"] = now, False
             parsed = parse_udp_datagram(data)
             if parsed is None:
-                malformed += 1
-                valid = False
+                counts["malformed"] += 1
+                fields["valid"] = False
                 continue
             t, p_SB, q_SB = parsed
-            if has_sample and not t > t_sample:
-                stale += 1
-                valid = False
-                continue
-            accepted += 1
-            X_WT = self._X_WS @ rigid_transform_from_position_quaternion(p_SB, q_SB) @ self._X_BT
-            t_sample, has_sample, valid = t, True, True
-        if not timed_out and math.isfinite(last_receive) and time.monotonic() - last_receive > self._timeout:
-            timed_out, valid = True, False
-            timeouts += 1
-        state.get_mutable_abstract_state(self._state_index).set_value(
-            _UdpReceiverState(
-                X_WT,
-                t_sample,
-                has_sample,
-                valid,
-                last_receive,
-                timed_out,
-                UdpPacketCounters(received, accepted, malformed, stale, timeouts),
+            t_sample = t + (fields["t_sample"] - fields["t_tracker"])  # the current anchor
+            if fields["has_sample"] and not (0.0 < t - fields["t_tracker"] <= self._max_clock_jump):
+                fields["out_of_sequence_since"] = min(fields["out_of_sequence_since"], now)
+                if not fields["silent_since_accept"] and now - fields["out_of_sequence_since"] <= self._timeout:
+                    counts["stale"] += 1
+                    fields["valid"] = False
+                    continue
+                # The tracker's clock was reset (or the tracker restarted): re-anchor t_sample to continue
+                # from the last sample by the wall-clock time between them.
+                counts["clock_resets"] += 1
+                t_sample = fields["t_sample"] + max(now - fields["last_accept_monotonic"], 1e-6)
+            counts["accepted"] += 1
+            fields.update(
+                X_WT=self._X_WS @ rigid_transform_from_position_quaternion(p_SB, q_SB) @ self._X_BT,
+                t_sample=t_sample,
+                t_tracker=t,
+                has_sample=True,
+                valid=True,
+                last_accept_monotonic=now,
+                out_of_sequence_since=math.inf,
+                silent_since_accept=False,
             )
-        )
+        last_receive = fields["last_receive_monotonic"]
+        if not fields["timed_out"] and math.isfinite(last_receive) and time.monotonic() - last_receive > self._timeout:
+            fields.update(timed_out=True, valid=False, silent_since_accept=True)
+            counts["timeouts"] += 1
+        fields["counters"] = UdpPacketCounters(**counts)
+        state.get_mutable_abstract_state(self._state_index).set_value(_UdpReceiverState(**fields))
         return EventStatus.Succeeded()
 
     def _CalcPoseSample(self, context) -> PoseSample:
