@@ -145,6 +145,14 @@ def _add_map_parser(subparsers):
         help="run the chunks on a Dask cluster (scheduler address, e.g. tcp://HOST:8786)",
     )
     parser.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="with --scheduler: how long the scheduler may take to answer and the build waits for a worker "
+        "when the cluster has none, before stopping with a message (default 30)",
+    )
+    parser.add_argument(
         "--resume",
         default=None,
         metavar="DIR",
@@ -173,6 +181,7 @@ def _add_map_parser(subparsers):
             "--workers": at_least(1),
             "--chunk-poses": at_least(1),
             "--chunk-edges": at_least(1),
+            "--scheduler-timeout": positive(),
         },
         inputs=["scenario"],
         outputs=[_map_output],
@@ -204,7 +213,7 @@ def _run_map(args) -> int:
     if args.workers is not None or args.scheduler is not None:
         from glfd_drake.gha.executors import as_map_executor
 
-        executor = as_map_executor(workers=args.workers, scheduler=args.scheduler)
+        executor = as_map_executor(workers=args.workers, scheduler=args.scheduler, dask_timeout=args.scheduler_timeout)
     elif chunk_options is not None and args.resume is None:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
     try:

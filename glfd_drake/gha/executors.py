@@ -27,8 +27,13 @@ and calls an optional `on_chunk_done(stage, name)` hook (progress bars; tests us
 from __future__ import annotations
 
 import concurrent.futures
+import math
 import multiprocessing
 import os
+import queue
+import re
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 
@@ -39,6 +44,15 @@ from glfd_drake.errors import GlfdInputError
 # A process-pool rebuild is retried at most this many times per map_chunks call (a worker that dies on
 # every attempt of a chunk is a bug in the chunk, not a lost machine).
 _MAX_POOL_REBUILDS = 3
+
+# A local pool takes at most this many worker processes per core (more only adds start-up and memory; each
+# worker holds its own plant and checker, about this much memory), and never more than the memory allows.
+MAX_WORKERS_PER_CORE = 4
+WORKER_MEMORY_BYTES = 250 * 2**20
+
+# How long a Dask scheduler may take to answer, and a build may wait for a first (or any) worker, by default.
+DEFAULT_DASK_TIMEOUT_S = 30.0
+_SCHEDULER_ADDRESS = re.compile(r"^((tcp|tls|inproc|ucx|ws|wss)://)?[^\s/:]+(:\d{1,5})?$")
 
 
 class MapExecutor:
@@ -88,6 +102,11 @@ def _initialize_worker(function=None, argument=None) -> None:
     optional warm-up (e.g. building the worker's plant and checker)."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    # Ctrl-C and a closed terminal reach the whole process group: the driver handles them (it cancels the
+    # chunks and says what was kept); a worker would only print a KeyboardInterrupt traceback of its own.
+    for name in ("SIGINT", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
     if function is not None:
         try:
             function(argument)
@@ -110,6 +129,12 @@ class ProcessPoolMapExecutor(MapExecutor):
         workers = int(workers)
         if workers < 1:
             raise GlfdInputError(f"--workers: must be at least 1, got {workers}")
+        limit, why = max_local_workers()
+        if workers > limit:
+            raise GlfdInputError(
+                f"--workers {workers}: a local pool on this machine takes at most {limit} worker processes "
+                f"({why}); use --scheduler for a cluster"
+            )
         self.workers = workers
         self._pool = None
         self._warm_up = ()  # (function, argument) each new worker process runs first
@@ -176,6 +201,77 @@ class ProcessPoolMapExecutor(MapExecutor):
             self._pool = None
 
 
+def _available_memory_bytes() -> int | None:
+    """MemAvailable from /proc/meminfo (Linux), or None where it cannot be read."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def max_local_workers() -> tuple[int, str]:
+    """The most local worker processes this machine takes, and why (for the message when it is exceeded)."""
+    cores = os.cpu_count() or 1
+    limit = MAX_WORKERS_PER_CORE * cores
+    why = f"{MAX_WORKERS_PER_CORE} per core, {cores} cores"
+    memory = _available_memory_bytes()
+    if memory is not None and memory // WORKER_MEMORY_BYTES < limit:
+        limit = max(1, memory // WORKER_MEMORY_BYTES)
+        why = f"about {WORKER_MEMORY_BYTES >> 20} MB each, {memory / 2**30:.1f} GB available"
+    return int(limit), why
+
+
+def check_scheduler_address(address: str) -> str:
+    """Refuses what cannot be a Dask scheduler address before anything connects (e.g. the dashboard's URL)."""
+    text = str(address).strip()
+    if text.lower().startswith(("http://", "https://")):
+        raise GlfdInputError(
+            f"--scheduler {address}: an http:// address is the Dask dashboard, not the scheduler; "
+            f"give tcp://HOST:PORT (port 8786 by default)"
+        )
+    if not _SCHEDULER_ADDRESS.match(text):
+        raise GlfdInputError(f"--scheduler {address!r}: not a scheduler address; expected tcp://HOST:PORT")
+    return text
+
+
+def _connect_with_deadline(address: str, timeout_s: float):
+    """A `distributed.Client` for `address`, or a GlfdInputError after `timeout_s`.
+
+    The Client's own timeout does not cover a listener that accepts the connection and never speaks Dask
+    (it waits for the handshake forever), so the connection is made on a daemon thread and abandoned at
+    the deadline.
+    """
+    from distributed import Client  # lazy: Dask is an optional dependency (the `dist` extra)
+
+    outcome = queue.Queue()
+
+    def connect():
+        try:
+            outcome.put(Client(address, timeout=f"{timeout_s}s"))
+        except BaseException as error:  # noqa: BLE001 - handed to the waiting thread
+            outcome.put(error)
+
+    threading.Thread(target=connect, name="dask-connect", daemon=True).start()
+    try:
+        result = outcome.get(timeout=timeout_s + 1.0)
+    except queue.Empty:
+        raise GlfdInputError(
+            f"--scheduler {address}: nothing answered as a Dask scheduler within {timeout_s:g} s "
+            f"(is another program listening on that port?)"
+        ) from None
+    if isinstance(result, BaseException):
+        if isinstance(result, KeyboardInterrupt):
+            raise result
+        raise GlfdInputError(
+            f"--scheduler {address}: cannot connect to a Dask scheduler ({type(result).__name__}: {result})"
+        ) from None
+    return result
+
+
 class DaskMapExecutor(MapExecutor):
     """Chunks as tasks on a Dask cluster (`distributed.Client`).
 
@@ -187,20 +283,40 @@ class DaskMapExecutor(MapExecutor):
         client: a `distributed.Client`, or a scheduler address ("tcp://HOST:PORT") to connect to.
         retries: re-runs of a chunk that raised an exception (a lost worker is re-run by the scheduler
             without counting against this).
+        timeout: seconds the scheduler may take to answer, and a build waits for a worker when the cluster
+            has none (at the start, or when every worker has left): then it stops with a message instead
+            of waiting forever.
     """
 
-    def __init__(self, client, retries: int = 1):
+    def __init__(self, client, retries: int = 1, timeout: float = DEFAULT_DASK_TIMEOUT_S):
         from distributed import Client  # lazy: Dask is an optional dependency (the `dist` extra)
 
+        if not (math.isfinite(timeout) and timeout > 0):
+            raise GlfdInputError(f"Dask timeout must be positive, got {timeout}")
+        self.timeout = float(timeout)
         self._owns_client = not isinstance(client, Client)
         if self._owns_client:
-            address = str(client)
-            try:
-                client = Client(address, timeout="10s")
-            except (OSError, TimeoutError) as error:
-                raise GlfdInputError(f"--scheduler {address}: cannot connect to a Dask scheduler ({error})") from error
+            client = _connect_with_deadline(check_scheduler_address(client), self.timeout)
         self.client = client
         self.retries = int(retries)
+        try:
+            self._wait_for_a_worker("before the build")
+        except BaseException:
+            self.close()
+            raise
+
+    def _wait_for_a_worker(self, when: str) -> None:
+        """Returns once the cluster has a worker; raises a GlfdInputError after `timeout` without one."""
+        if self.client.nthreads():
+            return
+        try:
+            self.client.wait_for_workers(1, timeout=self.timeout)
+        except TimeoutError:
+            address = self.client.scheduler.address
+            raise GlfdInputError(
+                f"--scheduler {address}: no Dask worker joined within {self.timeout:g} s {when}; "
+                f"start workers with `dask worker {address}`"
+            ) from None
 
     def prepare(self, function, argument) -> None:
         """Runs `function(argument)` on every current worker (in parallel; errors surface here)."""
@@ -212,10 +328,24 @@ class DaskMapExecutor(MapExecutor):
         # pure=False: every submission is a new task, even with equal inputs (e.g. a resubmitted build).
         futures = [self.client.submit(function, task, pure=False, retries=self.retries) for task in tasks]
         index_of = {future.key: index for index, future in enumerate(futures)}
+        handled = set()
         try:
-            for future in as_completed(futures):
-                on_result(index_of[future.key], future.result())
-                future.release()
+            while len(handled) < len(futures):
+                # The iterator's timeout runs from its creation: after it, one that covers only the chunks
+                # not handled yet (finished or not) takes over, once the cluster is known to have a worker.
+                completed = as_completed([f for i, f in enumerate(futures) if i not in handled], timeout=self.timeout)
+                while True:
+                    try:
+                        future = next(completed)
+                    except StopIteration:
+                        break
+                    except TimeoutError:
+                        self._wait_for_a_worker("while chunks were waiting (every worker had left)")
+                        break
+                    index = index_of[future.key]
+                    on_result(index, future.result())
+                    handled.add(index)
+                    future.release()
         except BaseException:
             self.client.cancel(futures)
             raise
@@ -229,7 +359,7 @@ class DaskMapExecutor(MapExecutor):
             self.client.close()
 
 
-def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
+def as_map_executor(executor=None, workers=None, scheduler=None, dask_timeout=DEFAULT_DASK_TIMEOUT_S) -> MapExecutor:
     """The MapExecutor for a `GhaMap.build(executor=...)` argument or the CLI's options.
 
     Args:
@@ -238,6 +368,7 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
             surfaces as that executor's error).
         workers: `--workers N` (a local process pool) when `executor` is None.
         scheduler: `--scheduler ADDR` (a Dask cluster) when `executor` is None.
+        dask_timeout: the `DaskMapExecutor` timeout for a scheduler address.
 
     Returns:
         A MapExecutor.
@@ -250,7 +381,7 @@ def as_map_executor(executor=None, workers=None, scheduler=None) -> MapExecutor:
         )
     if executor is None:
         if scheduler is not None:
-            return DaskMapExecutor(scheduler)
+            return DaskMapExecutor(scheduler, timeout=dask_timeout)
         if workers is not None:
             return ProcessPoolMapExecutor(workers)
         return InProcessExecutor()
