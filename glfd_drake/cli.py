@@ -363,6 +363,7 @@ def _run_guide(args) -> int:
 def _parse_pose_argument(text: str, option: str):
     """Parses ``x,y,z,qw,qx,qy,qz`` (metres, unit quaternion) for --goal/--start."""
     from glfd_drake.cdmp import pose_to_position_quaternion
+    from glfd_drake.demo import MAX_ABS_POSITION
 
     parts = [part.strip() for part in text.split(",")]
     try:
@@ -371,6 +372,8 @@ def _parse_pose_argument(text: str, option: str):
         raise GlfdInputError(f"{option}: expected 7 numbers x,y,z,qw,qx,qy,qz, got {text!r}") from None
     if len(values) != 7:
         raise GlfdInputError(f"{option}: expected 7 numbers x,y,z,qw,qx,qy,qz, got {len(values)}")
+    if not all(abs(value) <= MAX_ABS_POSITION for value in values[:3]):
+        raise GlfdInputError(f"{option}: the position {values[:3]} must be finite and within {MAX_ABS_POSITION:g} m")
     try:
         p, q = pose_to_position_quaternion(values)
     except GlfdInputError as error:
@@ -575,8 +578,7 @@ def _run_reproduce(args) -> int:
         joints, report = reproduction.reproduce_optimal(scenario, trajectory, gha_map=gha_map, k=args.k, robot=robot)
     print(report.describe())
     if args.output:
-        joints.to_csv(args.output)
-        print(f"joint trajectory ({len(joints)} samples) -> {args.output}")
+        _write_reached_joints(joints, report, args.output)
     if args.report:
         report.to_json(args.report)
         print(f"report -> {args.report}")
@@ -591,6 +593,29 @@ def _run_reproduce(args) -> int:
         if sys.stdin.isatty():
             input("press Enter to quit ")
     return 0 if report.reproducible else 3
+
+
+def _write_reached_joints(joints, report, path) -> None:
+    """Writes the samples the UR5 reached (an unreachable sample only holds the previous configuration, which
+    is no answer); writes nothing when no sample was reached. Says which either way."""
+    import numpy as np
+
+    from glfd_drake.reproduction.joint_trajectory import JointTrajectory
+
+    unreachable = sorted({failure.index for failure in report.failures if failure.reason == "unreachable"})
+    reached = np.setdiff1d(np.arange(len(joints)), unreachable)
+    if not len(reached):
+        print(f"no sample of the motion is reachable: {path} not written")
+        return
+    if unreachable:
+        JointTrajectory(joints.t[reached], joints.q[reached]).to_csv(path)
+        print(
+            f"joint trajectory ({len(reached)} of {len(joints)} samples: the {len(unreachable)} unreachable "
+            f"ones are left out) -> {path}"
+        )
+        return
+    joints.to_csv(path)
+    print(f"joint trajectory ({len(joints)} samples) -> {path}")
 
 
 def _load_map_for_experiment(map_path, scenario_path, package_paths=(), progress=True):
@@ -727,16 +752,15 @@ def _add_suggest_parser(subparsers):
 
 
 def _run_suggest(args) -> int:
-    import numpy as np
 
-    from glfd_drake.experiments.placement import parse_seam_spec, suggest_placements
+    from glfd_drake.experiments.placement import candidate_yaws, parse_seam_spec, suggest_placements
     from glfd_drake.visualization.guidance_meshcat import parse_object_spec
 
     spec = args.object if "@" in args.object else args.object + "@0,0,0"
     placed = parse_object_spec(spec)
     seam = parse_seam_spec(args.seam)
+    yaws = candidate_yaws(args.yaw_step)
     gha_map = _load_map_for_experiment(args.map, args.scenario, args.package_path)
-    yaws = np.arange(0.0, 360.0 - 1e-9, args.yaw_step)
     result = suggest_placements(
         gha_map,
         placed.shape,

@@ -19,6 +19,7 @@ __all__ = [
     "MAX_KERNEL_MATRIX_ELEMENTS",
     "MAX_PLACEMENT_CANDIDATES",
     "MAX_SEAM_SAMPLES",
+    "MAX_NEAREST_RESULTS",
     "check_size",
 ]
 
@@ -33,6 +34,9 @@ MAX_PLACEMENT_CANDIDATES = 200_000
 
 MAX_SEAM_SAMPLES = 100_000
 """Samples along one weld seam."""
+
+MAX_NEAREST_RESULTS = 10_000_000
+"""Query poses x k of one `GhaMap.nearest_mapped` call (each result holds a configuration: 640 MB)."""
 
 
 def check_size(count: float, limit: int, what: str, advice: str = "") -> int:

@@ -42,6 +42,7 @@ from scipy.spatial import cKDTree
 
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD
+from glfd_drake.size_limits import MAX_PLACEMENT_CANDIDATES, MAX_SEAM_SAMPLES, check_size
 
 #: Default TCP distance from the seam along the tool axis (m): a welding torch's contact-tip-to-work
 #: distance is 10-20 mm; the mock tool's nozzle must not touch the object.
@@ -77,6 +78,8 @@ class Seam:
 
     def points_O(self, spacing: float) -> np.ndarray:
         """(M, 3) points along the seam, both ends included, at most `spacing` apart."""
+        implied = self.length / spacing + 1
+        check_size(implied, MAX_SEAM_SAMPLES, f"seam samples ({self.length:g} m every {spacing:g} m)", "check --seam")
         count = max(2, int(math.ceil(self.length / spacing - 1e-9)) + 1)
         s = np.linspace(0.0, 1.0, count)[:, None]
         return (1.0 - s) * self.p_OS_start + s * self.p_OS_end
@@ -494,12 +497,29 @@ def candidate_grid(
     positions = gha_map.positions
     lower = np.maximum(support_lower, positions[:, :2].min(axis=0))
     upper = np.minimum(support_upper, positions[:, :2].max(axis=0))
+    per_axis = np.maximum(np.floor((upper - lower) / step + 1e-9) + 1, 0)  # floats: a tiny step must not allocate
+    check_size(
+        float(np.prod(per_axis)) * len(yaws_deg),
+        MAX_PLACEMENT_CANDIDATES,
+        f"placement candidates ({per_axis[0]:.3g} x {per_axis[1]:.3g} positions every {step:g} m "
+        f"x {len(yaws_deg)} yaws)",
+        "use a larger --step or --yaw-step",
+    )
     xs = lower[0] + step * np.arange(int(math.floor((upper[0] - lower[0]) / step + 1e-9)) + 1)
     ys = lower[1] + step * np.arange(int(math.floor((upper[1] - lower[1]) / step + 1e-9)) + 1)
     X, Y, YAW = np.meshgrid(xs, ys, np.radians(np.asarray(yaws_deg, dtype=float)), indexing="ij")
     X, Y, YAW = X.ravel(), Y.ravel(), YAW.ravel()
     valid = workbench.placement_valid(size, X, Y, YAW, clearance)
     return X[valid], Y[valid], YAW[valid]
+
+
+def candidate_yaws(step_deg: float) -> np.ndarray:
+    """Yaws (degrees) every `step_deg` from 0 up to (not including) 360, refused when there are absurdly many."""
+    step_deg = float(step_deg)
+    if not (math.isfinite(step_deg) and 0.0 < step_deg <= 360.0):
+        raise GlfdInputError(f"--yaw-step must be in (0, 360] degrees, got {step_deg}")
+    check_size(360.0 / step_deg, MAX_PLACEMENT_CANDIDATES, f"candidate yaws (360 deg every {step_deg:g} deg)")
+    return np.arange(0.0, 360.0 - 1e-9, step_deg)
 
 
 def _select_diverse(order, x, y, yaw, count, min_separation):

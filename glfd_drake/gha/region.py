@@ -32,6 +32,7 @@ from glfd_drake.gha.map_file import (
 )
 from glfd_drake.gha.object_updates import ObjectUpdate
 from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.size_limits import MAX_NEAREST_RESULTS, check_size
 
 __all__ = [
     "DEFAULT_ORIENTATION_WEIGHT",
@@ -275,6 +276,9 @@ class GhaMap:
         X_WT = np.asarray(X_WT, dtype=float)
         single = X_WT.ndim == 2
         X_WT = X_WT.reshape(-1, 4, 4)
+        check_size(
+            len(X_WT) * k, MAX_NEAREST_RESULTS, f"nearest R* poses ({len(X_WT):,} poses x k = {k})", "use a smaller k"
+        )
         members = np.flatnonzero(self.region)
         if (
             self._nearest_tree is None

@@ -32,6 +32,7 @@ from pydrake.geometry import Box, Cylinder, MeshcatCone, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from glfd_drake.demo import MAX_ABS_POSITION
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.guidance import NO_VOXEL, GuidanceVoxels
 from glfd_drake.visualization.meshcat_text import SetHudText
@@ -467,6 +468,10 @@ class PlacedObject:
         return self.X_WO
 
 
+MAX_OBJECT_SIZE = 100.0
+"""Largest size of a placed object, m: far beyond any workcell (a 1e308 box would overflow the geometry)."""
+
+
 def parse_object_spec(spec: str, index: int = 0) -> PlacedObject:
     """Parses ``box:LX,LY,LZ@X,Y,Z,YAW``, ``cylinder:R,L@X,Y,Z,YAW`` or ``sphere:R@X,Y,Z``.
 
@@ -505,11 +510,13 @@ def parse_object_spec(spec: str, index: int = 0) -> PlacedObject:
     sizes = numbers(sizes_text, "sizes")
     if len(sizes) != sizes_needed[kind]:
         raise GlfdInputError(f"{where}: a {kind} needs {sizes_needed[kind]} size(s), got {len(sizes)}")
-    if min(sizes) <= 0:
-        raise GlfdInputError(f"{where}: sizes must be positive, got {sizes_text!r}")
+    if min(sizes) <= 0 or max(sizes) > MAX_OBJECT_SIZE:
+        raise GlfdInputError(f"{where}: sizes must be positive and at most {MAX_OBJECT_SIZE:g} m, got {sizes_text!r}")
     pose = numbers(pose_text, "pose")
     if len(pose) not in (3, 4):
         raise GlfdInputError(f"{where}: the pose needs X,Y,Z or X,Y,Z,YAW, got {len(pose)} numbers")
+    if max(abs(value) for value in pose[:3]) > MAX_ABS_POSITION:
+        raise GlfdInputError(f"{where}: the position must be within {MAX_ABS_POSITION:g} m, got {pose_text!r}")
     yaw = np.radians(pose[3]) if len(pose) == 4 else 0.0
     shape = Box(*sizes) if kind == "box" else Cylinder(*sizes) if kind == "cylinder" else Sphere(sizes[0])
     X_WO = RigidTransform(RotationMatrix.MakeZRotation(yaw), pose[:3])
