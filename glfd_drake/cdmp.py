@@ -62,7 +62,7 @@ from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.demo import Demonstration
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.input_files import decode_json_object, read_npz_arrays
-from glfd_drake.size_limits import MAX_KERNEL_MATRIX_ELEMENTS, MAX_TRAJECTORY_SAMPLES, check_size
+from glfd_drake.size_limits import MAX_ABS_POSITION, MAX_KERNEL_MATRIX_ELEMENTS, MAX_TRAJECTORY_SAMPLES, check_size
 
 MODEL_FORMAT_VERSION = 1
 
@@ -706,4 +706,11 @@ class CartesianDmp:
         model.tau = float(arrays["tau"])
         for name in ("p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start"):
             setattr(model, name, arrays[name])
+        # A damaged file can hold finite numbers whose motion overflows: roll out 100 steps to be sure.
+        probe = model.rollout(dt=model.tau / 100)
+        if not (np.all(np.abs(probe.p) <= MAX_ABS_POSITION) and np.isfinite(probe.q).all()):
+            raise GlfdInputError(
+                f"{path}: the model's motion is not finite or leaves the plausible range "
+                f"(|x|, |y|, |z| <= {MAX_ABS_POSITION:g} m): damaged weights or poses"
+            )
         return model

@@ -363,7 +363,7 @@ def _run_guide(args) -> int:
 def _parse_pose_argument(text: str, option: str):
     """Parses ``x,y,z,qw,qx,qy,qz`` (metres, unit quaternion) for --goal/--start."""
     from glfd_drake.cdmp import pose_to_position_quaternion
-    from glfd_drake.demo import MAX_ABS_POSITION
+    from glfd_drake.size_limits import MAX_ABS_POSITION
 
     parts = [part.strip() for part in text.split(",")]
     try:
@@ -555,8 +555,7 @@ def _run_reproduce(args) -> int:
 
     if not Path(args.map).exists():
         raise GlfdInputError(f"{args.map}: no such map file")
-    gha_map = GhaMap.load(args.map, scenario=args.scenario, package_paths=args.package_path, require_scenario=True)
-    scenario = gha_map.scenario
+    # The small files first: a bad demonstration or model is found before the map and its scenario load.
     demo = Demonstration.load(args.demo)
     trajectory = demo
     if args.model is not None or args.fit:
@@ -569,6 +568,8 @@ def _run_reproduce(args) -> int:
         else:
             model = CartesianDmp(args.kernels).fit(demo)
         trajectory = model.rollout(dt=args.dt, duration=args.duration)
+    gha_map = GhaMap.load(args.map, scenario=args.scenario, package_paths=args.package_path, require_scenario=True)
+    scenario = gha_map.scenario
     robot = reproduction.ReproductionRobot.from_scenario(scenario)
     if args.method == "gha":
         joints, report = reproduction.reproduce(gha_map, trajectory, k=args.k, robot=robot)
@@ -625,7 +626,7 @@ def _load_map_for_experiment(map_path, scenario_path, package_paths=(), progress
     from glfd_drake.gha.region import GhaMap
 
     if map_path is not None:
-        if not Path(map_path).is_file():
+        if not Path(map_path).exists():
             raise GlfdInputError(f"{map_path}: no such map file")
         return GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
     from glfd_drake.experiments.map_cache import cached_map

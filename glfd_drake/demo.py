@@ -28,22 +28,13 @@ from glfd_drake import quaternions
 from glfd_drake.atomic_files import savez_atomically, write_text_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.input_files import read_npz_arrays, read_text_input
-from glfd_drake.size_limits import MAX_TRAJECTORY_SAMPLES, check_size
+from glfd_drake.size_limits import MAX_ABS_POSITION, MAX_ABS_TIME, MAX_TRAJECTORY_SAMPLES, check_size
 
 CSV_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 """Columns of the demonstration CSV, in the order we write them."""
 
 MIN_SAMPLES = 5
 """Fewest samples a demonstration may have: velocities and accelerations need a few neighbours."""
-
-MAX_ABS_TIME = 1e10
-"""Largest |t| accepted, s: epoch seconds (about 1.7e9 now) fit until the year 2286; anything larger is a
-time column in another unit (milliseconds, microseconds) or a damaged cell, and would lose the sub-millisecond
-resolution a demonstration needs."""
-
-MAX_ABS_POSITION = 1e3
-"""Largest |x|, |y|, |z| accepted, m: no workcell is a kilometre across; larger is a unit error or a damaged
-cell (1e308 would overflow every later computation)."""
 
 QUATERNION_NORM_TOLERANCE = 1e-2
 """Quaternions whose norm is within this of 1 are normalised; others are rejected as badly scaled."""

@@ -573,7 +573,7 @@ def load_scenario(path=None, package_paths=(), base_directory=None) -> Scenario:
 
     path = default_scenario_path() if path is None else Path(path)
     file_name = str(path)
-    if not path.is_file():
+    if not path.exists():
         raise GlfdInputError(f"scenario file '{file_name}' does not exist")
     text = read_text_input(path, "scenario")
     try:

@@ -1,11 +1,12 @@
-"""Size limits: requests whose size is absurd are refused, with the size in the message, before allocating.
+"""Size limits and plausible ranges: absurd requests are refused, with the size in the message, before allocating.
 
 A typo in a period or a rate (`--dt 1e-9`, `--resample 1e9`, `--yaw-step 1e-6`) asks for billions of
 samples; numpy would try to allocate them, the machine would swap, and the kernel would kill the process
 minutes later without a word. Each core computes the size a request implies from its arguments first and
 calls `check_size`, which refuses sizes above these limits. The limits are far above any real use (a
 demonstration at 1 kHz for over half an hour; a placement search over a million candidate poses of a
-box) and far below what would exhaust a workstation's memory.
+box) and far below what would exhaust a workstation's memory. The plausible ranges of times and positions
+do the same for values read from files: a 1e308 cell is finite, and would overflow every later computation.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import math
 from glfd_drake.errors import GlfdInputError
 
 __all__ = [
+    "MAX_ABS_TIME",
+    "MAX_ABS_POSITION",
     "MAX_TRAJECTORY_SAMPLES",
     "MAX_KERNEL_MATRIX_ELEMENTS",
     "MAX_PLACEMENT_CANDIDATES",
@@ -22,6 +25,15 @@ __all__ = [
     "MAX_NEAREST_RESULTS",
     "check_size",
 ]
+
+MAX_ABS_TIME = 1e10
+"""Largest |t| of a timestamp (demonstrations, tracker datagrams), s: epoch seconds (about 1.7e9 now) fit
+until the year 2286; anything larger is a time column in another unit (milliseconds, microseconds) or a
+damaged cell, and would lose the sub-millisecond resolution a demonstration needs."""
+
+MAX_ABS_POSITION = 1e3
+"""Largest |x|, |y|, |z| of a position (demonstrations, models, maps, placed objects), m: no workcell is a
+kilometre across; larger is a unit error or a damaged cell (1e308 would overflow every later computation)."""
 
 MAX_TRAJECTORY_SAMPLES = 2_000_000
 """Samples of a resampled demonstration or a DMP rollout: 33 minutes at 1 kHz (about 200 MB of arrays)."""

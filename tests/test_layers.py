@@ -60,6 +60,9 @@ CORES = (
     "glfd_drake.quaternions",
     "glfd_drake.atomic_files",
     "glfd_drake.errors",
+    "glfd_drake.input_files",
+    "glfd_drake.size_limits",
+    "glfd_drake.interrupts",
 )
 ABOVE_THE_CORES = ("glfd_drake.systems", "glfd_drake.visualization") + UPPER_LAYERS
 

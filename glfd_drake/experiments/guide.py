@@ -67,7 +67,7 @@ def run_guide(
             pass
 
     placed_objects = [parse_object_spec(spec, index) for index, spec in enumerate(object_specs)]
-    if not Path(map_path).is_file():
+    if not Path(map_path).exists():
         raise GlfdInputError(f"{map_path}: no such map file")
     if realtime_rate < 0 or not math.isfinite(realtime_rate):
         raise GlfdInputError(f"--realtime {realtime_rate}: must be a finite rate >= 0")
@@ -77,18 +77,22 @@ def run_guide(
     for label, path in (("--record", record_path), ("--html", html_path)):
         if path is not None:
             check_output_file(path, label)
-    # The map's own scene (or --scenario, checked against the map's hash); never a substitute.
-    gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
-    scenario = gha_map.scenario
-    if meshcat is None:
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
-    say(f"Meshcat: {meshcat.web_url()}")
     # Recorded samples play from simulator time 0, whatever their clock (epoch timestamps of a tracker
     # would otherwise wait 1.7e9 s for the simulator to reach them); the recording keeps their own times.
     kind = source_spec.partition(":")[0].strip().lower()
     source_options = {"start_time": 0.0} if kind in ("replay", "sawyer") else {}
-    source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat, **source_options)
+    # Every source but teleop (which draws in the page) is built first: its file or port is checked before
+    # the map is loaded.
+    source = None if kind == "teleop" else DemoPoseSource.from_spec(source_spec, **source_options)
     try:
+        # The map's own scene (or --scenario, checked against the map's hash); never a substitute.
+        gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
+        scenario = gha_map.scenario
+        if meshcat is None:
+            meshcat = Meshcat(MeshcatParams(host="localhost"))
+        say(f"Meshcat: {meshcat.web_url()}")
+        if source is None:
+            source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat)
         return _run_session(
             say,
             gha_map,
@@ -103,7 +107,7 @@ def run_guide(
             ghost,
         )
     finally:
-        if hasattr(source, "close"):
+        if source is not None and hasattr(source, "close"):
             source.close()
 
 

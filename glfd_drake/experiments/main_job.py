@@ -239,7 +239,7 @@ def run_validate(
     drake_logger.setLevel(logging.WARNING)
     try:
         if map_path is not None:
-            if not Path(map_path).is_file():
+            if not Path(map_path).exists():
                 raise GlfdInputError(f"{map_path}: no such map file")
             gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
             print(f"Map {map_path}", file=out)

@@ -32,9 +32,9 @@ from pydrake.geometry import Box, Cylinder, MeshcatCone, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from glfd_drake.demo import MAX_ABS_POSITION
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.guidance import NO_VOXEL, GuidanceVoxels
+from glfd_drake.size_limits import MAX_ABS_POSITION
 from glfd_drake.visualization.meshcat_text import SetHudText
 
 # Shades of red, one per failure reason (the paper's figure uses red/green/blue for the same three; red

@@ -115,7 +115,7 @@ class DemoPoseSource(LeafSystem):
         if kind in ("replay", "sawyer"):
             if not argument:
                 raise GlfdInputError(f"--source {spec!r}: '{kind}' needs a file, e.g. {kind}:demo.csv")
-            if not Path(argument).is_file():
+            if not Path(argument).exists():
                 raise GlfdInputError(f"--source {spec!r}: file {argument!r} does not exist")
             return cls.replay(argument, **kwargs) if kind == "replay" else cls.sawyer(argument, **kwargs)
         if kind == "teleop":

@@ -34,7 +34,7 @@ def _slerp_wxyz(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
 def _load_demonstration(demo):
     if isinstance(demo, (str, os.PathLike)):
         path = Path(demo)
-        if not path.is_file():
+        if not path.exists():
             raise GlfdInputError(f"demonstration file {str(path)!r} does not exist")
         return Demonstration.load(path)
     return demo

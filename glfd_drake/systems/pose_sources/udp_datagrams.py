@@ -21,7 +21,7 @@ import struct
 
 import numpy as np
 
-from glfd_drake.demo import MAX_ABS_TIME
+from glfd_drake.size_limits import MAX_ABS_TIME
 
 __all__ = [
     "UDP_BINARY_MAGIC",
