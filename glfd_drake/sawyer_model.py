@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -24,17 +25,24 @@ from glfd_drake.scenario import glfd_package_map, models_directory
 __all__ = [
     "SAWYER_NUM_JOINTS",
     "SAWYER_BASE_BESIDE_WORKBENCH",
+    "SAWYER_STANDOFF_FROM_BENCH",
     "AddSawyerWithTool",
     "build_sawyer_plant",
+    "default_sawyer_base_pose",
+    "sawyer_base_pose",
 ]
 
 SAWYER_NUM_JOINTS = 7
 
 SAWYER_BASE_BESIDE_WORKBENCH = RigidTransform(RollPitchYaw(0.0, 0.0, math.pi / 2), [0.45, -0.55, 0.0])
-"""A Sawyer base pose for the default workbench scene: beside the table's -y edge at table-top height,
-facing across it (+y), like the paper's validation setup (the UR5 stands at the world origin). From here the
-Sawyer reaches, tool pointing down, 14 of the 18 corner and mid-edge points of the default task space (checked
-with Drake's InverseKinematics); the far (+y) edge is out of its reach at the top and far corners."""
+"""The Sawyer base pose `default_sawyer_base_pose` gives the default workbench scene: beside the table's -y
+edge at table-top height, facing across it (+y), like the paper's validation setup (the UR5 stands at the
+world origin). From here the Sawyer reaches, tool pointing down, 14 of the 18 corner and mid-edge points of the
+default task space (checked with Drake's InverseKinematics); the far (+y) edge is out of its reach at the top
+and far corners."""
+
+#: How far (m) outside the bench's -y edge the default Sawyer base stands (its pedestal has a 0.09 m radius).
+SAWYER_STANDOFF_FROM_BENCH = 0.15
 
 
 def AddSawyerWithTool(plant, X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None, X_HandTool=None):
@@ -101,3 +109,62 @@ def build_sawyer_plant(X_W_SawyerBase=None, sawyer_urdf=None, weld_tool_sdf=None
             f"the Sawyer and tool have {plant.num_positions()} positions; expected {SAWYER_NUM_JOINTS} revolute joints"
         )
     return plant, sawyer_instance, tool_instance, plant.GetFrameByName("tcp", tool_instance)
+
+
+def default_sawyer_base_pose(scenario) -> RigidTransform:
+    """Beside the bench: the Sawyer's base at the work-surface height, `SAWYER_STANDOFF_FROM_BENCH` outside
+    the middle of the bench's -y edge (in the bench body's frame), facing across the bench (its +y).
+
+    On the default scene this is `SAWYER_BASE_BESIDE_WORKBENCH`.
+    """
+    from glfd_drake.fixed_geometry import work_surface
+
+    surface = work_surface(scenario)
+    lower, upper = surface.bench_extent()
+    X_WBench = surface.X_WBench
+    p_bench = np.array([0.5 * (lower[0] + upper[0]), lower[1] - SAWYER_STANDOFF_FROM_BENCH])
+    p_xy = X_WBench[:2, 3] + X_WBench[:2, :2] @ p_bench
+    yaw = math.atan2(X_WBench[1, 0], X_WBench[0, 0]) + math.pi / 2
+    return RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [p_xy[0], p_xy[1], surface.height])
+
+
+def sawyer_base_pose(scenario, check: bool = True) -> RigidTransform:
+    """The demonstration Sawyer's base pose in the scenario: ``scenario.sawyer_base``, or beside the bench
+    (`default_sawyer_base_pose`) when the scene leaves it out.
+
+    Args:
+        scenario: the scenario.
+        check: refuse a pose whose base (pedestal) overlaps the scene's fixed geometry.
+
+    Raises:
+        GlfdInputError: naming the fixed body the Sawyer's base would stand in.
+    """
+    X = (
+        default_sawyer_base_pose(scenario)
+        if getattr(scenario, "sawyer_base", None) is None
+        else RigidTransform(scenario.sawyer_base.GetDeterministicValue())
+    )
+    if check:
+        _check_sawyer_base(scenario, X)
+    return X
+
+
+def _check_sawyer_base(scenario, X_W_SawyerBase) -> None:
+    from pydrake.planning import RobotDiagramBuilder
+
+    from glfd_drake.fixed_geometry import boxes_overlap, fixed_boxes
+
+    builder = RobotDiagramBuilder(time_step=0.0)
+    AddSawyerWithTool(builder.plant(), X_W_SawyerBase)
+    builder.plant().Finalize()
+    sawyer_fixed = [box for box in fixed_boxes(None, builder.Build()) if box.model == "sawyer"]
+    where = scenario.path if scenario.path is not None else "<scenario>"
+    source = "scenario.sawyer_base" if getattr(scenario, "sawyer_base", None) is not None else "the default Sawyer base"
+    for obstacle in fixed_boxes(scenario):
+        for part in sawyer_fixed:
+            if boxes_overlap(part.centre, part.axes, part.half, obstacle.centre, obstacle.axes, obstacle.half):
+                p = X_W_SawyerBase.translation()
+                raise GlfdInputError(
+                    f"{where}: {source} at {np.round(p, 3).tolist()} m puts the Sawyer's {part.name} into "
+                    f"{obstacle.name}; set scenario.sawyer_base to a free place"
+                )

@@ -93,6 +93,9 @@ def run_guide(
         say(f"Meshcat: {meshcat.web_url()}")
         if source is None:
             source = DemoPoseSource.from_spec(source_spec, meshcat=meshcat)
+        if kind == "sawyer":  # the Sawyer stands where the scene says; a CSV recorded elsewhere is refused
+            source = DemoPoseSource.from_spec(source_spec, **source_options, **_source_arguments(source_spec, scenario))
+            _warn_if_sawyer_base_assumed(source, source_spec)
         return _run_session(
             say,
             gha_map,
@@ -209,3 +212,28 @@ def _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, 
         except OSError as error:
             problems.append(f"--html {html_path}: not written: {error}")
     return problems
+
+
+def _source_arguments(source_spec: str, scenario) -> dict:
+    """The Sawyer stands where the scene says (its ``sawyer_base``, or beside the bench): a Sawyer CSV that
+    records another base pose is refused by the source (`SawyerPoseSource`)."""
+    from glfd_drake.sawyer_model import sawyer_base_pose
+
+    if source_spec.partition(":")[0].strip().lower() == "sawyer":
+        return {"X_W_SawyerBase": sawyer_base_pose(scenario)}
+    return {}
+
+
+def _warn_if_sawyer_base_assumed(source, source_spec: str) -> None:
+    """A Sawyer CSV without a recorded base pose is played with the scene's: say so loudly (stderr)."""
+    if source_spec.partition(":")[0].strip().lower() != "sawyer" or source.base_pose_from_file is not None:
+        return
+    X = source.X_W_SawyerBase
+    rpy = [round(math.degrees(float(v)), 2) for v in X.rotation().ToRollPitchYaw().vector()]
+    print(
+        f"WARNING: {source_spec.partition(':')[2]} records no Sawyer base pose (no '# sawyer_base' line); "
+        f"replaying its joints with the scene's Sawyer base at p = {[round(float(v), 4) for v in X.translation()]} m, "
+        f"rpy = {rpy} deg. If the demonstration was recorded with the Sawyer elsewhere, every tool pose is off.",
+        file=sys.stderr,
+        flush=True,
+    )

@@ -68,11 +68,11 @@ class SawyerDemonstration:
         return Demonstration.from_poses(self.t, self.X_WT)
 
     def to_csv(self, path):
-        """Writes the joint trajectory as the Sawyer CSV (`t,q0,...,q6`) that `glfd guide --source
-        sawyer:FILE` replays."""
+        """Writes the joint trajectory as the Sawyer CSV (`t,q0,...,q6`, with the base pose it was made
+        with) that `glfd guide --source sawyer:FILE` replays."""
         from glfd_drake.systems.pose_sources import write_sawyer_trajectory_csv
 
-        return write_sawyer_trajectory_csv(path, self.t, self.q)
+        return write_sawyer_trajectory_csv(path, self.t, self.q, self.X_W_SawyerBase)
 
 
 def environment_directives(scenario) -> list:
@@ -107,19 +107,19 @@ class SawyerDemonstrator:
         """
         Args:
             scenario: the `Scenario` whose environment the Sawyer works in.
-            X_W_SawyerBase: the Sawyer's base pose (RigidTransform or (4,4)); default
-                `SAWYER_BASE_BESIDE_WORKBENCH`.
+            X_W_SawyerBase: the Sawyer's base pose (RigidTransform or (4,4)); default the scene's
+                (`sawyer_model.sawyer_base_pose`: its ``sawyer_base``, or beside the bench).
             clearance: distance (m) kept between the Sawyer (and its tool) and the environment.
         """
         from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
         from pydrake.math import RigidTransform
         from pydrake.planning import RobotDiagramBuilder
 
-        from glfd_drake.sawyer_model import SAWYER_BASE_BESIDE_WORKBENCH, AddSawyerWithTool
+        from glfd_drake.sawyer_model import AddSawyerWithTool, sawyer_base_pose
         from glfd_drake.scenario import process_scenario_directives
 
         if X_W_SawyerBase is None:
-            X_W_SawyerBase = SAWYER_BASE_BESIDE_WORKBENCH
+            X_W_SawyerBase = sawyer_base_pose(scenario)
         if not isinstance(X_W_SawyerBase, RigidTransform):
             X_W_SawyerBase = RigidTransform(np.asarray(X_W_SawyerBase, dtype=float))
         self._X_W_SawyerBase = X_W_SawyerBase

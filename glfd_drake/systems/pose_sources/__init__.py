@@ -39,7 +39,9 @@ from glfd_drake.systems.pose_sources.demo_recorder import AddDemoRecorder, DemoR
 from glfd_drake.systems.pose_sources.replay_pose_source import ReplayPoseSource
 from glfd_drake.systems.pose_sources.sawyer_pose_source import SawyerPoseSource
 from glfd_drake.systems.pose_sources.sawyer_trajectory_csv import (
+    SawyerTrajectory,
     read_sawyer_trajectory_csv,
+    read_sawyer_trajectory_file,
     write_sawyer_trajectory_csv,
 )
 from glfd_drake.systems.pose_sources.teleop_pose_source import TeleopPoseSource
@@ -65,7 +67,9 @@ __all__ = [
     "encode_udp_ascii",
     "encode_udp_binary",
     "parse_udp_datagram",
+    "SawyerTrajectory",
     "read_sawyer_trajectory_csv",
+    "read_sawyer_trajectory_file",
     "write_sawyer_trajectory_csv",
     "DemoRecorder",
     "AddDemoRecorder",
