@@ -3,9 +3,11 @@
 The user study's participants asked for "more suggestive guidance, for example recommended object
 placements" (paper, qualitative feedback). This module answers it with the map alone:
 
-1. *Candidates*: a grid over (x, y, yaw) of the object standing on the workbench (the scenario's fixed
-   geometry whose top lies at the table surface), kept when the object's footprint is on the support
-   and clear of every other fixed obstacle (wall, robot base) by `clearance`. See `Workbench`.
+1. *Candidates*: a grid over (x, y, yaw) of the object standing on the work surface (the top faces of the
+   scenario's workbench model at its highest level, at any height, in one piece or several:
+   `fixed_geometry.WorkSurface`), kept when the object's footprint is over the surface (pieces that meet
+   count as one; a notch does not) and clear of every other fixed obstacle (wall, fixtures, robot base,
+   as oriented boxes: a turned wall blocks its own footprint) by `clearance`. See `Workbench`.
 2. *Seam poses*: the seam (two endpoints in the object frame O) sampled every `spacing` metres, each
    sample a TCP pose with the *expected tool orientation*: the tool z axis points at the seam along the
    inward bisector of the box faces the seam lies on (`seam_tool_axis_O`; e.g. 45 degrees between the
@@ -41,6 +43,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.fixed_geometry import WorkSurface, boxes_overlap, fixed_boxes, work_surface
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD
 from glfd_drake.size_limits import MAX_PLACEMENT_CANDIDATES, MAX_SEAM_SAMPLES, check_size
 
@@ -193,67 +196,39 @@ def seam_poses(
 # The workbench: where an object can physically stand
 
 
-def _shape_half_extents(shape) -> np.ndarray | None:
-    from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
-
-    if isinstance(shape, Box):
-        return 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
-    if isinstance(shape, Cylinder):
-        return np.array([shape.radius(), shape.radius(), 0.5 * shape.length()])
-    if isinstance(shape, Capsule):
-        return np.array([shape.radius(), shape.radius(), 0.5 * shape.length() + shape.radius()])
-    if isinstance(shape, Sphere):
-        return np.full(3, shape.radius())
-    if isinstance(shape, Ellipsoid):
-        return np.array([shape.a(), shape.b(), shape.c()])
-    return None
+#: Spacing (m) of the footprint points that must each lie over a piece of the work surface.
+FOOTPRINT_SUPPORT_SPACING = 0.01
 
 
 @dataclasses.dataclass
 class Workbench:
-    """The fixed world as an object placement sees it: supports (table tops) and obstacles, as world AABBs.
+    """The fixed world as an object placement sees it: the work surface and the obstacles on it.
 
     Attributes:
-        surface_z: height (m) of the surface objects stand on.
-        supports: (S, 2, 3) [lower, upper] world AABBs of fixed geometry whose top is at `surface_z`.
-        obstacles: (K, 2, 3) AABBs of every other fixed geometry (walls, the robot's base).
-        obstacle_names: (K,) "model::body" of each obstacle, for messages.
+        surface: the scenario's `fixed_geometry.WorkSurface` (its pieces at one height, any height).
+        obstacles: every other fixed geometry (walls, fixtures, the robot's base) as `OrientedBox` es.
     """
 
-    surface_z: float
-    supports: np.ndarray
-    obstacles: np.ndarray
-    obstacle_names: list
+    surface: WorkSurface
+    obstacles: list
+
+    @property
+    def surface_z(self) -> float:
+        """Height (m) of the surface objects stand on."""
+        return self.surface.height
+
+    @property
+    def obstacle_names(self) -> list:
+        """ "model::body" of each obstacle, for messages."""
+        return [obstacle.name for obstacle in self.obstacles]
 
     @staticmethod
-    def from_scenario(scenario, surface_z: float = 0.0, tolerance: float = 2e-3) -> Workbench:
-        """Reads the collision geometry of every body welded to the world from the scenario's plant."""
-        from glfd_drake.scenario import make_robot_diagram
-
-        robot_diagram = make_robot_diagram(scenario)
-        plant = robot_diagram.plant()
-        inspector = robot_diagram.scene_graph().model_inspector()
-        context = plant.CreateDefaultContext()
-        supports, obstacles, names = [], [], []
-        for body in plant.GetBodiesWeldedTo(plant.world_body()):
-            if body.index() == plant.world_body().index():
-                continue
-            X_WB = plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4()
-            for geometry_id in plant.GetCollisionGeometriesForBody(body):
-                half = _shape_half_extents(inspector.GetShape(geometry_id))
-                if half is None:
-                    continue
-                X_WG = X_WB @ inspector.GetPoseInFrame(geometry_id).GetAsMatrix4()
-                extent = np.abs(X_WG[:3, :3]) @ half
-                box = np.stack([X_WG[:3, 3] - extent, X_WG[:3, 3] + extent])
-                if abs(box[1, 2] - surface_z) <= tolerance:
-                    supports.append(box)
-                else:
-                    obstacles.append(box)
-                    names.append(f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}")
-        if not supports:
-            raise GlfdInputError(f"the scenario has no fixed surface at z = {surface_z} m to place objects on")
-        return Workbench(surface_z, np.array(supports), np.array(obstacles).reshape(-1, 2, 3), names)
+    def from_scenario(scenario) -> Workbench:
+        """Reads the work surface (``scenario.workbench``) and every other fixed geometry from the plant."""
+        boxes = fixed_boxes(scenario)
+        surface = work_surface(scenario, boxes)
+        pieces = {id(piece) for piece in surface.pieces}
+        return Workbench(surface, [box for box in boxes if id(box) not in pieces])
 
     def footprint_corners(self, size, x, y, yaw) -> np.ndarray:
         """(M, 4, 2) world xy corners of a box footprint of size (LX, LY, LZ) at poses (x, y, yaw) (M,)."""
@@ -264,28 +239,45 @@ class Workbench:
         corners_y = y[:, None] + s * half[:, 0] + c * half[:, 1]
         return np.stack([corners_x, corners_y], axis=-1)
 
-    def placement_valid(self, size, x, y, yaw, clearance: float = 0.01) -> np.ndarray:
-        """(M,) whether a box of `size` stands at (x, y, yaw) fully on one support, clear of the obstacles.
+    def on_surface(self, size, x, y, yaw) -> np.ndarray:
+        """(M,) whether the whole footprint stands on the surface: every point of it on a grid at most
+        `FOOTPRINT_SUPPORT_SPACING` apart (edges and corners included) lies over some piece, so a box may
+        span pieces that meet but not a gap such as a notch."""
+        x, y, yaw = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, yaw))
+        counts = [max(2, int(math.ceil(length / FOOTPRINT_SUPPORT_SPACING)) + 1) for length in size[:2]]
+        u, v = np.meshgrid(*(np.linspace(-0.5, 0.5, n) * length for n, length in zip(counts, size[:2])))
+        u, v = u.reshape(-1), v.reshape(-1)
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        supported = np.ones(len(x), dtype=bool)
+        for start in range(0, len(x), 256):  # bounded memory: 256 placements x the footprint points at a time
+            rows = slice(start, start + 256)
+            points_x = x[rows, None] + c[rows] * u - s[rows] * v
+            points_y = y[rows, None] + s[rows] * u + c[rows] * v
+            supported[rows] = self.surface.covers(np.stack([points_x, points_y], axis=-1)).all(axis=1)
+        return supported
 
-        The obstacle test is conservative for a turned box (its world AABB, grown by `clearance`).
-        """
-        corners = self.footprint_corners(size, x, y, yaw)  # (M,4,2)
-        on_support = np.zeros(len(corners), dtype=bool)
-        for lower, upper in self.supports:
-            on_support |= np.all((corners >= lower[:2] - 1e-9) & (corners <= upper[:2] + 1e-9), axis=(1, 2))
-        box_lower = np.concatenate([corners.min(axis=1), np.full((len(corners), 1), self.surface_z)], axis=1)
-        box_upper = np.concatenate(
-            [corners.max(axis=1), np.full((len(corners), 1), self.surface_z + float(size[2]))], axis=1
-        )
-        free = np.ones(len(corners), dtype=bool)
-        for lower, upper in self.obstacles:
-            overlap = np.all((box_lower < upper + clearance) & (box_upper > lower - clearance), axis=1)
-            free &= ~overlap
-        return on_support & free
+    def placement_valid(self, size, x, y, yaw, clearance: float = 0.01) -> np.ndarray:
+        """(M,) whether a box of `size` stands at (x, y, yaw) on the surface, clear of the obstacles by
+        `clearance` (an exact oriented-box test, whatever the obstacles' orientation)."""
+        x, y, yaw = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, yaw))
+        size = np.asarray(size, dtype=float)
+        free = np.ones(len(x), dtype=bool)
+        if self.obstacles:
+            c, s = np.cos(yaw), np.sin(yaw)
+            axes = np.zeros((len(x), 3, 3))
+            axes[:, 0, 0], axes[:, 0, 1], axes[:, 1, 0], axes[:, 1, 1], axes[:, 2, 2] = c, -s, s, c, 1.0
+            centres = np.column_stack([x, y, np.full(len(x), self.surface_z + 0.5 * size[2])])
+            for obstacle in self.obstacles:
+                free &= ~boxes_overlap(
+                    centres, axes, 0.5 * size, obstacle.centre, obstacle.axes, obstacle.half, margin=clearance
+                )
+        valid = free.copy()
+        valid[free] = self.on_surface(size, x[free], y[free], yaw[free])
+        return valid
 
     def support_extent(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower xy, upper xy) of all supports together."""
-        return self.supports[:, 0, :2].min(axis=0), self.supports[:, 1, :2].max(axis=0)
+        return self.surface.extent()
 
 
 # ------------------------------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 All numbers are drawn per participant from a `numpy.random.Generator` seeded with (seed, participant
 index), so a participant does the same in any study size:
 
-* *Placement* (`draw_participant`): a style -- "front" (p 0.5: in front of the demonstrator, x about 0.3 m
+* *Placement* (`draw_participant`): a style -- "front" (p 0.5: in front of the demonstrator, about 0.3 m
   from the far edge, sigma 6 cm in x, 10 cm in y), "middle" (p 0.25: the middle of the bench, sigma 8/12
   cm) or "anywhere" (p 0.25: uniform on the bench). The marked edge faces the demonstrator (p 0.6), runs
   across their view (p 0.2) or faces the robot (p 0.2); every placement adds 6 degrees of yaw noise.
@@ -16,8 +16,9 @@ index), so a participant does the same in any study size:
 * *Hand and eye*: weld speed, standoff, wander and tremor (used by `hand_motion`), perception error,
   caution and patience (used by `guided_screen` and `guided`).
 
-The demonstrator stands at the far end of the workbench (world +x, facing the robot), so "in front of me"
-means large x.
+The demonstrator stands at the far end of the scene's bench, facing the robot (the bench's far direction,
+`fixed_geometry.WorkSurface.far_direction`: world +x on the default bench), so "in front of me" means near
+that edge.
 """
 
 from __future__ import annotations
@@ -62,23 +63,25 @@ class Participant:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items()}
 
 
-def _seam_facing_yaw_deg(tool_axis_O) -> float:
-    """Yaw that turns the seam's outward side normal toward world +x (the demonstrator)."""
+def _seam_facing_yaw_deg(tool_axis_O, toward_xy=(1.0, 0.0)) -> float:
+    """Yaw that turns the seam's outward side normal toward the world direction `toward_xy` (the demonstrator)."""
     outward = -np.asarray(tool_axis_O, dtype=float)
-    return float(-np.degrees(np.arctan2(outward[1], outward[0]))) if np.hypot(*outward[:2]) > 1e-9 else 0.0
+    facing = float(np.degrees(np.arctan2(toward_xy[1], toward_xy[0])))
+    return facing - float(np.degrees(np.arctan2(outward[1], outward[0]))) if np.hypot(*outward[:2]) > 1e-9 else facing
 
 
 def draw_participant(rng: np.random.Generator, index: int, workbench: Workbench, tool_axis_O) -> Participant:
     """Draws one participant's habits."""
-    lower, upper = workbench.support_extent()
+    surface = workbench.surface
+    middle, far = surface.centre(), surface.far_direction
     style = rng.choice(["front", "middle", "anywhere"], p=[0.5, 0.25, 0.25])
     if style == "front":
-        centre, sigma = (upper[0] - 0.30, 0.5 * (lower[1] + upper[1])), (0.06, 0.10)
+        centre, sigma = middle + (surface.reach_along_far_direction() - 0.30) * far, (0.06, 0.10)
     elif style == "middle":
-        centre, sigma = (0.5 * (lower[0] + upper[0]), 0.5 * (lower[1] + upper[1])), (0.08, 0.12)
+        centre, sigma = middle, (0.08, 0.12)
     else:
-        centre, sigma = (0.5 * (lower[0] + upper[0]), 0.5 * (lower[1] + upper[1])), (np.inf, np.inf)
-    facing = _seam_facing_yaw_deg(tool_axis_O)
+        centre, sigma = middle, (np.inf, np.inf)
+    facing = _seam_facing_yaw_deg(tool_axis_O, far)
     yaw = facing + rng.choice([0.0, 90.0, -180.0], p=[0.6, 0.2, 0.2])
     upright = rng.random() < 0.3
     return Participant(
