@@ -89,6 +89,11 @@ class UrParameters:
         lower: Lower joint position limits (rad).
         upper: Upper joint position limits (rad).
         velocity: Joint velocity limits (rad/s).
+        acceleration: Joint acceleration limits (rad/s^2) that retiming keeps to, or None where no value
+            is known (retiming then asks for one). Universal Robots publish none for the arms themselves
+            (the controller limits torques); see `UR_ROS_ACCELERATION` for the values used.
+        control_period: the controller's servo period (s): the sample spacing of `servoj` programs
+            (CB3: 0.008 s, 125 Hz; e-Series: 0.002 s, 500 Hz), or None where unknown.
     """
 
     name: str
@@ -98,10 +103,20 @@ class UrParameters:
     lower: np.ndarray
     upper: np.ndarray
     velocity: np.ndarray
+    acceleration: np.ndarray | None = None
+    control_period: float | None = None
 
     def __post_init__(self):
         for field in ("d", "a", "alpha", "lower", "upper", "velocity"):
             object.__setattr__(self, field, _read_only(getattr(self, field), field))
+        if self.acceleration is not None:
+            object.__setattr__(self, "acceleration", _read_only(self.acceleration, "acceleration"))
+            if not np.all(self.acceleration > 0.0):
+                raise ValueError(f"{self.name}: acceleration limits must be positive, got {self.acceleration}")
+        if self.control_period is not None:
+            object.__setattr__(self, "control_period", float(self.control_period))
+            if not self.control_period > 0.0:
+                raise ValueError(f"{self.name}: control_period must be positive, got {self.control_period}")
         if np.any(self.d[[1, 2]] != 0.0) or np.any(self.a[[0, 3, 4, 5]] != 0.0):
             raise ValueError(f"{self.name}: not a UR arm (need d2 = d3 = 0 and a1 = a4 = a5 = a6 = 0)")
         if not np.allclose(self.alpha, _UR_ALPHA, rtol=0.0, atol=1e-12):
@@ -136,8 +151,11 @@ class UrParameters:
         return float(self.d[5])
 
     def _key(self):
-        return (self.name,) + tuple(
-            tuple(getattr(self, f).tolist()) for f in ("d", "a", "alpha", "lower", "upper", "velocity")
+        acceleration = None if self.acceleration is None else tuple(self.acceleration.tolist())
+        return (
+            (self.name,)
+            + tuple(tuple(getattr(self, f).tolist()) for f in ("d", "a", "alpha", "lower", "upper", "velocity"))
+            + (acceleration, self.control_period)
         )
 
     def __eq__(self, other):
@@ -151,12 +169,30 @@ class UrParameters:
     def __repr__(self):
         return (
             f"UrParameters(name={self.name!r}, d={self.d.tolist()}, a={self.a.tolist()}, "
-            f"lower={self.lower.tolist()}, upper={self.upper.tolist()}, velocity={self.velocity.tolist()})"
+            f"lower={self.lower.tolist()}, upper={self.upper.tolist()}, velocity={self.velocity.tolist()}, "
+            f"acceleration={None if self.acceleration is None else self.acceleration.tolist()}, "
+            f"control_period={self.control_period})"
         )
 
 
-def _ur(name, d1, a2, a3, d4, d5, d6, velocity):
+#: Joint acceleration limits (rad/s^2) of every UR arm: Universal Robots publish none (their ROS 2
+#: description, config/<type>/joint_limits.yaml, says "acceleration limits are not publicly available" and
+#: carries max_acceleration: 5.0 with has_acceleration_limits: false; their ur_moveit_config's
+#: joint_limits.yaml enables 5.0 rad/s^2 on all six joints, "chosen conservatively to work in most use
+#: cases"). We keep to that value; a per-type table can replace it where better numbers are known.
+UR_ROS_ACCELERATION = (5.0,) * 6
+#: Servo periods (s) of the two controller generations (UR Script manual, servoj's default t for CB3;
+#: the e-Series controller runs at 500 Hz).
+CB3_CONTROL_PERIOD = 0.008
+E_SERIES_CONTROL_PERIOD = 0.002
+#: The CB3 arms; every other model here (the e-Series and the UR20/UR30) has an e-Series controller.
+_CB3_MODELS = ("ur3", "ur5", "ur10")
+
+
+def _ur(name, d1, a2, a3, d4, d5, d6, velocity, acceleration=UR_ROS_ACCELERATION, control_period=None):
     # Limits as in Universal Robots' ROS description: +-2 pi everywhere except the elbow's +-pi.
+    if control_period is None:
+        control_period = CB3_CONTROL_PERIOD if name in _CB3_MODELS else E_SERIES_CONTROL_PERIOD
     limit = np.array([_TWO_PI, _TWO_PI, math.pi, _TWO_PI, _TWO_PI, _TWO_PI])
     return UrParameters(
         name=name,
@@ -166,6 +202,8 @@ def _ur(name, d1, a2, a3, d4, d5, d6, velocity):
         lower=-limit,
         upper=limit,
         velocity=velocity,
+        acceleration=acceleration,
+        control_period=control_period,
     )
 
 

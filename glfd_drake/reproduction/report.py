@@ -145,6 +145,9 @@ class ReproductionReport:
         joint_step_bound: the per-sample bound used for samples closer than the ball radius, rad.
         thresholds: the thresholds used, resolved to numbers.
         timing_s: seconds spent choosing configurations ("pick") and verifying them ("verify").
+        retiming: empty, or what retiming the path to the robot's limits did (`retiming.Retiming.summary`:
+            the demonstrated and retimed durations, the slowed parts and the limits active on each); a
+            retimed report counts no `velocity_limit` failures.
     """
 
     reproducible: bool
@@ -160,6 +163,7 @@ class ReproductionReport:
     joint_step_bound: float = 0.0
     thresholds: dict = field(default_factory=dict)
     timing_s: dict = field(default_factory=dict)
+    retiming: dict = field(default_factory=dict)
 
     def failures_with_reason(self, reason: str) -> np.ndarray:
         """Sorted sample indices that failed for `reason` (a word or a `ReproductionStatus`)."""

@@ -26,6 +26,10 @@ class ReproductionRobot:
     Attributes:
         arm: `UrArm` (analytic IK/FK of the TCP in the world).
         lower, upper, velocity: (6,) joint limits (rad) and velocity limits (rad/s).
+        acceleration: (6,) joint acceleration limits (rad/s^2) that retiming keeps to, from the arm's
+            `UrParameters` (None where the robot model has none).
+        control_period: the robot controller's servo period (s), from the arm's `UrParameters`: the sample
+            spacing of exported `servoj` programs (None where unknown).
         home_configuration: (6,) the scenario's home configuration (start of the naive baseline).
         epsilon, ball_radius, edge_step, min_tilt_rad: map parameters used for thresholds.
         collision_checker: a Drake `SceneGraphCollisionChecker` of the scenario, or None.
@@ -42,6 +46,8 @@ class ReproductionRobot:
     ball_radius: float = 0.16
     edge_step: float = 0.1
     min_tilt_rad: float = math.radians(45.0)
+    acceleration: np.ndarray | None = None
+    control_period: float | None = None
     collision_checker: object | None = None
     robot_position_indices: np.ndarray | None = None
     default_positions: np.ndarray | None = None
@@ -79,6 +85,8 @@ class ReproductionRobot:
             ball_radius=float(scenario.map.ball_radius),
             edge_step=float(scenario.map.edge_step),
             min_tilt_rad=math.radians(min(tilts)) if tilts else math.radians(45.0),
+            acceleration=None if params.acceleration is None else np.asarray(params.acceleration, dtype=float),
+            control_period=params.control_period,
         )
         robot.attach_collision_checker(collision_checker, getattr(scenario, "robot_model_instance", "ur5"))
         return robot
