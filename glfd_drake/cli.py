@@ -532,6 +532,7 @@ def _add_reproduce_parser(subparsers):
     )
     parser.add_argument("--meshcat", action="store_true", help="play the joint trajectory in Meshcat")
     _add_package_path_option(parser)
+    _add_retiming_and_program_arguments(parser)
     return declare_checks(
         parser,
         numbers={
@@ -539,10 +540,68 @@ def _add_reproduce_parser(subparsers):
             "--dt": positive(),
             "--duration": positive(),
             "-k": at_least(1, MAX_NEAREST_POSES),
+            "--tool-speed": positive(),
         },
         inputs=["map", "demo", "--model", "--scenario"],
-        outputs=["--output", "--report"],
+        outputs=["--output", "--report", "--retimed", "--urscript", "--ros2"],
     )
+
+
+def _add_retiming_and_program_arguments(parser):
+    """`glfd reproduce`'s retiming (on by default) and robot-program outputs."""
+    parser.add_argument(
+        "--no-retime",
+        action="store_true",
+        help="keep the demonstrated timing: joint speeds above the limits are then velocity_limit failures",
+    )
+    parser.add_argument(
+        "--tool-speed", type=float, default=None, metavar="M/S", help="also keep the TCP's speed below this (retiming)"
+    )
+    parser.add_argument(
+        "--retimed",
+        default=None,
+        metavar="OUT.csv",
+        help="write the retimed joint trajectory (t,q0..q5, every servo period) here",
+    )
+    parser.add_argument("--urscript", default=None, metavar="OUT.script", help="write a URScript program (servoj)")
+    parser.add_argument("--ros2", default=None, metavar="OUT.yaml", help="write a ROS 2 JointTrajectory message")
+
+
+def _retime_and_write_programs(args, robot, joints, report):
+    """Retimes a reproduction (unless --no-retime) and writes --retimed/--urscript/--ros2.
+
+    Returns:
+        (the joint trajectory to play, the report: retimed unless --no-retime).
+    """
+    from glfd_drake.experiments.robot_program import limit_problems, retime_reproduction, write_robot_programs
+    from glfd_drake.robot_programs import ServoSettings, servo_samples
+
+    if args.no_retime and (args.retimed or args.tool_speed is not None):
+        raise GlfdInputError("--retimed and --tool-speed need retiming (drop --no-retime)")
+    period = robot.control_period
+    programs = args.urscript is not None or args.ros2 is not None
+    if args.no_retime:
+        samples = servo_samples(joints, period) if programs else joints
+    else:
+        try:
+            retiming, report = retime_reproduction(joints, report, robot, tool_speed=args.tool_speed)
+        except GlfdInputError as error:  # the path has no timing within the limits: the verdict stands
+            print(f"retiming failed: {error}")
+            return joints, report
+        print(retiming.describe())
+        samples = joints = retiming.joints
+        if args.retimed:
+            samples.to_csv(args.retimed)
+            print(f"retimed joint trajectory ({len(samples)} samples) -> {args.retimed}")
+    if programs:
+        problems = limit_problems(samples, robot.arm.params)
+        if not report.reproducible or problems:
+            print("robot programs not written: " + ("; ".join(problems) or "the motion is not reproducible"))
+        else:
+            settings = ServoSettings(period=period)
+            for path in write_robot_programs(samples, settings, urscript_path=args.urscript, ros2_path=args.ros2):
+                print(f"robot program -> {path}")
+    return joints, report
 
 
 def _run_reproduce(args) -> int:
@@ -578,6 +637,7 @@ def _run_reproduce(args) -> int:
     else:
         joints, report = reproduction.reproduce_optimal(scenario, trajectory, gha_map=gha_map, k=args.k, robot=robot)
     print(report.describe())
+    played, report = _retime_and_write_programs(args, robot, joints, report)
     if args.output:
         _write_reached_joints(joints, report, args.output)
     if args.report:
@@ -589,7 +649,7 @@ def _run_reproduce(args) -> int:
         from glfd_drake.diagrams import play_joint_trajectory
 
         meshcat = StartMeshcat()
-        play_joint_trajectory(scenario, joints, meshcat)
+        play_joint_trajectory(scenario, played, meshcat)
         print(f"Meshcat: {meshcat.web_url()} (the reproduction is published as an animation)")
         if sys.stdin.isatty():
             input("press Enter to quit ")
@@ -788,6 +848,75 @@ def _run_suggest(args) -> int:
     return 0 if result.suggestions and result.suggestions[0].score > 0 else 3
 
 
+def _add_export_parser(subparsers):
+    parser = subparsers.add_parser(
+        "export",
+        help="turn a joint trajectory CSV into a URScript program and/or a ROS 2 JointTrajectory message",
+        description="Resamples the trajectory to the controller's servo period if needed, checks it against "
+        "the robot model's joint position, speed and acceleration limits there, and writes a URScript "
+        "program (movej to the first configuration, then servoj every period) and/or a "
+        "trajectory_msgs/JointTrajectory YAML. Exit code 0 written, 3 when the trajectory breaks the "
+        "limits (retime it with --retime), 2 on bad input.",
+    )
+    parser.add_argument("joints", help="joint trajectory .csv (t,q0,...,q5), e.g. from glfd reproduce --retimed")
+    parser.add_argument("--urscript", default=None, metavar="OUT.script", help="URScript program to write")
+    parser.add_argument("--ros2", default=None, metavar="OUT.yaml", help="ROS 2 JointTrajectory message to write")
+    parser.add_argument("--model", default="ur5", help="robot model whose limits apply (default ur5)")
+    parser.add_argument(
+        "--period", type=float, default=None, metavar="S", help="servo period (default: the model's, 0.008 s on a UR5)"
+    )
+    parser.add_argument(
+        "--lookahead", type=float, default=None, metavar="S", help="servoj lookahead_time, 0.03-0.2 (default 0.1)"
+    )
+    parser.add_argument("--gain", type=float, default=None, help="servoj gain, 100-2000 (default 300)")
+    parser.add_argument("--joint-prefix", default="", help="prefix of the ROS joint names (the driver's tf_prefix)")
+    parser.add_argument("--retime", action="store_true", help="retime to the model's joint limits before writing")
+    return declare_checks(
+        parser,
+        numbers={"--period": positive(), "--lookahead": positive(), "--gain": positive()},
+        inputs=["joints"],
+        outputs=["--urscript", "--ros2"],
+    )
+
+
+def _run_export(args) -> int:
+    from glfd_drake.experiments.robot_program import run_export
+
+    return run_export(
+        args.joints,
+        urscript_path=args.urscript,
+        ros2_path=args.ros2,
+        model=args.model,
+        period=args.period,
+        lookahead_time=args.lookahead,
+        gain=args.gain,
+        joint_prefix=args.joint_prefix,
+        retime_first=args.retime,
+    )
+
+
+def _add_execute_parser(subparsers):
+    parser = subparsers.add_parser(
+        "execute",
+        help="send a URScript program to a UR controller (secondary interface, TCP 30002); dry run by default",
+        description="Checks the program (one written by glfd export/reproduce) against the robot model's "
+        "limits and prints what it would send. Only with --confirm does it connect to HOST and send it: "
+        "the arm then first moves (movej) from wherever it is to the first configuration.",
+    )
+    parser.add_argument("script", help="URScript program written by glfd export --urscript")
+    parser.add_argument("--robot", required=True, metavar="HOST", help="the controller's address")
+    parser.add_argument("--port", type=int, default=30002, help="TCP port (default 30002, the secondary interface)")
+    parser.add_argument("--model", default="ur5", help="robot model whose limits the program must keep (default ur5)")
+    parser.add_argument("--confirm", action="store_true", help="really send it (without: dry run)")
+    return declare_checks(parser, numbers={"--port": at_least(1, 65535)}, inputs=["script"])
+
+
+def _run_execute(args) -> int:
+    from glfd_drake.experiments.robot_program import run_execute
+
+    return run_execute(args.script, args.robot, port=args.port, confirm=args.confirm, model=args.model)
+
+
 _SUBCOMMANDS = [
     (_add_demo_parser, _run_demo),
     (_add_validate_parser, _run_validate),
@@ -799,6 +928,8 @@ _SUBCOMMANDS = [
     (_add_reproduce_parser, _run_reproduce),
     (_add_study_parser, _run_study),
     (_add_suggest_parser, _run_suggest),
+    (_add_export_parser, _run_export),
+    (_add_execute_parser, _run_execute),
 ]
 
 

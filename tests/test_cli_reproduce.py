@@ -71,7 +71,19 @@ def test_naive_method_and_fit_option(files, capsys):
     _, expected = reproduce_naive(None, demo, robot=reproduction_robot(), gha_map=reproduction_map())
     assert code == (0 if expected.reproducible else 3)
     report = ReproductionReport.from_json(files["directory"] / "naive.json")
-    assert report.method == "naive" and report.failures == expected.failures
+    # retimed by default: the same failures but for velocity_limit (the retimed timing keeps the speeds)
+    assert report.method == "naive"
+    assert report.failures == [f for f in expected.failures if f.reason != "velocity_limit"]
+    assert report.retiming["duration"] >= report.retiming["original_duration"]
+    # with --no-retime the CLI reports exactly what the library does
+    no_retime = str(files["directory"] / "naive_no_retime.json")
+    code = cli.main(
+        ["reproduce", files["map"], files["wall"], "--method", "naive", "--no-retime", "--report", no_retime]
+    )
+    capsys.readouterr()
+    assert code == (0 if expected.reproducible else 3)
+    report = ReproductionReport.from_json(files["directory"] / "naive_no_retime.json")
+    assert report.method == "naive" and report.failures == expected.failures and report.retiming == {}
 
     code = cli.main(
         ["reproduce", files["map"], files["inside"], "--fit", "--dt", "0.02", "-o", str(files["directory"] / "fit.csv")]
@@ -122,3 +134,39 @@ def test_meshcat_option_publishes_the_reproduction(files, capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "Meshcat: http://" in out
+
+
+def test_a_demonstration_3x_too_fast_reproduces_after_retiming_and_exports_robot_programs(files, capsys):
+    from glfd_drake.reproduction.retiming import finite_difference_ratios
+    from glfd_drake.robot_programs import read_ros2_trajectory, read_urscript
+
+    demo = Demonstration.load(files["inside"])
+    robot = reproduction_robot()
+    joints, _ = reproduce(reproduction_map(), demo, robot=robot)
+    ratio = (np.abs(np.diff(joints.q, axis=0)) / np.diff(joints.t)[:, None] / robot.velocity).max()
+    fast = Demonstration(demo.t / (3.0 / ratio), demo.p, demo.q)  # the same poses, 3x the UR5's joint speed
+    fast_path = files["directory"] / "fast.csv"
+    fast.to_csv(fast_path)
+    directory = files["directory"]
+
+    code = cli.main(
+        ["reproduce", files["map"], str(fast_path), "--no-retime", "--urscript", str(directory / "no.script")]
+    )
+    out = capsys.readouterr().out
+    assert code == 3 and "velocity limit" in out and not (directory / "no.script").exists()
+
+    arguments = ["reproduce", files["map"], str(fast_path), "--report", str(directory / "fast.json")]
+    arguments += ["--retimed", str(directory / "retimed.csv"), "--urscript", str(directory / "fast.script")]
+    arguments += ["--ros2", str(directory / "fast.yaml")]
+    code = cli.main(arguments)
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "retimed to the robot's limits" in out
+    report = ReproductionReport.from_json(directory / "fast.json")
+    assert report.reproducible and report.retiming["duration"] <= report.retiming["uniform_duration"]
+    retimed = JointTrajectory.from_csv(directory / "retimed.csv")
+    np.testing.assert_allclose(np.diff(retimed.t), robot.control_period, rtol=0, atol=1e-12)
+    speed, acceleration = finite_difference_ratios(retimed.q, robot.control_period, robot.velocity, robot.acceleration)
+    assert speed.max() <= 1 + 1e-9 and acceleration.max() <= 1 + 1e-9
+    np.testing.assert_allclose(read_urscript(directory / "fast.script")[0].q, retimed.q, atol=1e-9)
+    np.testing.assert_allclose(read_ros2_trajectory(directory / "fast.yaml")[0].t, retimed.t, atol=1e-9)

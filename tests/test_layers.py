@@ -53,6 +53,7 @@ CORES = (
     "glfd_drake.gha",
     "glfd_drake.cdmp",
     "glfd_drake.reproduction",
+    "glfd_drake.robot_programs",
     "glfd_drake.guidance",
     "glfd_drake.demo",
     "glfd_drake.scenario",
