@@ -602,6 +602,18 @@ def load_scenario(path=None, package_paths=(), base_directory=None) -> Scenario:
     return scenario
 
 
+def with_task_space(scenario: Scenario, task_space: TaskSpaceParams) -> Scenario:
+    """A copy of a loaded scenario with another task space (same file, packages and model resolution; its
+    own content hash), e.g. the validation's task space with the orientations it needs added."""
+    copy_ = dataclasses.replace(scenario, task_space=task_space)
+    for name in ("path", "extra_package_paths", "base_directory"):
+        setattr(copy_, name, getattr(scenario, name))
+    file_name = _file_label(scenario)
+    _validate_fields(copy_, file_name)
+    copy_.content_hash = scenario_hash(copy_)
+    return copy_
+
+
 def scenario_hash(scenario: Scenario) -> str:
     """A stable SHA-256 (hex) of what a map of this scenario depends on.
 

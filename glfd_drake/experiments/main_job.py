@@ -178,7 +178,13 @@ def run_main_job(
     def emit(line=""):
         print(line, file=out, flush=True)
 
-    scenario = load_scenario(scenario_path, package_paths=package_paths)
+    from glfd_drake.experiments.validation import validation_scenario
+
+    # One map serves every stage, so it is of the task space the validation needs (the scene's own, or
+    # with the orientations the validation adds).
+    scenario, added = validation_scenario(load_scenario(scenario_path, package_paths=package_paths))
+    if added:
+        emit(f"The validation adds to the scene's task space (the map below is of that one): {'; '.join(added)}")
     drake_logger = logging.getLogger("drake")
     level = drake_logger.level
     drake_logger.setLevel(logging.WARNING)  # collision checkers announce their per-thread contexts at INFO
@@ -228,7 +234,7 @@ def run_validate(
     """
     from glfd_drake.errors import GlfdInputError
     from glfd_drake.experiments.map_cache import cached_map
-    from glfd_drake.experiments.validation import run_validation
+    from glfd_drake.experiments.validation import run_validation, validation_scenario
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.scenario import load_scenario
 
@@ -244,7 +250,10 @@ def run_validate(
             gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
             print(f"Map {map_path}", file=out)
         else:
-            cached = cached_map(load_scenario(scenario_path, package_paths=package_paths), cache_dir, progress=progress)
+            scenario, added = validation_scenario(load_scenario(scenario_path, package_paths=package_paths))
+            if added:
+                print(f"The validation adds to the scene's task space: {'; '.join(added)}", file=out)
+            cached = cached_map(scenario, cache_dir, progress=progress)
             gha_map = cached.gha_map
             print(f"Map {cached.path} ({'built' if cached.built else 'cached'}, {cached.seconds:.1f} s)", file=out)
         result = run_validation(gha_map, out_dir, html=html, check=False, progress=progress)

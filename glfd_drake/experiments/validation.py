@@ -12,11 +12,16 @@ table -- twice:
 (b) with the tool pitched back as it goes over the wall (its axis tilted 45 degrees toward the robot, the
     map's `-x` tilt, from the wall's top on). No red voxel is crossed and the UR5 reproduces the motion.
 
-The path is defined relative to the wall's pose and size as read from the scenario's plant; the tool
-orientations are the map's own where the tool is down or fully pitched back. The start and end are
-chosen so that the tool-down motion needs a wrist flip for any reproduction (the ladder-graph optimum
-too), not only for the map-following one. `run_validation` checks the effect
-and raises `ValidationEffectError` when the scene (wall, map parameters) no longer shows it.
+The wall is the body the scene names (``validation: {wall: ...}``, default ``wall``), a box in any pose:
+its normal is its thinnest axis, laid horizontal and pointing away from the robot (`wall_box`). The path
+is defined relative to the wall's faces, bottom and top as read from the scenario's plant; the tool
+orientations are the map's own where the tool is down or fully pitched back (about the horizontal axis
+along the wall, toward the robot). When the scene's task space lacks one of them, `validation_scenario`
+adds it (an extra tilt azimuth, and the tilt angle or the down axis if needed) and the validation runs on
+a map of that task space. The start and end are chosen so that the tool-down motion needs a wrist flip
+for any reproduction (the ladder-graph optimum too), not only for the map-following one. `run_validation`
+checks the effect and raises `ValidationEffectError` when the scene (wall, map parameters) does not show
+it.
 """
 
 from __future__ import annotations
@@ -40,9 +45,10 @@ DEMONSTRATION_RATE_HZ = 50.0
 PITCH_BACK_DEG = 45.0
 
 #: The path of the tool centre point relative to the wall, as (dx, z reference, dz): dx along the wall's
-#: normal from its centre plane (negative = the robot's side), z = dz above the table ("table") or above the
-#: wall's top ("top"). It starts 10 cm in front of the wall and 5 cm over the table, rises, passes 7 cm over
-#: the wall and ends 10 cm behind it, 5 cm over the table.
+#: normal measured from its near face (dx < 0, the robot's side) or its far face (dx > 0), dx = 0 over its
+#: centre plane; z = dz above the wall's bottom, the table ("table"), or above its top ("top"). It starts 9 cm
+#: in front of the wall and 5 cm over the table, rises, passes 7 cm over the wall and ends 9 cm behind it,
+#: 5 cm over the table (on the default 2 cm wall: 10 cm either side of its centre plane).
 #:
 #: Both ends are chosen so that the UR5 must hold a different wrist at each with the tool down: at the start
 #: the flipped wrist (wrist 1 on the wall's side of the tool) would lie on the wall's top, at the end the
@@ -50,15 +56,19 @@ PITCH_BACK_DEG = 45.0
 #: ladder-graph optimum -- avoids a large configuration change, while pitched back the natural wrist stays
 #: clear of the wall behind it.
 PATH_WAYPOINTS = (
-    (-0.10, "table", 0.05),
-    (-0.10, "table", 0.18),
-    (-0.06, "top", 0.03),
+    (-0.09, "table", 0.05),
+    (-0.09, "table", 0.18),
+    (-0.05, "top", 0.03),
     (0.00, "top", 0.07),
-    (0.05, "top", 0.01),
-    (0.08, "top", -0.08),
-    (0.10, "table", 0.12),
-    (0.10, "table", 0.05),
+    (0.04, "top", 0.01),
+    (0.07, "top", -0.08),
+    (0.09, "table", 0.12),
+    (0.09, "table", 0.05),
 )
+#: The path crosses the wall where it is nearest the robot's base (the foot of the perpendicular from the base
+#: onto the wall's centre line: the wall's centre when it faces the robot), but at least this far (m) from
+#: either end of the wall, so that going around an end is never shorter than going over.
+PATH_END_MARGIN = 0.10
 #: In (b) the tool pitches back between these two waypoints (smoothly, by arc length), once the TCP is over
 #: the wall's top: pitched earlier, the tool would reach over the wall's top edge while the TCP is in front.
 PITCH_RAMP_WAYPOINTS = (2, 4)
@@ -76,11 +86,24 @@ class ValidationEffectError(RuntimeError):
 
 @dataclasses.dataclass(frozen=True)
 class WallBox:
-    """The wall obstacle as a box: bottom-centre position, size (thickness x, width y, height z), yaw."""
+    """The wall obstacle as an upright box: bottom-centre position, size (thickness along its normal, width
+    along the wall, height), and yaw (the direction of its normal, away from the robot). A wall that is not
+    upright is described by its bounds in that frame."""
 
     p_W_bottom: np.ndarray
     size: np.ndarray
     yaw: float
+    crossing_offset: float = 0.0
+
+    @property
+    def along(self) -> np.ndarray:
+        """(3,) the horizontal unit vector along the wall (normal turned +90 degrees about z)."""
+        return np.array([-math.sin(self.yaw), math.cos(self.yaw), 0.0])
+
+    @property
+    def p_W_crossing(self) -> np.ndarray:
+        """(3,) where the path crosses the wall, on its centre plane at its bottom."""
+        return self.p_W_bottom + self.crossing_offset * self.along
 
     @property
     def top(self) -> float:
@@ -96,34 +119,78 @@ class WallBox:
         return (along > 0.5 * self.size[0] + margin) & (np.abs(across) <= 0.5 * self.size[1])
 
 
-def wall_box(scenario, body_name: str = "wall") -> WallBox:
-    """Reads the wall's box collision geometry from the scenario's plant.
+def _named_body(plant, name: str, where: str):
+    """The body `name` names: "model::body", a body name unique in the plant, or a model with one body."""
+    from pydrake.multibody.tree import ModelInstanceIndex
+
+    if "::" in name:
+        model, body = name.rsplit("::", 1)
+        if plant.HasModelInstanceNamed(model) and plant.HasBodyNamed(body, plant.GetModelInstanceByName(model)):
+            return plant.GetBodyByName(body, plant.GetModelInstanceByName(model))
+        raise GlfdInputError(f"{where}: scenario.validation.wall '{name}' is not a body of the plant")
+    instances = [ModelInstanceIndex(i) for i in range(plant.num_model_instances())]
+    bodies = [plant.GetBodyByName(name, i) for i in instances if plant.HasBodyNamed(name, i)]
+    if len(bodies) == 1:
+        return bodies[0]
+    if len(bodies) > 1:
+        raise GlfdInputError(f"{where}: scenario.validation.wall '{name}' names several bodies; write 'model::body'")
+    if plant.HasModelInstanceNamed(name) and len(plant.GetBodyIndices(plant.GetModelInstanceByName(name))) == 1:
+        return plant.get_body(plant.GetBodyIndices(plant.GetModelInstanceByName(name))[0])
+    raise GlfdInputError(
+        f"{where}: the validation needs the wall it goes around: scenario.validation.wall '{name}' is not a "
+        "body (or single-body model) of the scene"
+    )
+
+
+def wall_box(scenario, body_name: str | None = None) -> WallBox:
+    """Reads the wall (``scenario.validation.wall``, or `body_name`) from the scenario's plant.
+
+    The wall's normal is its thinnest box axis, laid horizontal and turned away from the robot's base; its
+    thickness and width are its extents along that normal and along the wall, its bottom and top the lowest
+    and highest corners; the path crosses it nearest the robot (`PATH_END_MARGIN`).
 
     Raises:
-        GlfdInputError: when the scenario has no body `body_name` with a single box collision geometry.
+        GlfdInputError: when the body is missing, has no single box collision geometry, or lies flat.
     """
     from pydrake.geometry import Box
-    from pydrake.math import RollPitchYaw
 
+    from glfd_drake.fixed_geometry import OrientedBox
     from glfd_drake.scenario import make_robot_diagram
 
+    where = scenario.path if scenario.path is not None else "<scenario>"
+    name = body_name or scenario.validation.wall
     robot_diagram = make_robot_diagram(scenario)
     plant = robot_diagram.plant()
     inspector = robot_diagram.scene_graph().model_inspector()
-    if not plant.HasBodyNamed(body_name):
-        raise GlfdInputError(f"{scenario.path}: the validation needs a body named '{body_name}' (the wall)")
-    body = plant.GetBodyByName(body_name)
+    body = _named_body(plant, name, where)
     geometries = plant.GetCollisionGeometriesForBody(body)
     shapes = [inspector.GetShape(geometry) for geometry in geometries]
     if len(shapes) != 1 or not isinstance(shapes[0], Box):
-        raise GlfdInputError(f"{scenario.path}: body '{body_name}' must have one box collision geometry")
-    X_WG = plant.EvalBodyPoseInWorld(plant.CreateDefaultContext(), body) @ inspector.GetPoseInFrame(geometries[0])
+        raise GlfdInputError(f"{where}: the wall '{name}' must have one box collision geometry")
+    context = plant.CreateDefaultContext()
+    X_WG = plant.EvalBodyPoseInWorld(context, body) @ inspector.GetPoseInFrame(geometries[0])
     size = np.array([shapes[0].width(), shapes[0].depth(), shapes[0].height()])  # Box: x, y, z
-    rpy = RollPitchYaw(X_WG.rotation()).vector()
-    if abs(rpy[0]) > 1e-9 or abs(rpy[1]) > 1e-9:
-        raise GlfdInputError(f"{scenario.path}: the wall must stand upright (only yaw is supported)")
-    p_bottom = X_WG.translation() - np.array([0.0, 0.0, 0.5 * size[2]])
-    return WallBox(p_W_bottom=p_bottom, size=size, yaw=float(rpy[2]))
+    box = OrientedBox(name, "", X_WG.GetAsMatrix4(), 0.5 * size)
+    thin_axis = box.axes[:, int(np.argmin(size))]
+    horizontal = np.array([thin_axis[0], thin_axis[1], 0.0])
+    if np.linalg.norm(horizontal) < math.sin(math.radians(30.0)):
+        raise GlfdInputError(f"{where}: the wall '{name}' lies flat (its thinnest side faces up); it is not a wall")
+    normal = horizontal / np.linalg.norm(horizontal)
+    p_W_base = plant.GetFrameByName("base_link", robot_diagram.robot_model_instance).CalcPoseInWorld(context)
+    if normal[:2] @ (box.centre[:2] - p_W_base.translation()[:2]) < 0.0:
+        normal = -normal
+    corners = box.corners() - box.centre
+    along = np.array([-normal[1], normal[0], 0.0])
+    thickness, width = (float(np.ptp(corners @ direction)) for direction in (normal, along))
+    bottom, top = float(box.corners()[:, 2].min()), float(box.corners()[:, 2].max())
+    limit = max(0.0, 0.5 * width - PATH_END_MARGIN)
+    nearest = float((p_W_base.translation()[:2] - box.centre[:2]) @ along[:2])
+    return WallBox(
+        p_W_bottom=np.array([box.centre[0], box.centre[1], bottom]),
+        size=np.array([thickness, width, top - bottom]),
+        yaw=float(math.atan2(normal[1], normal[0])),
+        crossing_offset=float(np.clip(nearest, -limit, limit)),
+    )
 
 
 def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S, rate_hz: float = DEMONSTRATION_RATE_HZ):
@@ -139,7 +206,7 @@ def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S, r
     waypoints = []
     for dx, reference, dz in PATH_WAYPOINTS:
         z = (wall.p_W_bottom[2] if reference == "table" else wall.top) + dz
-        point = wall.p_W_bottom + dx * normal
+        point = wall.p_W_crossing + (math.copysign(0.5 * wall.size[0], dx) + dx if dx else 0.0) * normal
         waypoints.append([point[0], point[1], z])
     waypoints = np.array(waypoints)
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))]
@@ -153,14 +220,79 @@ def validation_path(wall: WallBox, duration: float = DEMONSTRATION_DURATION_S, r
     return t, spline(s), u * u * (3.0 - 2.0 * u)
 
 
-def task_space_orientation(gha_map, axis) -> np.ndarray:
+def task_space_orientation(gha_map, axis, what: str = "") -> np.ndarray:
     """(3,3) the map's task-space orientation whose tool axis is nearest `axis` (must be within 1 deg)."""
     axes = gha_map.tool_axes
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     best = int(np.argmax(axes @ axis))
     if axes[best] @ axis < math.cos(math.radians(1.0)):
-        raise GlfdInputError(f"the map's task space has no tool orientation with axis {np.round(axis, 3).tolist()}")
+        raise GlfdInputError(
+            f"the map's task space has no tool orientation with axis {np.round(axis, 3).tolist()}{what}; "
+            "`glfd validate` without --map builds a map with the orientations the validation needs added "
+            "(validation.validation_scenario)"
+        )
     return gha_map.poses[best, :3, :3].copy()
+
+
+def _pitched_axis(wall: WallBox) -> np.ndarray:
+    """The tool axis pitched back: down, tilted `PITCH_BACK_DEG` toward the robot (against the normal)."""
+    normal = np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
+    angle = math.radians(PITCH_BACK_DEG)
+    return math.cos(angle) * np.array([0.0, 0.0, -1.0]) - math.sin(angle) * normal
+
+
+def validation_scenario(scenario) -> tuple:
+    """The scenario whose task space has the orientations the validation needs (tool down, and pitched
+    back toward the robot over the scene's wall), and what was added (empty: the scenario itself).
+
+    Added, when the set lacks them: the down axis as a nominal axis; `PITCH_BACK_DEG` as a tilt angle and the
+    azimuth (of the down frame) that tilts toward the robot. Everything else about the scene is unchanged.
+
+    Returns:
+        (scenario, [descriptions of what was added]).
+
+    Raises:
+        GlfdInputError: when down is missing but the task space has no nominal orientations to add it to.
+    """
+    from glfd_drake.scenario import with_task_space
+    from glfd_drake.taskspace import nominal_rotation, orientation_set
+
+    wall = wall_box(scenario)
+    task_space = dataclasses.replace(
+        scenario.task_space,
+        nominal_axes=[list(axis) for axis in scenario.task_space.nominal_axes],
+        tilt_angles_deg=list(scenario.task_space.tilt_angles_deg),
+        tilt_azimuths_deg=list(scenario.task_space.tilt_azimuths_deg),
+    )
+
+    def orientations():
+        ts = task_space
+        return orientation_set(ts.nominal_axes, ts.tilt_angles_deg, ts.tilt_azimuths_deg, ts.include_nominal)
+
+    down = np.array([0.0, 0.0, -1.0])
+    added = []
+    if not np.any(orientations()[:, :, 2] @ down > 1.0 - 1e-9):
+        if not task_space.include_nominal:
+            raise GlfdInputError(
+                f"{scenario.path}: the validation needs the tool pointing down, and scenario.task_space has "
+                "include_nominal false; add [0, 0, -1] to nominal_axes with include_nominal true"
+            )
+        task_space.nominal_axes.append(down.tolist())
+        added.append("nominal axis [0, 0, -1] (tool down)")
+    R_down = nominal_rotation(down)
+    toward_robot = -np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
+    azimuth = math.degrees(math.atan2(toward_robot @ np.cross(R_down[:, 0], down), toward_robot @ R_down[:, 0]))
+    azimuth = round(azimuth % 360.0, 6) % 360.0
+    if not np.any(orientations()[:, :, 2] @ _pitched_axis(wall) > 1.0 - 1e-9):
+        if not any(abs(angle - PITCH_BACK_DEG) < 1e-9 for angle in task_space.tilt_angles_deg):
+            task_space.tilt_angles_deg.append(PITCH_BACK_DEG)
+            added.append(f"tilt angle {PITCH_BACK_DEG:g} deg")
+        if not any(abs((value - azimuth + 180.0) % 360.0 - 180.0) < 1e-6 for value in task_space.tilt_azimuths_deg):
+            task_space.tilt_azimuths_deg.append(azimuth)
+            added.append(f"tilt azimuth {azimuth:g} deg (toward the robot across the wall)")
+    if not added:
+        return scenario, []
+    return with_task_space(scenario, task_space), added
 
 
 def tool_orientations(gha_map, wall: WallBox, pitch_fraction) -> dict:
@@ -171,13 +303,13 @@ def tool_orientations(gha_map, wall: WallBox, pitch_fraction) -> dict:
     """
     from scipy.spatial.transform import Rotation
 
-    R_down = task_space_orientation(gha_map, [0.0, 0.0, -1.0])
+    R_down = task_space_orientation(gha_map, [0.0, 0.0, -1.0], " (tool down)")
     normal = np.array([math.cos(wall.yaw), math.sin(wall.yaw), 0.0])
     along_wall = np.cross([0.0, 0.0, 1.0], normal)
     angles = math.radians(PITCH_BACK_DEG) * np.asarray(pitch_fraction, dtype=float)
     R_pitched = Rotation.from_rotvec(angles[:, None] * along_wall).as_matrix() @ R_down
     R_full = Rotation.from_rotvec(math.radians(PITCH_BACK_DEG) * along_wall).as_matrix() @ R_down
-    R_layer = task_space_orientation(gha_map, R_full[:, 2])
+    R_layer = task_space_orientation(gha_map, R_full[:, 2], f" (tool pitched {PITCH_BACK_DEG:g} deg toward the robot)")
     if not np.allclose(R_layer, R_full, atol=1e-6):
         raise GlfdInputError(
             "the map's tilted orientation toward the robot is not the down orientation "
@@ -350,6 +482,7 @@ class ValidationResult:
                 "p_W_bottom": self.wall.p_W_bottom.round(6).tolist(),
                 "size": self.wall.size.round(6).tolist(),
                 "yaw_rad": self.wall.yaw,
+                "p_W_crossing": self.wall.p_W_crossing.round(6).tolist(),
             },
             "map": {
                 "scenario_hash": self.gha_map.metadata.get("scenario_hash") if self.gha_map else None,
@@ -420,7 +553,8 @@ def run_validation(
     progress: bool = False,
     compare_optimal: bool = True,
 ) -> ValidationResult:
-    """Runs the validation on a map of the default (workbench with wall) scene.
+    """Runs the validation on a map of a scene with a wall (see the module docstring; `validation_scenario`
+    gives the scene whose map has the orientations it needs).
 
     Args:
         gha_map: the `GhaMap`, loaded with its scenario.

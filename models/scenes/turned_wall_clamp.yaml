@@ -61,6 +61,12 @@ scenario:
       X_PC:
         translation: [0.66, -0.26, 0.0]
         rotation: !Rpy { deg: [0.0, 0.0, 150.0] }
+  # The demonstration Sawyer stands beside the table's +y edge, facing across it (-y): from the default place
+  # beside the -y edge the wall, turned toward it, would stand between the Sawyer and the validation path's
+  # far side (and the clamp in front of it).
+  sawyer_base:
+    translation: [0.45, 0.55, 0.0]
+    rotation: !Rpy { deg: [0.0, 0.0, -90.0] }
   # TCP positions over the workbench in front of the robot, 5 cm grid, 13 x 17 x 10 positions x 5 tool
   # orientations (down, and 45 degrees toward +x, +y, -x, -y) = 11,050 poses.
   task_space:
