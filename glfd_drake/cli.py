@@ -328,6 +328,12 @@ def _add_guide_parser(subparsers):
     parser.add_argument(
         "--ghost", action="store_true", help="show a semi-transparent UR5 following the demonstrated pose live (GHA IK)"
     )
+    parser.add_argument(
+        "--reproduce",
+        action="store_true",
+        help="when the demonstration ends (the source ends, or the page's Learn button), learn a CDMP from it and "
+        "show the ghost UR5 reproducing it, retimed to the robot's limits; exit code 3 when it is not reproducible",
+    )
     _add_package_path_option(parser)
     return declare_checks(
         parser,
@@ -357,6 +363,7 @@ def _run_guide(args) -> int:
         duration=args.duration,
         ghost=args.ghost,
         package_paths=args.package_path,
+        reproduce=args.reproduce,
     )
 
 

@@ -223,6 +223,8 @@ def build_guidance_diagram(
     record_period: float = 0.01,
     filter_options: dict | None = None,
     gui_options: dict | None = None,
+    reproduce: bool = False,
+    reproduce_options: dict | None = None,
 ):
     """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
     the scene (UR5, tool, workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
@@ -233,7 +235,9 @@ def build_guidance_diagram(
     Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class``; with
     `ghost`, the input ``ghost_q`` (6-vector: connect a controller, or fix it), or, with
     `ghost_follows_controller`, the outputs ``ghost_q`` and ``ghost_status`` of a `GhaIkController`
-    that follows the demonstrated pose live (what the UR5 would do, as the study's users asked).
+    that follows the demonstrated pose live (what the UR5 would do, as the study's users asked); with
+    `reproduce`, also the input ``learn`` and the outputs ``model`` and ``motion_start`` of
+    `AddLearnAndReproduce` (``cdmp_learner``, ``cdmp_retimer``, ``cdmp_rollout``, ``pose_switch``).
 
     Args:
         scenario: the `Scenario` the map was built for.
@@ -248,6 +252,9 @@ def build_guidance_diagram(
         record_period: the recorder's sampling period (s).
         filter_options: keyword arguments of `GuidanceVoxelFilter` (threshold, distances, opacities).
         gui_options: keyword arguments of `GuidanceMeshcat`.
+        reproduce: also learn a CDMP from the demonstration and reproduce it (`AddLearnAndReproduce`): the
+            ghost then follows that controller (implies `ghost_follows_controller`).
+        reproduce_options: keyword arguments of `AddLearnAndReproduce`.
 
     Returns:
         The built Diagram (named ``guidance``).
@@ -262,6 +269,11 @@ def build_guidance_diagram(
     guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, **(filter_options or {})))
     builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
     AddGuidanceScene(builder, scenario, meshcat, sawyer_source=source if isinstance(source, SawyerPoseSource) else None)
+    reproduction = None
+    if reproduce:
+        options = dict(reproduce_options or {})
+        options.setdefault("period", controller_period)
+        reproduction = AddLearnAndReproduce(builder, scenario, gha_map, source, **options)
     if meshcat is not None:
         from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat
 
@@ -269,9 +281,11 @@ def build_guidance_diagram(
         builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
         builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
         builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
-        if ghost or ghost_follows_controller:
+        if ghost or ghost_follows_controller or reproduction is not None:
             ghost_parts = AddGhostRobot(builder, scenario, meshcat)
-            if ghost_follows_controller:
+            if reproduction is not None:
+                builder.Connect(reproduction["controller"].get_q_desired_output_port(), ghost_parts["q_input"])
+            elif ghost_follows_controller:
                 from glfd_drake.reproduction import ReproductionRobot
                 from glfd_drake.systems.gha_ik_controller import GhaIkController
 
@@ -299,6 +313,92 @@ def build_guidance_diagram(
     builder.ExportOutput(guidance_filter.get_tool_class_output_port(), "tool_class")
     diagram = builder.Build()
     diagram.set_name("guidance")
+    return diagram
+
+
+def AddLearnAndReproduce(
+    builder,
+    scenario,
+    gha_map,
+    source,
+    *,
+    robot=None,
+    period: float = 0.02,
+    learner_options: dict | None = None,
+    retime: bool = True,
+    retiming_limits=None,
+    sample_period: float = 0.01,
+):
+    """Adds the learning and reproducing half of a guided session: the demonstration, learnt and reproduced.
+
+    ``source`` -> `CdmpLearner` (``cdmp_learner``) -> `CdmpRetimer` (``cdmp_retimer``) -> `CdmpRollout`
+    (``cdmp_rollout``, played on the retimed clock) -> `PoseSwitch` (``pose_switch``: the live pose until a
+    motion starts, then the rollout's) -> `GhaIkController` (``gha_ik_controller``). Exports the input
+    ``learn`` (a growing value fits the CDMP now, e.g. a button's click count) and the outputs ``model``
+    (the `LearntCdmp` with its time scaling and verdict), ``motion_start`` (-1 until the learnt motion
+    starts), ``ghost_q`` and ``ghost_status`` (the controller's configuration and status).
+
+    Args:
+        builder: the DiagramBuilder holding `source`.
+        scenario, gha_map: the map and its scenario.
+        source: the `DemoPoseSource`.
+        robot: a prebuilt `reproduction.ReproductionRobot` (else built from the scenario).
+        period: the controller's period (s).
+        learner_options: keyword arguments of `CdmpLearner` (period, end_time, n_kernels, ...).
+        retime: play the motion retimed to the robot's limits (False: at the demonstrated speed).
+        retiming_limits: the `RetimingLimits` (default: the robot's own).
+        sample_period: the retimer's sampling of the rollout (s).
+
+    Returns:
+        dict(learner, retimer, rollout, switch, controller).
+    """
+    from glfd_drake.reproduction import ReproductionRobot
+    from glfd_drake.systems.cdmp_learner import AddCdmpLearner
+    from glfd_drake.systems.cdmp_retimer import CdmpRetimer
+    from glfd_drake.systems.cdmp_rollout import CdmpRollout
+    from glfd_drake.systems.gha_ik_controller import GhaIkController
+    from glfd_drake.systems.pose_switch import PoseSwitch
+
+    robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
+    learner = AddCdmpLearner(builder, source, **(learner_options or {}))
+    retimer = builder.AddNamedSystem(
+        "cdmp_retimer", CdmpRetimer(gha_map, robot, sample_period, retiming_limits, retime_motion=retime)
+    )
+    rollout = builder.AddNamedSystem("cdmp_rollout", CdmpRollout())
+    switch = builder.AddNamedSystem("pose_switch", PoseSwitch())
+    controller = builder.AddNamedSystem(
+        "gha_ik_controller", GhaIkController(gha_map, robot, period, scenario.home_configuration)
+    )
+    builder.Connect(learner.get_model_output_port(), retimer.get_model_input_port())
+    builder.Connect(retimer.get_model_output_port(), rollout.GetInputPort("model"))
+    builder.Connect(source.get_X_WT_output_port(), switch.GetInputPort("X_WT_before"))
+    builder.Connect(rollout.GetOutputPort("X_WT"), switch.GetInputPort("X_WT_after"))
+    builder.Connect(rollout.GetOutputPort("motion_start"), switch.GetInputPort("motion_start"))
+    builder.Connect(switch.GetOutputPort("X_WT"), controller.get_X_WT_input_port())
+    builder.ExportInput(learner.get_learn_input_port(), "learn")
+    builder.ExportOutput(retimer.get_model_output_port(), "model")
+    builder.ExportOutput(rollout.GetOutputPort("motion_start"), "motion_start")
+    builder.ExportOutput(controller.get_q_desired_output_port(), "ghost_q")
+    builder.ExportOutput(controller.get_status_output_port(), "ghost_status")
+    return dict(learner=learner, retimer=retimer, rollout=rollout, switch=switch, controller=controller)
+
+
+def build_demonstrate_and_reproduce_diagram(scenario, gha_map, source, meshcat, **kwargs):
+    """One diagram that guides a demonstration, learns a CDMP from it and shows the UR5 reproducing it.
+
+    `build_guidance_diagram` with ``reproduce=True`` (see `AddLearnAndReproduce`): the ghost UR5 follows the
+    demonstrator live, and from the moment the learnt motion starts plays its reproduction, retimed to the
+    robot's limits, with the controller's verdict on ``ghost_status``.
+
+    Args:
+        scenario, gha_map, source, meshcat: as for `build_guidance_diagram`.
+        **kwargs: other `build_guidance_diagram` arguments (``reproduce_options`` for `AddLearnAndReproduce`).
+
+    Returns:
+        The built Diagram (named ``demonstrate_and_reproduce``).
+    """
+    diagram = build_guidance_diagram(scenario, gha_map, source, meshcat, reproduce=True, **kwargs)
+    diagram.set_name("demonstrate_and_reproduce")
     return diagram
 
 
@@ -347,6 +447,7 @@ def build_reproduction_diagram(
     thresholds=None,
     continuity_weight: float | None = None,
     avoid_collisions: bool = True,
+    time_scaling=None,
 ):
     """The reproduction diagram: CdmpRollout -> GhaIkController -> the UR5 (kinematic playback).
 
@@ -366,6 +467,8 @@ def build_reproduction_diagram(
         X_WS, X_WG: new start / goal of the rollout (None = demonstrated).
         robot: a prebuilt `reproduction.ReproductionRobot` (else built from the scenario).
         k, thresholds, continuity_weight, avoid_collisions: as for `reproduction.reproduce`.
+        time_scaling: play the rollout on this clock (`Retiming.time_scaling` of the motion's joint path,
+            `reproduction.retiming.retime`): the retimed motion, within the robot's limits.
 
     Returns:
         The built Diagram (named ``reproduction``).
@@ -380,7 +483,9 @@ def build_reproduction_diagram(
 
     robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
     builder = DiagramBuilder()
-    rollout = builder.AddNamedSystem("cdmp_rollout", CdmpRollout(model, duration=duration, X_WS=X_WS, X_WG=X_WG))
+    rollout = builder.AddNamedSystem(
+        "cdmp_rollout", CdmpRollout(model, duration=duration, X_WS=X_WS, X_WG=X_WG, time_scaling=time_scaling)
+    )
     controller = builder.AddNamedSystem(
         "gha_ik_controller",
         GhaIkController(
@@ -424,7 +529,7 @@ def simulate_reproduction(diagram, duration: float | None = None, realtime_rate:
 
     Args:
         diagram: the built reproduction diagram.
-        duration: how long to run (s); None = the rollout's duration.
+        duration: how long to run (s); None = the rollout's duration (retimed, with a time scaling).
         realtime_rate: 0 = as fast as possible, 1 = real time (for watching in Meshcat).
 
     Returns:
@@ -441,7 +546,7 @@ def simulate_reproduction(diagram, duration: float | None = None, realtime_rate:
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     if duration is None:
-        duration = rollout.GetDuration(rollout.GetMyContextFromRoot(context))
+        duration = rollout.GetMotionDuration(rollout.GetMyContextFromRoot(context))
     period = controller.period
     num_samples = int(np.floor(duration / period + 1e-9)) + 1
     simulator.set_target_realtime_rate(realtime_rate)

@@ -10,6 +10,7 @@ from pathlib import Path
 from glfd_drake.atomic_files import check_output_file, write_text_atomically
 from glfd_drake.demo import MIN_SAMPLES
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.experiments.live_reproduction import LiveReproduction
 from glfd_drake.interrupts import signal_number_of, signals_deferred
 
 
@@ -26,6 +27,7 @@ def run_guide(
     out=None,
     ghost: bool = False,
     package_paths=(),
+    reproduce: bool = False,
 ) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
@@ -42,9 +44,13 @@ def run_guide(
         out: where progress lines go (default: sys.stdout at call time).
         ghost: show the ghost UR5 following the demonstrated pose through a `GhaIkController`.
         package_paths: package directories for the scene's ``package://`` model URLs.
+        reproduce: learn a CDMP when the demonstration ends (the source's end, or the page's Learn button)
+            and show the ghost UR5 reproducing it retimed (`LiveReproduction`); a source that ends runs on
+            until the motion has played.
 
     Returns:
-        The exit code: 0 when the source ended (or a live source was stopped with Ctrl-C).
+        The exit code: 0 when the source ended (or a live source was stopped with Ctrl-C); with `reproduce`,
+        3 when the learnt motion is not reproducible.
 
     Raises:
         GlfdInputError: on bad arguments or files (before anything runs), or when a requested output
@@ -108,6 +114,7 @@ def run_guide(
             realtime_rate,
             duration,
             ghost,
+            reproduce=reproduce,
         )
     finally:
         if source is not None and hasattr(source, "close"):
@@ -115,7 +122,18 @@ def run_guide(
 
 
 def _run_session(
-    say, gha_map, scenario, source, meshcat, placed_objects, record_path, html_path, realtime_rate, duration, ghost
+    say,
+    gha_map,
+    scenario,
+    source,
+    meshcat,
+    placed_objects,
+    record_path,
+    html_path,
+    realtime_rate,
+    duration,
+    ghost,
+    reproduce=False,
 ) -> int:
     """Runs the guidance diagram until the source ends, `duration`, or a signal; then saves what was asked.
 
@@ -132,10 +150,17 @@ def _run_session(
         host, port = source.address
         say(f"listening for tracker datagrams on {host}:{port}")
     diagram = build_guidance_diagram(
-        scenario, gha_map, source, meshcat, record=record_path is not None, ghost_follows_controller=ghost
+        scenario,
+        gha_map,
+        source,
+        meshcat,
+        record=record_path is not None,
+        ghost_follows_controller=ghost,
+        reproduce=reproduce,
     )
     simulator = Simulator(diagram)
     root_context = simulator.get_mutable_context()
+    learning = LiveReproduction(diagram, root_context, meshcat) if reproduce else None
     guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
     for placed in placed_objects:
         update = place_object(gha_map, guidance_filter, root_context, meshcat, placed)
@@ -163,6 +188,11 @@ def _run_session(
             simulator.AdvanceTo(step_end if live else min(step_end, end_time))
             for message in controls.Poll(gha_map, guidance_filter, root_context):
                 say(message)
+            if learning is not None:
+                for message in learning.Poll():
+                    say(message)
+                if duration is None and not live:  # run on until the learnt motion has played
+                    end_time = learning.EndTime(source.end_time())
     except KeyboardInterrupt as caught:  # Ctrl-C, SIGTERM, SIGHUP (glfd_drake.interrupts)
         interruption = caught
         say(f"interrupted ({caught}): saving what the session produced")
@@ -172,7 +202,7 @@ def _run_session(
         raise interruption
     if problems:
         raise GlfdInputError("; ".join(problems))
-    return 0
+    return learning.ExitCode() if learning is not None else 0
 
 
 def _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, record_path, html_path) -> list:

@@ -25,8 +25,10 @@ the CLI, the reproduction diagram and the robot-program writers consume its `Ret
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -375,6 +377,20 @@ def _with_short_last_interval(gridpoints: np.ndarray) -> np.ndarray:
     return np.r_[gridpoints[:-1], extra, gridpoints[-1]]
 
 
+@contextlib.contextmanager
+def _drake_errors_muted(muted: bool):
+    """Silences Drake's log (Toppra logs an ERROR line when a solve fails) while `muted`."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    if muted:
+        logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        if muted:
+            logger.setLevel(level)
+
+
 def _solve_with_fallbacks(path, gridpoints, s_knots, velocity, acceleration):
     """Toppra on the given grid; if it fails (its LPs are not always feasible numerically), on the knots,
     then with the collocation discretisation. Returns (solution, grid used)."""
@@ -383,8 +399,10 @@ def _solve_with_fallbacks(path, gridpoints, s_knots, velocity, acceleration):
     if knots.size != gridpoints.size or not np.array_equal(knots, gridpoints):
         attempts.append((knots, False))
     attempts.append((knots, True))
-    for grid, collocation in attempts:
-        solution = _solve_toppra(path, grid, velocity, acceleration, collocation)
+    for number, (grid, collocation) in enumerate(attempts):
+        last = number == len(attempts) - 1
+        with _drake_errors_muted(not last):  # a failure with a fallback left is no error for the user
+            solution = _solve_toppra(path, grid, velocity, acceleration, collocation)
         if solution is not None:
             return solution, grid
     raise GlfdInputError(
