@@ -48,6 +48,10 @@ ACTIVE_FRACTION = 0.98
 LIMIT_TOLERANCE = 1.0e-9
 #: Extra tightening (fraction) applied with each re-solve, so a violation is not chased in tiny steps.
 _TIGHTENING_MARGIN = 2.0e-3
+#: Toppra's solution may be stretched in time by up to this fraction to keep the limits between its grid
+#: points (a uniform slow-down of a few per mille costs less than another solve); beyond, it is solved again.
+STRETCH_LIMIT = 0.02
+_MAX_STRETCHES = 6
 #: Step (rad, scaled by the path direction) of the central difference giving the tool's speed along s.
 _TOOL_DIFFERENCE_STEP = 1.0e-6
 #: Length of the extra last grid interval, as a fraction of the one before (`_with_short_last_interval`).
@@ -124,6 +128,10 @@ class TimeScaling:
     def duration(self) -> float:
         """Retimed duration, s."""
         return float(self.t[-1] - self.t[0])
+
+    def stretched(self, factor: float) -> TimeScaling:
+        """The same motion `factor` times slower (factor >= 1): s(t / factor)."""
+        return self if factor == 1.0 else TimeScaling(self.t * factor, self.s, self.rate / factor)
 
     def path_rate(self, t) -> np.ndarray:
         """ds/dt at retimed times t (0 outside the motion when it starts and ends at rest)."""
@@ -205,6 +213,8 @@ class Retiming:
         sample_period: spacing of `joints`, s.
         gridpoints: Toppra grid points on the path.
         solves: Toppra solves needed (1 unless limits had to be tightened between grid points).
+        stretch: how much Toppra's last solution was slowed uniformly to keep the limits between its grid
+            points (1: not at all; at most 1 + `STRETCH_LIMIT`, else the limits are tightened and solved again).
         seconds: wall time of the retiming.
     """
 
@@ -224,6 +234,7 @@ class Retiming:
     sample_period: float
     gridpoints: int
     solves: int
+    stretch: float = 1.0
     seconds: float = 0.0
     extra: dict = field(default_factory=dict)
 
@@ -250,6 +261,7 @@ class Retiming:
             "num_samples": len(self.joints),
             "gridpoints": self.gridpoints,
             "solves": self.solves,
+            "stretch": self.stretch,
         }
 
     def describe(self, max_parts: int = 10) -> str:
@@ -419,6 +431,34 @@ def _time_scaling_from(solution) -> TimeScaling:
     return TimeScaling(breaks - breaks[0], s, np.maximum(rate, 0.0))
 
 
+@dataclass(frozen=True)
+class _Samples:
+    """A time scaling sampled at the servo period, and how close to the limits the samples come."""
+
+    t: np.ndarray
+    path_times: np.ndarray
+    q: np.ndarray
+    velocity_ratio: np.ndarray
+    acceleration_ratio: np.ndarray
+    tool_speed: float | None
+    tool_ratio: float
+
+    @property
+    def worst(self) -> float:
+        return max(float(self.velocity_ratio.max()), float(self.acceleration_ratio.max()), self.tool_ratio)
+
+
+def _sample(scaling, spline, period, original_duration, arm, limits) -> _Samples:
+    count = int(math.ceil(scaling.duration / period - 1e-9)) + 1
+    t = np.arange(count) * period
+    path_times = np.clip(scaling.path_time(t), 0.0, original_duration)
+    q = spline(path_times)
+    velocity_ratio, acceleration_ratio = finite_difference_ratios(q, period, limits.velocity, limits.acceleration)
+    tool_speed = tool_speed_of(arm, q, period) if arm is not None else None
+    tool_ratio = tool_speed / limits.tool_speed if limits.tool_speed is not None else 0.0
+    return _Samples(t, path_times, q, velocity_ratio, acceleration_ratio, tool_speed, tool_ratio)
+
+
 def finite_difference_ratios(q: np.ndarray, period: float, velocity: np.ndarray, acceleration: np.ndarray):
     """(6,) largest |dq/dt| / velocity and |d2q/dt2| / acceleration of samples `period` apart.
 
@@ -497,17 +537,22 @@ def retime(
     tool_limit = limits.tool_speed
     for solve in range(1, max_solves + 1):
         solution, grid = _solve_with_fallbacks(path, grid, s_knots, velocity, acceleration)
-        scaling = _time_scaling_from(solution)
-        count = int(math.ceil(scaling.duration / sample_period - 1e-9)) + 1
-        t = np.arange(count) * sample_period
-        path_times = np.clip(scaling.path_time(t), 0.0, original_duration)
-        q = spline(path_times)
-        velocity_ratio, acceleration_ratio = finite_difference_ratios(
-            q, sample_period, limits.velocity, limits.acceleration
-        )
-        tool_speed = tool_speed_of(arm, q, sample_period) if arm is not None else None
-        tool_ratio = tool_speed / limits.tool_speed if tool_limit is not None else 0.0
-        worst = max(velocity_ratio.max(), acceleration_ratio.max(), tool_ratio)
+        solved = _time_scaling_from(solution)
+        # Small violations between grid points: stretch the solution in time (no new solve); larger ones:
+        # tighten the broken joints' limits and solve again.
+        stretch = 1.0
+        for _ in range(_MAX_STRETCHES):
+            scaling = solved.stretched(stretch)
+            sampled = _sample(scaling, spline, sample_period, original_duration, arm, limits)
+            worst = sampled.worst
+            if worst <= 1.0 + LIMIT_TOLERANCE:
+                break
+            needed = max(
+                sampled.velocity_ratio.max(), math.sqrt(sampled.acceleration_ratio.max()), sampled.tool_ratio, 1.0
+            )
+            if stretch * needed > 1.0 + STRETCH_LIMIT:
+                break
+            stretch *= needed * (1.0 + _TIGHTENING_MARGIN / 10.0)
         if worst <= 1.0 + LIMIT_TOLERANCE:
             break
         if solve == max_solves:
@@ -515,17 +560,26 @@ def retime(
                 f"retiming could not keep the limits between Toppra's grid points after {solve} solves "
                 f"(worst {worst:.4f}x a limit)"
             )
-        # Tighten the violated limits by their violation (and a little more) and solve again.
+        velocity_ratio, acceleration_ratio = sampled.velocity_ratio, sampled.acceleration_ratio
         velocity = np.where(velocity_ratio > 1.0, velocity / (velocity_ratio * (1.0 + _TIGHTENING_MARGIN)), velocity)
         acceleration = np.where(
             acceleration_ratio > 1.0, acceleration / (acceleration_ratio * (1.0 + _TIGHTENING_MARGIN)), acceleration
         )
-        if tool_ratio > 1.0:
-            tool_limit = tool_limit / (tool_ratio * (1.0 + _TIGHTENING_MARGIN))
+        if sampled.tool_ratio > 1.0:
+            tool_limit = tool_limit / (sampled.tool_ratio * (1.0 + _TIGHTENING_MARGIN))
             clock_rate = np.maximum(1.0 / limits.max_speedup, tool_along / tool_limit)
             path = _drake_path(s_knots, spline, clock_rate)
 
-    parts = _slowed_parts(scaling, spline, limits, velocity, acceleration, tool_along, s_knots, tool_limit)
+    t, path_times, q = sampled.t, sampled.path_times, sampled.q
+    velocity_ratio, acceleration_ratio, tool_speed = (
+        sampled.velocity_ratio,
+        sampled.acceleration_ratio,
+        sampled.tool_speed,
+    )
+    parts = [
+        dataclasses.replace(part, start=part.start * stretch, end=part.end * stretch)
+        for part in _slowed_parts(solved, spline, limits, velocity, acceleration, tool_along, s_knots, tool_limit)
+    ]
     deviation_rad, deviation_m = _path_deviation(spline, joints, s_knots, arm)
     retiming = Retiming(
         joints=JointTrajectory(t, q),
@@ -544,6 +598,7 @@ def retime(
         sample_period=float(sample_period),
         gridpoints=int(grid.size),
         solves=solve,
+        stretch=stretch,
     )
     retiming.seconds = time.perf_counter() - start_time
     return retiming
