@@ -84,7 +84,7 @@ def main():
     print(
         f"{'seed':>4} {'demo s':>7} | {'ours ms':>8} {'solves':>6} {'grid':>5} {'dur s':>7} {'max v/a':>9} | "
         f"{'every-sample ms':>15} {'dur s':>7} {'max v/a':>9} | {'uniform ms':>10} {'dur s':>7} | "
-        f"{'peer/ours time':>14} {'ours/uniform dur':>16}"
+        f"{'peer/ours time':>14} {'ours/uniform dur':>16} {'ours/every-sample dur':>21}"
     )
     ratios = []
     for seed in range(args.seeds):
@@ -94,19 +94,19 @@ def main():
         uniform_s, uniform = best_time(lambda j=joints: uniform_duration(j, limits), args.repeats)
         peer_v, peer_a = finite_difference_ratios(peer_q, SERVO_PERIOD, limits.velocity, limits.acceleration)
         ours_worst = max(ours.velocity_ratio.max(), ours.acceleration_ratio.max())
-        ratios.append((ours_s, peer_s / ours_s, ours.duration / uniform))
+        ratios.append((ours_s, peer_s / ours_s, ours.duration / uniform, ours.duration / peer_duration))
         print(
             f"{seed:>4} {joints.duration:>7.3f} | {1e3 * ours_s:>8.1f} {ours.solves:>6} {ours.gridpoints:>5} "
             f"{ours.duration:>7.3f} {ours_worst:>9.4f} | {1e3 * peer_s:>15.1f} {peer_duration:>7.3f} "
             f"{max(peer_v.max(), peer_a.max()):>9.4f} | {1e3 * uniform_s:>10.2f} {uniform:>7.3f} | "
-            f"{peer_s / ours_s:>14.2f} {ours.duration / uniform:>16.3f}"
+            f"{peer_s / ours_s:>14.2f} {ours.duration / uniform:>16.3f} {ours.duration / peer_duration:>21.3f}"
         )
     ours_times = np.array([r[0] for r in ratios])
     print(
         f"ours: median {1e3 * np.median(ours_times):.1f} ms per {args.samples}-sample trajectory (goal <= 50 ms), "
         f"{np.median([r[1] for r in ratios]):.2f}x faster than Toppra at every sample; retimed duration "
         f"{np.median([r[2] for r in ratios]):.2f}x the uniform slow-down's (never more than 1: "
-        f"{max(r[2] for r in ratios):.3f})"
+        f"{max(r[2] for r in ratios):.3f}), {np.median([r[3] for r in ratios]):.3f}x Toppra's at every sample"
     )
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 from glfd_drake.kinematics import ur
 from glfd_drake.reproduction.joint_trajectory import JointTrajectory
 from glfd_drake.reproduction.report import JOINT_NAMES
@@ -180,7 +181,7 @@ def run_execute(
         raise GlfdInputError(f"--port {port}: must be in 1..65535")
     path = Path(script_path)
     joints, settings = read_urscript(path)
-    program = path.read_text(encoding="utf-8")
+    program = read_text_input(path, "URScript program")
     params = ur_model(model)
     problems = limit_problems(joints, params)
     print(

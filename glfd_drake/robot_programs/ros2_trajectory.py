@@ -25,6 +25,7 @@ import yaml
 
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 from glfd_drake.reproduction.joint_trajectory import JointTrajectory
 from glfd_drake.robot_programs.servo_samples import joint_velocities
 
@@ -83,10 +84,9 @@ def read_ros2_trajectory(path) -> tuple[JointTrajectory, np.ndarray]:
         GlfdInputError: naming the file and the point or field that is wrong.
     """
     path = Path(path)
+    text = read_text_input(path, "ROS 2 JointTrajectory message")
     try:
-        message = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise GlfdInputError(f"{path}: cannot read ({error.strerror})") from error
+        message = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise GlfdInputError(f"{path}: not YAML ({error})") from error
     if not isinstance(message, dict) or "joint_names" not in message or "points" not in message:

@@ -31,6 +31,7 @@ import numpy as np
 from glfd_drake import __version__
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
+from glfd_drake.input_files import read_text_input
 from glfd_drake.reproduction.joint_trajectory import JointTrajectory
 from glfd_drake.robot_programs.servo_samples import is_sampled_at
 
@@ -165,10 +166,7 @@ def read_urscript(path) -> tuple[JointTrajectory, ServoSettings]:
         GlfdInputError: naming the file and line, for a file that is not such a program.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as error:
-        raise GlfdInputError(f"{path}: cannot read URScript program ({error.strerror})") from error
+    lines = read_text_input(path, "URScript program").splitlines()
     code = [(number, line) for number, line in enumerate(lines, start=1) if line.strip()]
     if not code or not re.fullmatch(r"def [A-Za-z_][A-Za-z0-9_]*\(\):", code[0][1].strip()):
         raise GlfdInputError(f"{path} line {code[0][0] if code else 1}: expected 'def NAME():' (a URScript program)")
