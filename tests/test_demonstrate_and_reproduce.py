@@ -177,3 +177,15 @@ def test_the_learn_button_in_the_live_page_fits_the_demonstration_so_far(demonst
     assert learnt.version == 1 and 95 <= learnt.num_samples <= 101  # the first second, at 100 Hz
     assert any("learnt a CDMP from" in message for message in messages)
     assert learning.EndTime(None) is None  # a live source's session goes on (and can learn again)
+
+
+def test_glfd_guide_reproduce_on_the_command_line_exits_with_the_verdict(demonstration, tmp_path, capsys):
+    from glfd_drake import cli
+
+    map_path = reproduction_map().save(tmp_path / "map.npz")
+    demo_path = tmp_path / "demo.csv"
+    demonstration.to_csv(demo_path)
+    code = cli.main(["guide", str(map_path), "--source", f"replay:{demo_path}", "--realtime", "0", "--reproduce"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "learnt a CDMP" in out and "gha: reproducible" in out
