@@ -63,6 +63,7 @@ def test_reproduction_diagram_plays_the_retimed_motion_within_the_limits(demonst
     assert (acceleration <= robot.acceleration * 1.05).all()
 
 
+@pytest.mark.slow
 def test_one_diagram_demonstrates_learns_and_reproduces(demonstration, tmp_path):
     gha_map, robot = reproduction_map(), reproduction_robot()
     path = tmp_path / "demo.csv"
@@ -127,6 +128,7 @@ def meshcat():
     return Meshcat(MeshcatParams(host="localhost"))
 
 
+@pytest.mark.slow
 def test_glfd_guide_reproduce_learns_at_the_source_end_and_plays_the_motion(demonstration, tmp_path, meshcat):
     import io
 
@@ -179,6 +181,7 @@ def test_the_learn_button_in_the_live_page_fits_the_demonstration_so_far(demonst
     assert learning.EndTime(None) is None  # a live source's session goes on (and can learn again)
 
 
+@pytest.mark.slow
 def test_glfd_guide_reproduce_on_the_command_line_exits_with_the_verdict(demonstration, tmp_path, capsys):
     from glfd_drake import cli
 

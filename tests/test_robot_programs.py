@@ -157,7 +157,7 @@ class _LoopbackServer:
     def _serve(self):
         try:
             connection, _ = self.socket.accept()
-        except TimeoutError:
+        except OSError:  # timed out, or closed by close() when no client came
             return
         self.connections += 1
         with connection:
@@ -168,6 +168,11 @@ class _LoopbackServer:
             self.received = b"".join(chunks)
 
     def close(self):
+        if self.connections == 0:
+            try:
+                self.socket.shutdown(socket.SHUT_RDWR)  # wakes accept() (close alone does not): nobody is coming
+            except OSError:
+                pass
         self.thread.join(timeout=10.0)
         self.socket.close()
 
