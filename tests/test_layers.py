@@ -64,6 +64,7 @@ CORES = (
     "glfd_drake.input_files",
     "glfd_drake.size_limits",
     "glfd_drake.interrupts",
+    "glfd_drake.fixed_geometry",
 )
 ABOVE_THE_CORES = ("glfd_drake.systems", "glfd_drake.visualization") + UPPER_LAYERS
 

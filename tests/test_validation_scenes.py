@@ -127,10 +127,12 @@ def test_the_orientations_the_validation_needs_are_added_to_its_own_task_space()
 
 
 @pytest.mark.slow
-def test_the_validation_effect_on_a_wall_turned_35_degrees(tmp_path, pytestconfig):
-    """The default cell with its wall turned 35 degrees in place (the Sawyer beside the side the wall's
-    far face looks at): down fails by a large configuration change that no joint trajectory avoids (the
-    ladder-graph optimum fails too), pitched back crosses no red voxel and reproduces."""
+@pytest.mark.parametrize("yaw_deg", [30.0, 35.0])
+def test_the_validation_effect_on_a_turned_wall(yaw_deg, tmp_path, pytestconfig):
+    """The default cell with its wall turned in place (the Sawyer beside the side the wall's far face looks
+    at): down fails by a large configuration change that no joint trajectory avoids (the ladder-graph optimum
+    fails too), pitched back crosses no red voxel and reproduces. At 30 degrees every check of the paper's
+    effect holds, the wrist flip included; at 35 degrees the reconfiguration is an elbow flip (README)."""
     from experiments_testing import map_cache_directory
 
     from glfd_drake.experiments.map_cache import cached_map
@@ -139,7 +141,7 @@ def test_the_validation_effect_on_a_wall_turned_35_degrees(tmp_path, pytestconfi
     scene = edited_scene(
         tmp_path,
         "turned.yaml",
-        (WALL_POSE, WALL_POSE.replace("deg: [0.0, 0.0, 0.0]", "deg: [0.0, 0.0, 35.0]")),
+        (WALL_POSE, WALL_POSE.replace("deg: [0.0, 0.0, 0.0]", f"deg: [0.0, 0.0, {yaw_deg}]")),
         (
             "  task_space:\n",
             "  sawyer_base:\n    translation: [0.45, 0.55, 0.0]\n    rotation: !Rpy { deg: [0.0, 0.0, -90.0] }\n"
@@ -156,3 +158,5 @@ def test_the_validation_effect_on_a_wall_turned_35_degrees(tmp_path, pytestconfi
     assert "large_configuration_change" in result.cases["a"].optimal_report.reason_counts
     assert checks["b_crosses_no_red_voxel"] and checks["b_reproducible"]
     assert result.cases["b"].optimal_report.reproducible
+    if yaw_deg == 30.0:
+        assert result.effect_holds, result.describe()

@@ -5,7 +5,7 @@ Sawyer's seven joint angles in radians. Blank lines and lines starting with ``#`
 comment line before the header that records where the Sawyer's base stood (so that the joint angles mean
 the same tool poses wherever the file is replayed)::
 
-    # sawyer_base x,y,z,qw,qx,qy,qz: 0.45,-0.55,0,0.70710678118654757,0,0,0.70710678118654746
+    # sawyer_base x,y,z,qw,qx,qy,qz: 0.45,-0.55,0.0,0.7071067811865475,0.0,0.0,0.7071067811865475
 
 (the base's position in the world, m, and its orientation as a unit quaternion). `glfd validate` writes it;
 `glfd guide --source sawyer:FILE` compares it with the scene's Sawyer base (see `SawyerPoseSource`).
@@ -165,7 +165,7 @@ def write_sawyer_trajectory_csv(path, t, q, X_W_SawyerBase=None) -> Path:
         X = X_W_SawyerBase if isinstance(X_W_SawyerBase, RigidTransform) else RigidTransform(np.asarray(X_W_SawyerBase))
         quaternion = X.rotation().ToQuaternion()
         values = [*X.translation(), quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()]
-        lines.append(_BASE_PREFIX + " " + ",".join(f"{v:.17g}" for v in values))
+        lines.append(_BASE_PREFIX + " " + ",".join(repr(float(v) + 0.0) for v in values))  # shortest exact text
     lines.append("t," + ",".join(f"q{j}" for j in range(SAWYER_NUM_JOINTS)))
     lines += [",".join(f"{v:.17g}" for v in row) for row in np.column_stack([t, q])]
     return write_text_atomically(path, "\n".join(lines) + "\n")
