@@ -195,3 +195,19 @@ def test_a_map_build_worker_rebuilds_a_scene_with_relative_models_and_packages(t
     spec = ScenarioSpec.of(scenario)  # the YAML text a worker gets; the worker writes it to its temp directory
     context = worker_context(spec)
     assert context.arm.params.name == "ur5" and context.collision is not None
+
+
+def test_reproduce_on_a_map_loaded_unchecked_refuses_a_scene_that_changed_since(tmp_path):
+    from glfd_drake.demo import Demonstration
+    from glfd_drake.reproduction import reproduce
+
+    scene = write_cell(tmp_path)
+    gha_map = GhaMap.build(load_scenario(scene), progress=False)
+    map_path = gha_map.save(tmp_path / "cell.npz")
+    member = int(np.flatnonzero(gha_map.region)[0])
+    demo = Demonstration.from_poses(np.linspace(0.0, 1.0, 6), np.stack([gha_map.poses[member]] * 6))
+    write_block(tmp_path / "scene" / "fixtures" / "jig.sdf", "jig", (0.1, 0.1, 0.08))  # the scene changes
+    unchecked = GhaMap.load(map_path, check_scenario=False)
+    assert unchecked.scenario is None
+    with pytest.raises(GlfdInputError, match=r"cell\.yaml changed since the map was built"):
+        reproduce(unchecked, demo)

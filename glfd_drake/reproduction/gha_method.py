@@ -29,17 +29,26 @@ from glfd_drake.reproduction.verification import evaluate_joint_trajectory
 
 
 def _resolve_scenario(gha_map, scenario):
-    """The scenario to reproduce in: the given one, the map's own, or the file named in its metadata."""
+    """The scenario to reproduce in: the given one, the map's own, or the file named in its metadata when it
+    still hashes to the map's scenario hash."""
     if scenario is not None:
         return scenario
     if getattr(gha_map, "scenario", None) is not None:
         return gha_map.scenario
     from glfd_drake.scenario import load_scenario  # lazy: it imports pydrake (start-up time)
 
-    path = (getattr(gha_map, "metadata", None) or {}).get("scenario_path")
+    metadata = getattr(gha_map, "metadata", None) or {}
+    path = metadata.get("scenario_path")
     if not path or not Path(path).exists():
         raise GlfdInputError(f"the map names no scenario file that exists ({path!r}); pass scenario=")
-    return load_scenario(path)
+    loaded = load_scenario(path)
+    if metadata.get("scenario_hash") and loaded.content_hash != metadata["scenario_hash"]:
+        # Never another scene than the map's: the file at that path changed since the map was built.
+        raise GlfdInputError(
+            f"the map's scenario file {path} changed since the map was built (hash {loaded.content_hash[:12]}, "
+            f"the map's {str(metadata['scenario_hash'])[:12]}); rebuild the map or pass scenario="
+        )
+    return loaded
 
 
 def _robot_for(gha_map, scenario, robot, check_collisions):
