@@ -2,8 +2,9 @@
 and an exact box-box overlap test.
 
 Everything welded to the world (table, walls, fixtures, the robot's base) is read from the scenario's plant
-as `OrientedBox` es: a `Box` exactly, any other shape (cylinder, capsule, sphere, ellipsoid) by its bounding
-box in its own frame, so a box turned 35 degrees blocks its own footprint, not its world-aligned bounds.
+as `OrientedBox` es: a `Box` exactly, any other shape (cylinder, capsule, sphere, ellipsoid, a mesh's convex
+hull) by its bounding box in its own frame, so a box turned 35 degrees blocks its own footprint, not its
+world-aligned bounds.
 The work surface (`WorkSurface`) is the set of upward faces of the model the scenario names as its
 workbench (``scenario.workbench``) that lie at that model's highest level: one piece on a plain table,
 several around a notch.
@@ -88,32 +89,37 @@ class OrientedBox:
         return corners
 
 
-def _shape_half_extents(shape) -> tuple[np.ndarray, bool] | None:
-    """(half sizes of the shape's bounding box in its own frame, whether that box is the shape)."""
-    from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
+def _shape_bounding_box(shape) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """(centre and half sizes of the shape's bounding box in its own frame, whether that box is the shape);
+    None for a shape with no finite box (a half space)."""
+    from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, Mesh, Sphere
 
+    centre = np.zeros(3)
     if isinstance(shape, Box):
-        return 0.5 * np.array([shape.width(), shape.depth(), shape.height()]), True
+        return centre, 0.5 * np.array([shape.width(), shape.depth(), shape.height()]), True
     if isinstance(shape, Cylinder):
-        return np.array([shape.radius(), shape.radius(), 0.5 * shape.length()]), False
+        return centre, np.array([shape.radius(), shape.radius(), 0.5 * shape.length()]), False
     if isinstance(shape, Capsule):
-        return np.array([shape.radius(), shape.radius(), 0.5 * shape.length() + shape.radius()]), False
+        return centre, np.array([shape.radius(), shape.radius(), 0.5 * shape.length() + shape.radius()]), False
     if isinstance(shape, Sphere):
-        return np.full(3, shape.radius()), False
+        return centre, np.full(3, shape.radius()), False
     if isinstance(shape, Ellipsoid):
-        return np.array([shape.a(), shape.b(), shape.c()]), False
+        return centre, np.array([shape.a(), shape.b(), shape.c()]), False
+    if isinstance(shape, (Mesh, Convex)):  # the box around its convex hull (Drake scales the vertices)
+        hull = shape.GetConvexHull()
+        vertices = np.array([hull.vertex(i) for i in range(hull.num_vertices())])
+        lower, upper = vertices.min(axis=0), vertices.max(axis=0)
+        return 0.5 * (lower + upper), 0.5 * (upper - lower), False
     return None
 
 
 def fixed_boxes(scenario, robot_diagram=None) -> list[OrientedBox]:
-    """Every collision geometry of the bodies welded to the world, as oriented boxes.
+    """Every collision geometry of the bodies welded to the world, as oriented boxes (a mesh by the box
+    around its convex hull; a half space, which has no box, is left out).
 
     Args:
         scenario: the scenario.
         robot_diagram: its `make_robot_diagram` (built here when None).
-
-    Raises:
-        GlfdInputError: for a fixed mesh or half-space, which has no box here (name the geometry).
     """
     from glfd_drake.scenario import make_robot_diagram
 
@@ -128,16 +134,13 @@ def fixed_boxes(scenario, robot_diagram=None) -> list[OrientedBox]:
         model = plant.GetModelInstanceName(body.model_instance())
         X_WBody = plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4()
         for geometry_id in plant.GetCollisionGeometriesForBody(body):
-            shape = inspector.GetShape(geometry_id)
-            extents = _shape_half_extents(shape)
-            name = f"{model}::{body.name()}"
-            if extents is None:
-                raise GlfdInputError(
-                    f"{name}: fixed collision geometry of type {type(shape).__name__} is not supported here "
-                    "(use boxes, cylinders, capsules, spheres or ellipsoids for fixed obstacles)"
-                )
+            bounding = _shape_bounding_box(inspector.GetShape(geometry_id))
+            if bounding is None:
+                continue
+            centre, half, exact = bounding
             X_WG = X_WBody @ inspector.GetPoseInFrame(geometry_id).GetAsMatrix4()
-            boxes.append(OrientedBox(name, model, X_WG, extents[0], extents[1]))
+            X_WG[:3, 3] += X_WG[:3, :3] @ centre
+            boxes.append(OrientedBox(f"{model}::{body.name()}", model, X_WG, half, exact))
     return boxes
 
 

@@ -119,3 +119,37 @@ def test_the_studys_people_stand_at_the_scenes_bench(lowered):
             fronts.append(participant.preferred_xy)
     # The notched bench spans x -0.22..0.98: "in front of me" is 0.3 m from its far edge.
     np.testing.assert_allclose(np.unique(np.round(fronts, 9), axis=0), [[0.68, 0.0]], atol=1e-9)
+
+
+def test_a_mesh_fixture_counts_by_the_box_around_its_hull(tmp_path):
+    # A 0.1 m cube written as an OBJ whose vertices sit off its frame's origin, scaled by 2 in x.
+    corners = [(x, y, z) for x in (0.0, 0.1) for y in (0.0, 0.1) for z in (0.0, 0.1)]
+    faces = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]
+    (tmp_path / "cube.obj").write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in corners) + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
+    )
+    mesh = "<geometry><mesh><uri>cube.obj</uri><scale>2 1 1</scale></mesh></geometry>"
+    (tmp_path / "block.sdf").write_text(
+        f'<?xml version="1.0"?><sdf version="1.9"><model name="block"><link name="block">'
+        f'<collision name="c">{mesh}</collision><visual name="v">{mesh}</visual></link></model></sdf>'
+    )
+    text = (
+        (SCENES / "workbench_wall.yaml")
+        .read_text()
+        .replace(
+            "  task_space:\n",
+            "  - add_model: {name: block, file: block.sdf}\n"
+            "  - add_weld: {parent: world, child: block::block, X_PC: {translation: [0.7, 0.2, 0.0]}}\n"
+            "  task_space:\n",
+            1,
+        )
+    )
+    (tmp_path / "scene.yaml").write_text(text)
+    scenario = load_scenario(tmp_path / "scene.yaml")
+    (block,) = [box for box in fixed_boxes(scenario) if box.model == "block"]
+    np.testing.assert_allclose(block.centre, [0.8, 0.25, 0.05], atol=1e-9)
+    np.testing.assert_allclose(block.half, [0.1, 0.05, 0.05], atol=1e-9)
+    workbench = Workbench.from_scenario(scenario)
+    small = np.array([0.04, 0.04, 0.04])
+    assert not workbench.placement_valid(small, [0.8], [0.25], [0.0])[0]
+    assert workbench.placement_valid(small, [0.8], [0.05], [0.0])[0]
