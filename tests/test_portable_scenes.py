@@ -143,6 +143,7 @@ def moved_map(tmp_path_factory):
     return root / "moved"
 
 
+@pytest.mark.slow  # builds a map
 def test_a_moved_map_and_scene_pair_still_loads_and_the_map_records_its_scene_relatively(moved_map):
     gha_map = GhaMap.load(moved_map / "maps" / "cell.npz")
     assert gha_map.scenario is not None
@@ -151,6 +152,7 @@ def test_a_moved_map_and_scene_pair_still_loads_and_the_map_records_its_scene_re
     assert gha_map.metadata["scenario_hash"] == gha_map.scenario.content_hash
 
 
+@pytest.mark.slow  # builds a map
 def test_a_map_whose_scene_is_gone_is_refused_by_guide_naming_the_file_and_scenario_points_elsewhere(
     moved_map, tmp_path, capsys
 ):
@@ -175,6 +177,7 @@ def test_a_map_whose_scene_is_gone_is_refused_by_guide_naming_the_file_and_scena
     assert gha_map.scenario.path == (elsewhere / "cell.yaml").resolve()
 
 
+@pytest.mark.slow  # builds a map
 def test_a_map_built_with_package_path_finds_its_package_again(tmp_path, capsys):
     scene = write_cell(tmp_path, package_paths="[]")
     package = str(tmp_path / "my_cell_package")
@@ -197,6 +200,7 @@ def test_a_map_build_worker_rebuilds_a_scene_with_relative_models_and_packages(t
     assert context.arm.params.name == "ur5" and context.collision is not None
 
 
+@pytest.mark.slow  # builds a map
 def test_reproduce_on_a_map_loaded_unchecked_refuses_a_scene_that_changed_since(tmp_path):
     from glfd_drake.demo import Demonstration
     from glfd_drake.reproduction import reproduce

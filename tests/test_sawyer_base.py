@@ -88,6 +88,7 @@ def small_map_and_sawyer_csv(tmp_path_factory):
     return map_path, sawyer, sawyer.to_csv(directory / "demo_sawyer.csv")
 
 
+@pytest.mark.slow  # builds a map
 def test_guide_replays_a_validate_style_sawyer_csv_at_the_tool_poses_it_was_demonstrated_at(
     small_map_and_sawyer_csv, tmp_path, capsys
 ):
@@ -103,6 +104,7 @@ def test_guide_replays_a_validate_style_sawyer_csv_at_the_tool_poses_it_was_demo
     np.testing.assert_allclose(replayed.p[same_time], demonstrated.p[rows][same_time], atol=1e-9)
 
 
+@pytest.mark.slow  # builds a map
 def test_guide_refuses_a_sawyer_csv_recorded_elsewhere_and_warns_when_the_csv_records_no_base(
     small_map_and_sawyer_csv, tmp_path, capsys
 ):
