@@ -707,8 +707,13 @@ class CartesianDmp:
         for name in ("p_start", "p_goal", "q_start", "q_goal", "e_start", "z_start"):
             setattr(model, name, arrays[name])
         # A damaged file can hold finite numbers whose motion overflows: roll out 100 steps to be sure.
-        probe = model.rollout(dt=model.tau / 100)
-        if not (np.all(np.abs(probe.p) <= MAX_ABS_POSITION) and np.isfinite(probe.q).all()):
+        try:
+            with np.errstate(all="ignore"):
+                probe = model.rollout(dt=model.tau / 100)
+            plausible = np.all(np.abs(probe.p) <= MAX_ABS_POSITION) and np.isfinite(probe.q).all()
+        except GlfdInputError:  # the trajectory's own check: NaN or infinite samples
+            plausible = False
+        if not plausible:
             raise GlfdInputError(
                 f"{path}: the model's motion is not finite or leaves the plausible range "
                 f"(|x|, |y|, |z| <= {MAX_ABS_POSITION:g} m): damaged weights or poses"

@@ -426,10 +426,16 @@ def _run_learn(args) -> int:
     from glfd_drake.demo import Demonstration
 
     demo = Demonstration.load(args.demo)
-    if args.resample is not None:
-        demo = demo.resampled(rate_hz=args.resample)
-    if args.smooth is not None:
-        demo = demo.smoothed(cutoff_hz=args.smooth)
+    try:
+        if args.resample is not None:
+            demo = demo.resampled(rate_hz=args.resample)
+    except GlfdInputError as error:
+        raise GlfdInputError(f"--resample {args.resample:g}: {error}") from None
+    try:
+        if args.smooth is not None:
+            demo = demo.smoothed(cutoff_hz=args.smooth)
+    except GlfdInputError as error:
+        raise GlfdInputError(f"--smooth {args.smooth:g}: {error}") from None
     model = CartesianDmp(args.kernels, phase=args.phase, weight_method=args.weights).fit(demo)
     model.save(args.output)
     steps = np.diff(demo.t)

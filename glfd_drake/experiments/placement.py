@@ -45,7 +45,7 @@ from scipy.spatial import cKDTree
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.fixed_geometry import WorkSurface, boxes_overlap, fixed_boxes, work_surface
 from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD
-from glfd_drake.size_limits import MAX_PLACEMENT_CANDIDATES, MAX_SEAM_SAMPLES, check_size
+from glfd_drake.size_limits import MAX_ABS_POSITION, MAX_PLACEMENT_CANDIDATES, MAX_SEAM_SAMPLES, check_size
 
 #: Default TCP distance from the seam along the tool axis (m): a welding torch's contact-tip-to-work
 #: distance is 10-20 mm; the mock tool's nozzle must not touch the object.
@@ -107,6 +107,8 @@ def parse_seam_spec(text: str, option: str = "--seam") -> Seam:
             ) from None
         if len(values) != 3 or not np.all(np.isfinite(values)):
             raise GlfdInputError(f"{option} {text!r}: the {which} point needs 3 finite numbers, got {part!r}")
+        if max(abs(value) for value in values) > MAX_ABS_POSITION:
+            raise GlfdInputError(f"{option} {text!r}: the {which} point must be within {MAX_ABS_POSITION:g} m")
         endpoints.append(values)
     try:
         return Seam(*endpoints)
@@ -510,7 +512,7 @@ def candidate_yaws(step_deg: float) -> np.ndarray:
     step_deg = float(step_deg)
     if not (math.isfinite(step_deg) and 0.0 < step_deg <= 360.0):
         raise GlfdInputError(f"--yaw-step must be in (0, 360] degrees, got {step_deg}")
-    check_size(360.0 / step_deg, MAX_PLACEMENT_CANDIDATES, f"candidate yaws (360 deg every {step_deg:g} deg)")
+    check_size(360.0 / step_deg, MAX_PLACEMENT_CANDIDATES, f"--yaw-step {step_deg:g}: candidate yaws (360 deg / step)")
     return np.arange(0.0, 360.0 - 1e-9, step_deg)
 
 
