@@ -271,7 +271,7 @@ class Demonstration:
                 NaN/inf, non-increasing time, too few samples or a bad quaternion.
         """
         path = Path(path)
-        text = read_text_input(path, "demonstration")
+        text = read_text_input(path, "demonstration", complete_lines=True)
         header = None
         rows, line_numbers = [], []
         for line_number, row in enumerate(csv.reader(io.StringIO(text)), start=1):

@@ -53,12 +53,15 @@ def _read_bytes(path: Path, what: str, limit: int | None = None) -> bytes:
         raise _unreadable(path, what, error) from None
 
 
-def read_text_input(path, what: str) -> str:
+def read_text_input(path, what: str, complete_lines: bool = False) -> str:
     """The text of a user's text file (CSV, YAML, JSON), decoded as UTF-8 with an optional byte-order mark.
 
     Args:
         path: the file.
         what: what the file should be ("demonstration", "scenario"), for the messages.
+        complete_lines: refuse a file whose last line has no line end. For data tables: a file cut short
+            (a copy interrupted, a full disk) most often ends inside a number, which would parse as another
+            number; every writer of these tables ends its last line.
 
     Returns:
         The text, without the byte-order mark.
@@ -80,6 +83,12 @@ def read_text_input(path, what: str) -> str:
         raise GlfdInputError(
             f"{path}, line {line}: NUL byte at offset {offset}: this is binary data (or UTF-16 without a "
             f"byte-order mark), not a {what} text file"
+        )
+    if complete_lines and data and not data.endswith(b"\n"):
+        line = data.count(b"\n") + 1
+        raise GlfdInputError(
+            f"{path}, line {line}: the last line has no line end: the {what} file looks truncated "
+            f"(if it was edited by hand, end the last line with a newline)"
         )
     try:
         return data.decode("utf-8")

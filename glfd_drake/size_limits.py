@@ -18,6 +18,7 @@ from glfd_drake.errors import GlfdInputError
 __all__ = [
     "MAX_ABS_TIME",
     "MAX_ABS_POSITION",
+    "MAX_ABS_JOINT_ANGLE",
     "MAX_TRAJECTORY_SAMPLES",
     "MAX_KERNEL_MATRIX_ELEMENTS",
     "MAX_PLACEMENT_CANDIDATES",
@@ -34,6 +35,9 @@ damaged cell, and would lose the sub-millisecond resolution a demonstration need
 MAX_ABS_POSITION = 1e3
 """Largest |x|, |y|, |z| of a position (demonstrations, models, maps, placed objects), m: no workcell is a
 kilometre across; larger is a unit error or a damaged cell (1e308 would overflow every later computation)."""
+
+MAX_ABS_JOINT_ANGLE = 1e3
+"""Largest |q| of a joint angle read from a file, rad: a UR joint turns +-2 pi; 1000 rad is a damaged cell."""
 
 MAX_TRAJECTORY_SAMPLES = 2_000_000
 """Samples of a resampled demonstration or a DMP rollout: 33 minutes at 1 kHz (about 200 MB of arrays)."""

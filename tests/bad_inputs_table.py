@@ -16,6 +16,7 @@ import dataclasses
 import io
 import json
 import os
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -292,9 +293,47 @@ def _csv_variants(text: str, npz_bytes: bytes) -> dict:
 
 
 def _sawyer_variants(text: str, npz_bytes: bytes) -> dict:
-    """Sawyer joint CSV: the shared classes plus a joint beyond its limit."""
+    """Sawyer joint CSV: the shared classes plus a joint beyond its limit and a recorded base pose that is not
+    the scene's, or not a pose."""
     variants = _table_variants(text, npz_bytes, column=2)
-    variants.update(joint_beyond_limit=_replace_cell(text, 3, 1, "10.0").encode())
+    base = "# sawyer_base x,y,z,qw,qx,qy,qz: "
+    variants.update(
+        joint_beyond_limit=_replace_cell(text, 3, 1, "10.0").encode(),
+        base_elsewhere=(base + "5,5,0,1,0,0,0\n" + text).encode(),
+        base_garbage=(base + "1,2,oops\n" + text).encode(),
+    )
+    return variants
+
+
+def _joints_variants(text: str, npz_bytes: bytes) -> dict:
+    """UR joint trajectory CSV: the shared classes plus a joint driven beyond its limits (a well-formed "no")."""
+    variants = _table_variants(text, npz_bytes, column=2)
+    variants.update(beyond_limits=_replace_cell(text, 3, 1, "10.0").encode())
+    return variants
+
+
+def _urscript_variants(text: str, demo_text: str, npz_bytes: bytes) -> dict:
+    """URScript program: the shared text classes plus programs the reader must refuse (a motion command it
+    does not understand would reach the robot unchecked)."""
+    lines = text.splitlines(keepends=True)
+    servoj = next(i for i, line in enumerate(lines) if line.startswith("  servoj("))
+    movej = next(i for i, line in enumerate(lines) if line.startswith("  movej("))
+
+    def with_line(index, line):
+        return "".join(lines[:index] + [line] + lines[index + 1 :]).encode()
+
+    variants = _text_variants(text, data_line=servoj)
+    variants.update(
+        csv_text=demo_text.encode(),
+        no_end="".join(lines[:-1]).encode(),
+        servoj_word=with_line(servoj, lines[servoj].replace("t=0.008", "t=oops")),
+        servoj_1e308=with_line(servoj, re.sub(r"\[[^,]*,", "[1e308,", lines[servoj], count=1)),
+        servoj_nan=with_line(servoj, "  servoj([nan, 0, 0, 0, 0, 0], t=0.008, lookahead_time=0.1, gain=300.0)\n"),
+        two_movej="".join(lines[: movej + 1] + [lines[movej]] + lines[movej + 1 :]).encode(),
+        no_servoj="".join(line for line in lines if "servoj(" not in line).encode(),
+        npz_renamed=npz_bytes,
+        beyond_limits=with_line(servoj, "  servoj([0, 0, 0, 0, 0, 9.0], t=0.008, lookahead_time=0.1, gain=300.0)\n"),
+    )
     return variants
 
 
@@ -342,7 +381,13 @@ CLASSES = {
     + ["extra_column", "header_only", "too_few_rows", "non_increasing", "npz_renamed", "epoch_timestamps"],
     "sawyer_csv": _TEXT
     + ["cell_1e308", "cell_nan", "cell_word", "joint_beyond_limit", "wrong_header", "extra_column", "header_only"]
-    + ["non_increasing", "npz_renamed"],
+    + ["non_increasing", "npz_renamed", "base_elsewhere", "base_garbage"],
+    "joints_csv": _TEXT
+    + ["cell_1e308", "cell_nan", "cell_word", "wrong_header", "extra_column", "header_only", "non_increasing"]
+    + ["npz_renamed", "beyond_limits"],
+    "urscript": _TEXT
+    + ["csv_text", "no_end", "servoj_word", "servoj_1e308", "servoj_nan", "two_movej", "no_servoj", "npz_renamed"]
+    + ["beyond_limits"],
     "scene": _TEXT
     + ["npz_renamed", "top_list", "not_yaml", "unknown_key", "step_1e308", "step_tiny", "step_nan"]
     + ["seed_negative", "python_tag", "tab_indent", "model_missing", "home_1e308"],
@@ -357,6 +402,8 @@ FORMATS = {  # format -> (suffix, variants function name)
     "demo_npz": ".npz",
     "demo_csv": ".csv",
     "sawyer_csv": ".csv",
+    "joints_csv": ".csv",
+    "urscript": ".script",
     "scene": ".yaml",
 }
 
@@ -394,6 +441,8 @@ def make_input_files(root: Path) -> dict:
     """Writes good/ (map, demonstration CSV/NPZ, model, Sawyer CSV, scene) and bad/ (every variant)."""
     from glfd_drake.cdmp import CartesianDmp
     from glfd_drake.gha.region import GhaMap
+    from glfd_drake.reproduction.joint_trajectory import JointTrajectory
+    from glfd_drake.robot_programs import ServoSettings, write_urscript
     from glfd_drake.systems.pose_sources import write_sawyer_trajectory_csv
 
     good, bad = root / "good", root / "bad"
@@ -412,6 +461,12 @@ def make_input_files(root: Path) -> dict:
     q[:, 1] = -0.5 + 0.3 * t
     q[:, 3] = 1.0
     write_sawyer_trajectory_csv(good / "sawyer.csv", t, q)
+    t = np.arange(0.0, 2.0, 0.008)  # a slow UR5 motion within every limit, at the servo period
+    q = np.tile(gha_map.configs[np.flatnonzero(gha_map.region)[0]], (len(t), 1))
+    q[:, 0] += 0.02 * (1 - np.cos(np.pi * t / 2.0)) / 2.0
+    joints = JointTrajectory(t, q)
+    joints.to_csv(good / "joints.csv")
+    write_urscript(joints, good / "program.script", ServoSettings(period=0.008))
     (good / "scene_as.npz").write_bytes(scene.read_bytes())  # a YAML under a map's name (map -o == input)
     long_t = np.linspace(0.0, 30.0, 601)  # a 30 s demonstration for the signal cases
     long_X = np.repeat(demo.poses()[:1], len(long_t), axis=0)
@@ -425,6 +480,10 @@ def make_input_files(root: Path) -> dict:
         "demo_npz": _demo_npz_variants(good / "demo.npz", demo_text),
         "demo_csv": _csv_variants(demo_text, (good / "demo.npz").read_bytes()),
         "sawyer_csv": _sawyer_variants((good / "sawyer.csv").read_text(), (good / "demo.npz").read_bytes()),
+        "joints_csv": _joints_variants((good / "joints.csv").read_text(), (good / "demo.npz").read_bytes()),
+        "urscript": _urscript_variants(
+            (good / "program.script").read_text(), demo_text, (good / "demo.npz").read_bytes()
+        ),
         "scene": _yaml_variants(scene.read_text(), (good / "map.npz").read_bytes()),
     }
     unreadable = _unreadable_target()
@@ -448,7 +507,8 @@ def make_input_files(root: Path) -> dict:
 # ---------------------------------------------------------------------------------------------------------
 # Which subcommand reads which slot, and how
 
-MAP, DEMO, MODEL, SCENE, SAWYER = "{good}/map.npz", "{good}/demo.csv", "{good}/model.npz", "{good}/scene.yaml", None
+MAP, DEMO, MODEL, SCENE = "{good}/map.npz", "{good}/demo.csv", "{good}/model.npz", "{good}/scene.yaml"
+JOINTS = "{good}/joints.csv"
 SUGGEST = ("--object", "box:0.1,0.1,0.1", "--seam=-0.04,0,0.1:0.04,0,0.1")
 STUDY = ("--participants", "1", "--attempts", "1")
 
@@ -486,6 +546,10 @@ SLOTS = {
             ("{out}/rec.csv",),
         ),
     ],
+    "joints": [
+        ("export", ("export", "{file}", "--urscript", "{out}/p.script", "--ros2", "{out}/p.yaml"), ("{out}/p.script",)),
+    ],
+    "urscript": [("execute", ("execute", "{file}", "--robot", "127.0.0.1"), ())],
     "scene": [
         ("map", ("map", "{file}", "-o", "{out}/map.npz", "--quiet"), ("{out}/map.npz",)),
         (
@@ -525,13 +589,17 @@ SLOTS = {
     ],
 }
 SLOT_FORMATS = {"map": ["map"], "demo": ["demo_csv", "demo_npz"], "model": ["model"], "sawyer_csv": ["sawyer_csv"]}
-SLOT_FORMATS["scene"] = ["scene"]
+SLOT_FORMATS.update(scene=["scene"], joints=["joints_csv"], urscript=["urscript"])
 #: Commands whose accepted runs are cheap enough for the table (the others share the same readers).
-ACCEPTED_RUNS = {"learn", "reproduce", "guide", "map"}
+ACCEPTED_RUNS = {"learn", "reproduce", "guide", "map", "export", "execute"}
 #: Classes whose failure is found only after the map and its scene are loaded.
-LATE_CLASSES = {"stale_hash"}
+LATE_CLASSES = {"stale_hash", "base_elsewhere"}
 #: (command, class) whose answer is not exit 2: `glfd inspect` shows a stale map's contents with a warning.
-NOT_REFUSED = {("inspect", "stale_hash"): (0, ("the map is stale",))}
+NOT_REFUSED = {
+    ("inspect", "stale_hash"): (0, ("the map is stale",)),
+    ("export", "beyond_limits"): (3, ("not exported: the trajectory breaks the ur5 limits",)),
+    ("execute", "beyond_limits"): (3, ("not sent: the program breaks the ur5 limits",)),
+}
 
 
 def _file_cases() -> list[Case]:
@@ -617,7 +685,22 @@ OPTIONS = {
             ("--duration", ["0", "nan", "inf", "1e9"]),
             ("-k", ["0", "-1", "100000"]),
             ("--method", ["best"]),
+            ("--tool-speed", ["0", "-1", "nan"]),
         ],
+    ),
+    "export": (
+        ("export", JOINTS, "--urscript", "{out}/p.script"),
+        [
+            ("--period", ["0", "-1", "nan", "inf"]),
+            ("--lookahead", ["0", "-1", "nan", "5"]),
+            ("--gain", ["0", "-1", "nan", "1e9"]),
+            ("--model", ["ur99"]),
+            ("--urscript", ["{good}/joints.csv"]),
+        ],
+    ),
+    "execute": (
+        ("execute", "{good}/program.script", "--robot", "127.0.0.1"),
+        [("--port", ["0", "-1", "70000", "x"]), ("--model", ["ur99"])],
     ),
     "study": (
         ("study", "--map", MAP, "--out", "{out}/study"),
@@ -696,6 +779,11 @@ OUTPUTS = [
     ("guide", "--record", ("guide", MAP, "--source", f"replay:{DEMO}", "--scenario", SCENE), [MAP, DEMO, SCENE]),
     ("guide", "--html", ("guide", MAP, "--source", "sawyer:{good}/sawyer.csv"), [MAP, "{good}/sawyer.csv"]),
     ("suggest", "--html", ("suggest", MAP, *SUGGEST, "--scenario", SCENE), [MAP, SCENE]),
+    ("reproduce", "--retimed", ("reproduce", MAP, DEMO), [MAP, DEMO]),
+    ("reproduce", "--urscript", ("reproduce", MAP, DEMO, "--model", MODEL), [MAP, DEMO, MODEL]),
+    ("reproduce", "--ros2", ("reproduce", MAP, DEMO), [MAP, DEMO]),
+    ("export", "--urscript", ("export", JOINTS), [JOINTS]),
+    ("export", "--ros2", ("export", JOINTS), [JOINTS]),
 ]
 #: (command, directory option, valid argv without it, inputs)
 OUTPUT_DIRECTORIES = [
@@ -771,9 +859,9 @@ def prepare_output_directory(out: Path) -> None:
 
 
 def snapshot(*directories: Path) -> dict:
-    """{path: (kind, content hash or link target)} of everything under the directories (symlinks not followed)."""
-    import hashlib
-
+    """{path: state} of everything under the directories, symlinks not followed. A file's state is its
+    inode, size, modification time and mode: an atomic replace changes the inode, a write in place the
+    time (cheaper than hashing every input twice per case, and as strict for what a command can do)."""
     state = {}
     for directory in directories:
         for path in sorted(Path(directory).rglob("*")) if Path(directory).is_dir() else []:
@@ -782,9 +870,6 @@ def snapshot(*directories: Path) -> dict:
             elif path.is_dir():
                 state[str(path)] = ("dir", None)
             else:
-                try:
-                    content = hashlib.sha256(path.read_bytes()).hexdigest()
-                except PermissionError:  # the unreadable class, for an ordinary user
-                    content = path.stat().st_mtime_ns
-                state[str(path)] = ("file", content, path.stat().st_mode)
+                status = path.stat()
+                state[str(path)] = ("file", status.st_ino, status.st_size, status.st_mtime_ns, status.st_mode)
     return state

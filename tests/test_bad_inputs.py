@@ -80,6 +80,7 @@ def _check_created(path: Path):
     from glfd_drake.demo import Demonstration
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.reproduction.joint_trajectory import JointTrajectory
+    from glfd_drake.robot_programs import read_urscript
 
     readers = {
         "rec.csv": Demonstration.load,
@@ -87,6 +88,7 @@ def _check_created(path: Path):
         "joints.csv": JointTrajectory.from_csv,
         "j.csv": JointTrajectory.from_csv,
         "map.npz": lambda p: GhaMap.load(p, check_scenario=False),
+        "p.script": read_urscript,
     }
     return readers[path.name](path)
 
@@ -102,7 +104,7 @@ def _run_case(case, files, tmp_path, capsys, in_process: bool):
     assert "Traceback" not in stderr and "RuntimeWarning" not in stderr, context
     assert code == case.code, context
     for word in case.words:
-        assert resolve(word, files, out) in (stderr if case.code else stdout + stderr), context
+        assert resolve(word, files, out) in (stderr if case.code == 2 else stdout + stderr), context
     assert snapshot(files["good"], files["bad"]) == inputs_before, "an input was modified\n" + context
     if case.code != 0:
         assert snapshot(out) == outputs_before, "an output was created or changed\n" + context
@@ -363,6 +365,16 @@ def test_reproduce_writes_only_the_reached_samples_and_nothing_when_none_was_rea
     reached = JointTrajectory.from_csv(tmp_path / "half_q.csv")
     assert code == 3 and "unreachable ones are left out" in stdout
     np.testing.assert_array_equal(reached.t, demo.t[demo.t <= 1.0])
+
+
+def test_execute_to_a_controller_that_does_not_answer_exits_2_naming_the_address(files, capsys):
+    probe = socket.socket()
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()  # nothing listens there now: the connection is refused
+    argv = ["execute", str(files["good"] / "program.script"), "--robot", "127.0.0.1", "--port", str(port)]
+    code, _, stderr = _run_in_process(argv + ["--confirm"], capsys)
+    assert code == 2 and f"127.0.0.1:{port}" in stderr and "Traceback" not in stderr, stderr
 
 
 # ---------------------------------------------------------------------------------------------------------

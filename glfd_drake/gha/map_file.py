@@ -33,7 +33,7 @@ from glfd_drake.atomic_files import savez_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.json_values import json_default
 from glfd_drake.input_files import decode_json_object, read_npz_arrays
-from glfd_drake.size_limits import MAX_ABS_POSITION
+from glfd_drake.size_limits import MAX_ABS_JOINT_ANGLE, MAX_ABS_POSITION
 
 MAP_FORMAT_VERSION = 1
 MAP_ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
@@ -199,8 +199,10 @@ def _check_map_arrays(path, arrays: dict, ik_free_mask) -> None:
     if poses.dtype.kind != "f" or not (np.abs(poses) <= MAX_ABS_POSITION).all():
         raise GlfdInputError(f"{path}: not a glfd map file: 'poses' must be finite poses within {MAX_ABS_POSITION:g} m")
     configs = arrays["configs"]
-    if np.any(np.abs(configs[np.isfinite(configs)]) > 1e3) or np.isinf(configs).any():
-        raise GlfdInputError(f"{path}: not a glfd map file: 'configs' holds joint angles beyond 1000 rad")
+    if np.any(np.abs(configs[np.isfinite(configs)]) > MAX_ABS_JOINT_ANGLE) or np.isinf(configs).any():
+        raise GlfdInputError(
+            f"{path}: not a glfd map file: 'configs' holds joint angles beyond {MAX_ABS_JOINT_ANGLE:g} rad"
+        )
     edges = arrays["edges"]
     if edges.ndim != 2 or edges.shape[1] != 2 or edges.dtype.kind not in "iu":
         raise GlfdInputError(f"{path}: not a glfd map file: 'edges' is {edges.dtype} {edges.shape}, expected (E, 2)")

@@ -15,6 +15,7 @@ import numpy as np
 from glfd_drake.atomic_files import write_text_atomically
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.input_files import read_text_input
+from glfd_drake.size_limits import MAX_ABS_JOINT_ANGLE, MAX_ABS_TIME
 
 
 @dataclass
@@ -63,7 +64,7 @@ class JointTrajectory:
                 of cells, a non-numeric or non-finite cell, or times that do not increase.
         """
         path = Path(path)
-        text = read_text_input(path, "joint trajectory")
+        text = read_text_input(path, "joint trajectory", complete_lines=True)
         lines = text.splitlines()
         if not lines:
             raise GlfdInputError(f"{path}: empty file, expected header '{cls.CSV_HEADER}'")
@@ -83,6 +84,11 @@ class JointTrajectory:
                 raise GlfdInputError(f"{path} line {line_number}: non-numeric cell in {line!r}") from None
             if not all(math.isfinite(value) for value in values):
                 raise GlfdInputError(f"{path} line {line_number}: NaN or infinite value")
+            if abs(values[0]) > MAX_ABS_TIME or max(abs(value) for value in values[1:]) > MAX_ABS_JOINT_ANGLE:
+                raise GlfdInputError(
+                    f"{path} line {line_number}: beyond the plausible range (|t| <= {MAX_ABS_TIME:g} s, "
+                    f"|q| <= {MAX_ABS_JOINT_ANGLE:g} rad)"
+                )
             if rows and values[0] <= rows[-1][0]:
                 raise GlfdInputError(
                     f"{path} line {line_number}: time {values[0]} does not increase (previous {rows[-1][0]})"

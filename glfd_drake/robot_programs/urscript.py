@@ -34,6 +34,7 @@ from glfd_drake.errors import GlfdInputError
 from glfd_drake.input_files import read_text_input
 from glfd_drake.reproduction.joint_trajectory import JointTrajectory
 from glfd_drake.robot_programs.servo_samples import is_sampled_at
+from glfd_drake.size_limits import MAX_ABS_JOINT_ANGLE
 
 #: URScript's movej defaults (joint acceleration rad/s^2, joint speed rad/s).
 MOVEJ_DEFAULT_ACCELERATION = 1.4
@@ -151,8 +152,10 @@ def _parse_vector(text: str, where: str) -> np.ndarray:
         values = [float(cell) for cell in text.split(",")]
     except ValueError:
         raise GlfdInputError(f"{where}: joint positions {text!r} are not numbers") from None
-    if len(values) != 6 or not all(math.isfinite(value) for value in values):
-        raise GlfdInputError(f"{where}: expected 6 finite joint positions, got {text!r}")
+    if len(values) != 6 or not all(math.isfinite(value) and abs(value) <= MAX_ABS_JOINT_ANGLE for value in values):
+        raise GlfdInputError(
+            f"{where}: expected 6 finite joint positions within {MAX_ABS_JOINT_ANGLE:g} rad, got {text!r}"
+        )
     return np.asarray(values)
 
 
@@ -186,6 +189,14 @@ def read_urscript(path) -> tuple[JointTrajectory, ServoSettings]:
             movej = (float(match.group(2)), float(match.group(3)))
             continue
         match = _SERVOJ.match(line)
+        if match is None and re.search(r"\b(servoj|movej)\(", line):
+            # Every motion command is sent to the robot: one the reader does not understand (the hold loop's
+            # servoj is parsed at its own indentation) would go out unchecked.
+            nested = _SERVOJ.match("  " + line.strip()) if line.startswith("    ") else None
+            if nested is None:
+                raise GlfdInputError(f"{where}: a motion command this reader does not understand: {line.strip()!r}")
+            _parse_vector(nested.group(1), where)
+            continue
         if match:
             if first is None:
                 raise GlfdInputError(f"{where}: servoj before the movej to the first configuration")

@@ -82,7 +82,7 @@ def read_sawyer_trajectory_file(path) -> SawyerTrajectory:
     """
     path = Path(path)
     expected = ["t"] + [f"q{j}" for j in range(SAWYER_NUM_JOINTS)]
-    text = read_text_input(path, "Sawyer trajectory")
+    text = read_text_input(path, "Sawyer trajectory", complete_lines=True)
     X_W_SawyerBase = None
     header_line = None
     times, positions, lines = [], [], []
