@@ -198,6 +198,25 @@ def _map_output(args):
 
 
 def _run_map(args) -> int:
+    try:
+        gha_map = _build_map(args)
+    except KeyboardInterrupt as interruption:  # whenever it comes: say what was kept
+        interruption.add_note(_what_an_interrupted_build_kept(args.resume))
+        raise
+    path = gha_map.save(args.output)
+    print(gha_map.summary())
+    distributed = gha_map.metadata["statistics"].get("distributed")
+    if distributed:
+        print(
+            f"chunks: {distributed['executor']}; computed {distributed['chunks_computed']}, "
+            f"resumed {distributed['chunks_loaded']}"
+        )
+    print(f"wrote {path}")
+    return 0
+
+
+def _build_map(args):
+    """The map `glfd map` asks for, built where its options say (in process, a pool, a Dask cluster)."""
     from glfd_drake.gha.region import GhaMap
     from glfd_drake.scenario import load_scenario
 
@@ -217,7 +236,7 @@ def _run_map(args) -> int:
     elif chunk_options is not None and args.resume is None:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
     try:
-        gha_map = GhaMap.build(
+        return GhaMap.build(
             load_scenario(args.scenario, package_paths=args.package_path),
             progress=not args.quiet,
             seed=args.seed,
@@ -225,22 +244,9 @@ def _run_map(args) -> int:
             resume_dir=args.resume,
             chunk_options=chunk_options,
         )
-    except KeyboardInterrupt as interruption:
-        interruption.add_note(_what_an_interrupted_build_kept(args.resume))
-        raise
     finally:
         if executor is not None:
             executor.close()
-    path = gha_map.save(args.output)
-    print(gha_map.summary())
-    distributed = gha_map.metadata["statistics"].get("distributed")
-    if distributed:
-        print(
-            f"chunks: {distributed['executor']}; computed {distributed['chunks_computed']}, "
-            f"resumed {distributed['chunks_loaded']}"
-        )
-    print(f"wrote {path}")
-    return 0
 
 
 def _what_an_interrupted_build_kept(resume_dir) -> str:

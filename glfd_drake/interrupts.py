@@ -6,6 +6,10 @@ build in progress. While `signals_raise_interrupted()` is active, all three rais
 thread, which the commands catch like Ctrl-C: they save what they have, say what was kept, and exit with
 128 + the signal number (130 for Ctrl-C), the shell's convention. `signals_deferred()` protects the saving
 itself: a second signal while files are written waits until they are complete.
+
+A signal that arrives while a module is being imported is held until the import has finished (looked at
+again every 50 ms, on SIGALRM): an exception raised inside an extension module's initialisation (pydrake
+calls back into Python while it starts) breaks the module for good and prints a traceback of its own.
 """
 
 from __future__ import annotations
@@ -41,17 +45,58 @@ def signal_number_of(interruption: KeyboardInterrupt) -> int:
     return getattr(interruption, "signal_number", int(signal.SIGINT))
 
 
+_RETRY_SECONDS = 0.05
+_pending: list[int] = []  # signals held while an import runs
+
+
+def _inside_import(frame) -> bool:
+    """Whether the interrupted frame runs (directly or through an extension's callback) inside an import."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _hold_for_later(signal_number: int) -> bool:
+    """Holds a signal until the running import has finished; False where no timer can look again."""
+    if not hasattr(signal, "setitimer"):
+        return False
+    _pending.append(signal_number)
+    signal.setitimer(signal.ITIMER_REAL, _RETRY_SECONDS)
+    return True
+
+
 def _raise_interrupted(signal_number, frame):
+    if _inside_import(frame) and _hold_for_later(signal_number):
+        return
+    _pending.clear()
     raise Interrupted(signal_number)
 
 
-def _install(handler) -> dict | None:
-    """Installs `handler` for the three signals; returns the previous handlers (None off the main thread)."""
+def _raise_pending(_signal_number, frame):
+    """SIGALRM: raises the held signal once no import runs any more (else looks again later)."""
+    if not _pending:
+        return
+    if _inside_import(frame):
+        signal.setitimer(signal.ITIMER_REAL, _RETRY_SECONDS)
+        return
+    number = _pending[0]
+    _pending.clear()
+    raise Interrupted(number)
+
+
+def _install(handler, retry=None) -> dict | None:
+    """Installs `handler` for the three signals (and `retry` for SIGALRM); returns the previous handlers
+    (None off the main thread)."""
     if threading.current_thread() is not threading.main_thread():
         return None
-    previous = {number: signal.getsignal(number) for number in _SIGNALS}
+    numbers = _SIGNALS + ((signal.SIGALRM,) if retry is not None and hasattr(signal, "SIGALRM") else ())
+    previous = {number: signal.getsignal(number) for number in numbers}
     for number in _SIGNALS:
         signal.signal(number, handler)
+    if len(numbers) > len(_SIGNALS):
+        signal.signal(signal.SIGALRM, retry)
     return previous
 
 
@@ -65,10 +110,13 @@ def _restore(previous: dict | None) -> None:
 def signals_raise_interrupted():
     """While active, SIGINT, SIGTERM and SIGHUP raise `Interrupted` in the main thread (the previous
     handlers are restored afterwards; off the main thread nothing changes)."""
-    previous = _install(_raise_interrupted)
+    previous = _install(_raise_interrupted, _raise_pending)
     try:
         yield
     finally:
+        if previous is not None and hasattr(signal, "setitimer"):
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        _pending.clear()
         _restore(previous)
 
 

@@ -173,6 +173,19 @@ class _GlfdProcess:
             time.sleep(0.05)
         raise AssertionError(f"{text!r} never printed\n{self.output()}")
 
+    def wait_until_handling(self, number=signal.SIGTERM, timeout=120.0):
+        """Waits until the process catches the signal (its handler is installed: /proc/PID/status SigCgt),
+        so that a loaded machine's slow interpreter start-up cannot turn a test's signal into a plain kill."""
+        status = Path(f"/proc/{self.process.pid}/status")
+        deadline = time.monotonic() + timeout
+        while status.exists() and time.monotonic() < deadline and self.process.poll() is None:
+            caught = next((line for line in status.read_text().splitlines() if line.startswith("SigCgt:")), None)
+            if caught is not None and int(caught.split()[1], 16) >> (int(number) - 1) & 1:
+                return
+            time.sleep(0.02)
+        if not status.exists():  # not Linux: give the interpreter time
+            time.sleep(5.0)
+
     def finish(self, timeout=120.0):
         code = self.process.wait(timeout=timeout)
         for thread in self._threads:
@@ -295,6 +308,21 @@ def test_an_interrupted_map_build_says_what_it_kept_and_resumes(number, files, t
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("delay", [0.0, 0.15, 0.3, 0.5, 0.8, 1.2])
+def test_a_signal_while_the_command_is_still_importing_exits_cleanly(delay, files, tmp_path):
+    """From the moment `glfd` handles signals, through the imports of pydrake and the scene, to the build:
+    a signal held during an import is raised when it has finished (no broken pydrake, no traceback)."""
+    output = tmp_path / "map.npz"
+    process = _GlfdProcess(["map", files["good"] / "scene.yaml", "-o", output, "--quiet"])
+    process.wait_until_handling(signal.SIGTERM)
+    time.sleep(delay)
+    process.process.send_signal(signal.SIGTERM)
+    assert process.finish() == 143, process.output()
+    assert "Traceback" not in process.output() and "Could not initialize" not in process.output()
+    assert "nothing was kept" in process.output() and not output.exists()
+
+
+@pytest.mark.slow
 def test_ctrl_c_to_a_map_build_with_worker_processes_leaves_no_traceback(files, tmp_path):
     resume, output = tmp_path / "chunks", tmp_path / "map.npz"
     argv = ["map", files["good"] / "scene.yaml", "-o", output, "--resume", resume, "--quiet", "--workers", "2"]
@@ -312,7 +340,8 @@ def test_ctrl_c_to_a_map_build_with_worker_processes_leaves_no_traceback(files, 
 def test_an_interrupted_build_without_resume_says_nothing_was_kept(files, tmp_path):
     output = tmp_path / "map.npz"
     process = _GlfdProcess(["map", files["good"] / "scene.yaml", "-o", output])
-    time.sleep(2.5)  # interpreter, pydrake and the scene: the build is under way
+    process.wait_until_handling(signal.SIGINT)
+    time.sleep(1.0)  # pydrake and the scene: the build is under way
     process.process.send_signal(signal.SIGINT)
     code = process.finish()
     assert code == 130 and "nothing was kept" in process.output(), process.output()
@@ -338,7 +367,8 @@ def test_sigterm_during_a_long_command_exits_143_without_a_traceback_or_a_half_w
     """Both run for well over 10 s (study: 6 participants; reproduce: 15,001 ladder-graph samples)."""
     argv = [resolve(argument, files, tmp_path) for argument in argv]
     process = _GlfdProcess(argv)
-    time.sleep(4.0)
+    process.wait_until_handling(signal.SIGTERM)
+    time.sleep(2.0)
     assert process.process.poll() is None, process.output()
     process.process.send_signal(signal.SIGTERM)
     code = process.finish()
