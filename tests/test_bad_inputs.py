@@ -200,14 +200,18 @@ SIGNALS = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("number", SIGNALS, ids=[s.name for s in SIGNALS])
-def test_a_signal_during_a_guided_replay_saves_the_recording_and_the_page(number, files, tmp_path):
+@pytest.mark.parametrize(
+    "number, extra",
+    [(number, []) for number in SIGNALS] + [(signal.SIGTERM, ["--reproduce"])],
+    ids=[s.name for s in SIGNALS] + ["SIGTERM-reproduce"],
+)
+def test_a_signal_during_a_guided_replay_saves_the_recording_and_the_page(number, extra, files, tmp_path):
     from glfd_drake.demo import Demonstration
 
     good = files["good"]
     record, page = tmp_path / "rec.csv", tmp_path / "page.html"
     argv = ["guide", good / "map.npz", "--source", f"replay:{good / 'long_demo.csv'}", "--record", record]
-    process = _GlfdProcess(argv + ["--html", page])
+    process = _GlfdProcess(argv + ["--html", page] + extra)
     process.wait_for("Meshcat:")
     time.sleep(2.0)
     process.process.send_signal(number)
