@@ -627,7 +627,7 @@ def _file_cases() -> list[Case]:
                             words=words,
                             creates=creates if accepted else (),
                             heavy=heavy,
-                            subprocess=class_number % 14 == (3 * index) % 14,
+                            subprocess=class_number % 20 == (7 * index) % 20,
                         )
                     )
     return cases

@@ -458,12 +458,19 @@ def test_a_scheduler_without_workers_times_out_with_a_message(files, tmp_path):
         env=ENVIRONMENT,
     )
     try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # until the scheduler listens
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.2)
         argv = ["map", files["good"] / "scene.yaml", "-o", tmp_path / "m.npz", "--quiet", "--scheduler"]
-        code, _, stderr = _run_process(argv + [f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "15"])
+        code, _, stderr = _run_process(argv + [f"tcp://127.0.0.1:{port}", "--scheduler-timeout", "4"])
     finally:
         scheduler.terminate()
         scheduler.wait(timeout=30)
-    assert code == 2 and "no Dask worker joined within 15 s" in stderr, stderr
+    assert code == 2 and "no Dask worker joined within 4 s" in stderr, stderr
     assert "dask worker tcp://127.0.0.1" in stderr and not (tmp_path / "m.npz").exists()
 
 
