@@ -48,6 +48,7 @@ def test_systems_and_drawing_modules_import_no_diagram_builder_experiment_or_cli
 
 
 CORES = (
+    "glfd_drake.collision",
     "glfd_drake.kinematics",
     "glfd_drake.taskspace",
     "glfd_drake.gha",
