@@ -52,8 +52,9 @@ Task-space convention (what `TaskSpaceParams` means; `glfd_drake.taskspace.TaskS
     order) each azimuth (in order); nominal axes follow one another in the order given.
 
 Collision checking (`make_collision_checker`) uses the exact model geometry (no padding: the capsule
-and cylinder models already enclose the real links) and checks edges at ``map.edge_step`` in the
-Euclidean joint-space norm, which bounds every joint's step between checked samples by edge_step.
+and cylinder models already enclose the real links). Straight joint motions are certified free
+(``map.edge_check: certified``, `glfd_drake.collision`), or, with ``edge_check: sampled``, checked by
+Drake at ``map.edge_step`` in the Euclidean joint-space norm (the checker's edge step either way).
 """
 
 import copy
@@ -76,6 +77,8 @@ _GLFD_PACKAGE = "glfd_drake"
 _DEFAULT_SCENARIO_NAME = "workbench_wall.yaml"
 # A task space larger than this is almost certainly a typo in its bounds or step.
 _MAX_TASK_SPACE_POSES = 5_000_000
+#: The values of `MapParams.edge_check`.
+EDGE_CHECKS = ("certified", "sampled")
 
 
 @dataclasses.dataclass
@@ -136,7 +139,11 @@ class MapParams:
         c_max: Cost charged for a pose that a wavefront does not reach.
         zeta: Largest Euclidean distance (rad) of a root candidate from the first subspace's mean
             configuration (as in HAP-py; under L-infinity zeta = 6 would never skip anything).
-        edge_step: Interpolation step (rad) for collision checks along joint-space edges.
+        edge_check: How the map's straight joint motions (its edges) are called collision-free:
+            "certified" (default) -- every configuration along the motion is free, proved by adaptive
+            dynamic collision checking (`glfd_drake.collision`); "sampled" -- Drake's discrete edge check
+            at `edge_step`, which can miss obstacles thinner than a step's sweep (kept for comparisons).
+        edge_step: Interpolation step (rad, Euclidean) of the "sampled" edge check; unused when certified.
         seed: Seed of the root draws.
     """
 
@@ -146,6 +153,7 @@ class MapParams:
     num_roots: int = 5
     c_max: float = 5.0
     zeta: float = 6.0
+    edge_check: str = "certified"
     edge_step: float = 0.1
     seed: int = 0
 
@@ -464,6 +472,8 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
             _fail(file_name, f"scenario.map.{name} must be at least 1, got {getattr(parameters, name)}")
     if parameters.seed < 0:
         _fail(file_name, f"scenario.map.seed must be non-negative, got {parameters.seed}")
+    if parameters.edge_check not in EDGE_CHECKS:
+        _fail(file_name, f"scenario.map.edge_check must be one of {list(EDGE_CHECKS)}, got {parameters.edge_check!r}")
     if parameters.ball_radius < task_space.step:
         _fail(
             file_name,

@@ -68,6 +68,46 @@ def test_every_edge_is_shorter_than_epsilon_and_collision_free_for_a_fresh_check
     assert unpadded_checker.edges_free(q_a, q_b).all()
     mapped = gha_map.subspace >= 0
     assert unpadded_checker.configs_free(gha_map.configs[mapped]).all()
+    # Brute force at 0.001 rad (the weld tool is robot geometry of the fresh checker), on 100 edges; every
+    # edge in the slow test below.
+    sample = np.random.default_rng(0).choice(len(edges), 100, replace=False)
+    assert not fine_collisions(unpadded_checker, q_a[sample], q_b[sample], step=1e-3).any()
+
+
+def test_every_stored_edge_is_certified_by_a_fresh_checker_with_the_pieces_the_map_stores(gha_map, scenario):
+    from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+
+    queries = fresh_queries(scenario, padded=True)
+    motion = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    edges = gha_map.edges
+    certificates = motion.segments_free(
+        gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]], endpoints_known_free=True, keep_leaves=True
+    )
+    assert certificates.free.all()
+    assert gha_map.metadata["edge_check"]["method"] == "certified"
+    np.testing.assert_array_equal(certificates.leaf_offsets, gha_map.edge_pieces[0])
+    np.testing.assert_array_equal(certificates.leaf_breaks, gha_map.edge_pieces[1])
+    assert (np.diff(gha_map.edge_pieces[0]) > 2).any()  # some edges pass close enough to need pieces
+
+
+@pytest.mark.slow
+def test_no_stored_edge_collides_under_a_fine_recheck_of_every_edge(gha_map, unpadded_checker):
+    edges = gha_map.edges
+    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    assert not fine_collisions(unpadded_checker, q_a, q_b, step=2e-3).any()
+
+
+def fine_collisions(queries, q_a, q_b, step):
+    """(M,) bool: some configuration of q_a[m] -> q_b[m], sampled at most `step` rad apart (L-infinity,
+    ends included), collides for `queries`."""
+    pieces = np.maximum(1, np.ceil(np.abs(q_b - q_a).max(axis=1) / step)).astype(int)
+    colliding = np.zeros(len(q_a), dtype=bool)
+    for chunk in np.array_split(np.arange(len(q_a)), max(1, len(q_a) // 200)):
+        motion_of = np.repeat(chunk, pieces[chunk] + 1)
+        fraction = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in pieces[chunk]])
+        configs = q_a[motion_of] + fraction[:, None] * (q_b[motion_of] - q_a[motion_of])
+        colliding[np.unique(motion_of[~queries.configs_free(configs)])] = True
+    return colliding
 
 
 def test_each_subspace_is_connected_by_its_edges_and_r_star_is_the_largest(gha_map):
@@ -137,8 +177,9 @@ def test_saved_map_round_trips_exactly_in_the_documented_format(gha_map, scenari
     path = gha_map.save(tmp_path / "map.npz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.npz"]  # no temporary file left behind
     with np.load(path, allow_pickle=False) as data:
-        # The DESIGN.md arrays, plus the optional IK candidate mask that object updates use.
-        assert set(data.files) == set(ARRAYS) | {"metadata", "ik_free_mask"}
+        # The DESIGN.md arrays, plus the optional IK candidate mask and the edges' certified pieces that
+        # object updates use.
+        assert set(data.files) == set(ARRAYS) | {"metadata", "ik_free_mask", "edge_piece_offsets", "edge_piece_breaks"}
         assert data["pose_class"].dtype == np.int8 and data["region"].dtype == bool
         metadata = json.loads(str(data["metadata"]))
     assert metadata["format_version"] == MAP_FORMAT_VERSION
@@ -148,6 +189,9 @@ def test_saved_map_round_trips_exactly_in_the_documented_format(gha_map, scenari
     loaded = GhaMap.load(path, scenario)
     assert_maps_equal(gha_map, loaded)
     np.testing.assert_array_equal(loaded.ik_free_mask, gha_map.ik_free_mask)
+    for stored, original in zip(loaded.edge_pieces, gha_map.edge_pieces):
+        np.testing.assert_array_equal(stored, original)
+    assert metadata["edge_check"]["method"] == "certified"
     assert loaded.metadata["statistics"] == json.loads(json.dumps(gha_map.metadata["statistics"]))
 
 
@@ -199,16 +243,23 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.437, -0.213, 0.113])  # off-grid: no exact contacts
     update = gha_map.update_for_object(shape, X_WO, name="box")
 
-    # Brute force: a fresh checker with the box re-checks every mapped configuration and stored edge.
+    # A full certified re-check: a fresh checker with the box checks every mapped configuration, and
+    # certifies every stored edge from scratch.
+    from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+
     queries = fresh_queries(scenario, padded=True)
     queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
+    certified = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
     mapped = np.flatnonzero(before["subspace"] >= 0)
     colliding = mapped[~queries.configs_free(before["configs"][mapped])]
     assert len(colliding) > 10 and len(colliding) < int(before["region"].sum())  # part of R*, not all
     np.testing.assert_array_equal(np.sort(update.removed_colliding), colliding)
     edges = before["edges"]
     ok = ~np.isin(edges, colliding).any(axis=1)
-    ok[ok] = queries.edges_free(before["configs"][edges[ok, 0]], before["configs"][edges[ok, 1]])
+    ok[ok] = certified.segments_free(
+        before["configs"][edges[ok, 0]], before["configs"][edges[ok, 1]], endpoints_known_free=True
+    ).free
+    assert 0 < (~ok & ~np.isin(edges, colliding).any(axis=1)).sum()  # the box blocks some motions of free poses
     subspace = before["subspace"].copy()
     subspace[colliding] = -1
     N = len(subspace)
@@ -223,8 +274,16 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
     region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
     np.testing.assert_array_equal(gha_map.region, subspace == region_id)
     np.testing.assert_array_equal(np.sort(update.removed), np.flatnonzero(before["region"] & ~gha_map.region))
-    # What is left is collision-free with the box, and classes follow the documented rule.
-    assert queries.edges_free(gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]]).all()
+    # What is left is collision-free with the box (certified, and at 0.001 rad by a fresh unpadded checker),
+    # every stored edge keeps certified pieces, and classes follow the documented rule.
+    left_a, left_b = gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]]
+    kept = certified.segments_free(left_a, left_b, endpoints_known_free=True, keep_leaves=True)
+    assert kept.free.all()
+    np.testing.assert_array_equal(kept.leaf_offsets, gha_map.edge_pieces[0])
+    np.testing.assert_array_equal(kept.leaf_breaks, gha_map.edge_pieces[1])
+    fresh = fresh_queries(scenario, padded=False)
+    fresh.checker.AddCollisionShapeToFrame("box", fresh.checker.plant().world_frame(), shape, X_WO)
+    assert not fine_collisions(fresh, left_a, left_b, step=2e-3).any()
     assert (gha_map.classes[gha_map.region] == PoseClass.REPRODUCIBLE).all()
     assert np.isin(gha_map.classes[update.removed], [PoseClass.COLLISION, PoseClass.LARGE_CONFIGURATION_CHANGE]).all()
     # Class 2 exactly where every IK solution inside the limits now collides (brute force, with the box).
@@ -262,6 +321,10 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
         ~any_solution_free(scenario, queries, gha_map.poses[removed_now]),
     )
     assert mapped_now.sum() < (before["subspace"] >= 0).sum()
+    both_certified = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    assert both_certified.segments_free(
+        gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]], endpoints_known_free=True
+    ).free.all()
     gha_map.remove_object("high")  # the older object: "box" is re-applied on the restored map
     assert [u.name for u in gha_map.objects] == ["box"]
     gha_map.remove_object("box")
@@ -285,22 +348,45 @@ def test_a_failing_update_leaves_neither_the_shape_nor_a_half_updated_map(gha_ma
     from pydrake.geometry import Sphere
     from pydrake.math import RigidTransform
 
-    collision, _, _ = gha_map._ensure_collision()
+    collision, _, motion = gha_map._ensure_collision()
     before = {name: getattr(gha_map, name) for name in ARRAYS}
-    original = collision.configs_free
+    original = motion.colliding_pairs  # what the update decides the mapped configurations with
 
-    def failing(Q):
+    def failing(*args, **kwargs):
         raise RuntimeError("simulated checker failure")
 
-    collision.configs_free = failing
+    motion.colliding_pairs = failing
     try:
         with pytest.raises(RuntimeError, match="simulated"):
             gha_map.update_for_object(Sphere(0.1), RigidTransform([0.45, 0.0, 0.2]), name="ball")
     finally:
-        collision.configs_free = original
+        motion.colliding_pairs = original
     assert collision.checker.GetAllAddedCollisionShapes() == {} or not any(
         collision.checker.GetAllAddedCollisionShapes().values()
     )
     assert gha_map.objects == []
     for name in ARRAYS:
         assert getattr(gha_map, name) is before[name]
+
+
+@pytest.mark.slow
+def test_the_fast_update_is_conservative_and_close_to_the_exact_one(scenario):
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+
+    gha_map = GhaMap.build(scenario, progress=False)
+    shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.45, -0.15, 0.1])  # on the grid: exact contacts
+    exact = gha_map.update_for_object(shape, X_WO, name="box")
+    exact_region = gha_map.region.copy()
+    gha_map.remove_object(exact)
+    fast = gha_map.update_for_object(shape, X_WO, name="box", exact=False)
+    assert fast.exact is False
+    # Never more than the exact R*, and what it keeps is free for an independent checker with the box.
+    assert np.all(exact_region[gha_map.region])
+    assert gha_map.region.sum() >= 0.95 * exact_region.sum() and len(exact.removed) > 10
+    queries = fresh_queries(scenario, padded=False)
+    queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
+    assert queries.configs_free(gha_map.configs[gha_map.region]).all()
+    edges = gha_map.edges
+    assert not fine_collisions(queries, gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]], step=2e-3).any()
+    gha_map.remove_object(fast)

@@ -124,6 +124,7 @@ class CertifiedMotionChecker:
 
     Attributes:
         statistics: counters since construction: num_motions, num_configurations (screened),
+            num_inner_configurations (of those, inside motions: midpoints and earlier pieces' ends),
             num_refined_entries (configuration-pair bounds refined), num_drake_configurations and
             num_drake_pairs (exact distances), num_drake_config_checks (`configs_free` fallbacks),
             num_unresolved, num_pieces (certified leaves), seconds.
@@ -159,6 +160,7 @@ class CertifiedMotionChecker:
             (
                 "num_motions",
                 "num_configurations",
+                "num_inner_configurations",
                 "num_refined_entries",
                 "num_drake_configurations",
                 "num_drake_pairs",
@@ -570,6 +572,7 @@ class CertifiedMotionChecker:
             q_mid = Q_a[seg_motion] + t_mid[:, None] * (Q_b[seg_motion] - Q_a[seg_motion])
             mid = nodes.add(q_mid, self.bounds.screen(self.bounds.poses(q_mid)), _UNKNOWN)
             self.statistics["num_configurations"] += len(mid)
+            self.statistics["num_inner_configurations"] += len(mid)
             self._decide_status(nodes, mid)
             hit = nodes.status[mid] == _COLLIDING
             if hit.any():
@@ -646,6 +649,7 @@ class CertifiedMotionChecker:
             only = np.asarray(new_pairs, dtype=bool)
             index = nodes.add(q, self.bounds.screen(self.bounds.poses(q), only), _UNKNOWN, partial=True)
             self.statistics["num_configurations"] += len(index)
+            self.statistics["num_inner_configurations"] += len(index)
             self._decide_status(nodes, index, np.asarray(new_pairs, dtype=bool))
             node_of[inner] = index
             hit = nodes.status[index] == _COLLIDING

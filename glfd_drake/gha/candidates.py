@@ -26,9 +26,17 @@ class RobotCollisionQueries:
         checker: a `pydrake.planning.SceneGraphCollisionChecker` (e.g. from `make_collision_checker`).
         robot_model_instance_name: the arm's model instance in the checker's plant.
         parallelize: passed on to Drake's batch queries (OpenMP over the checker's contexts).
+        motion_checker: optional `glfd_drake.collision.CertifiedMotionChecker` of the same checker. With
+            it, straight motions are certified (`edges_free`) and configurations are decided by its
+            clearance bounds first, Drake only where they cannot (`configs_free`, same answers); without
+            it, both are Drake's own queries (edges sampled at the checker's edge step).
+
+    Attributes:
+        num_config_checks: Drake configuration checks made (batched queries and edge samples).
+        num_edge_checks: straight motions asked about.
     """
 
-    def __init__(self, checker, robot_model_instance_name="ur5", parallelize=True):
+    def __init__(self, checker, robot_model_instance_name="ur5", parallelize=True, motion_checker=None):
         self.checker = checker
         plant = checker.plant()
         self.robot_model_instance = plant.GetModelInstanceByName(robot_model_instance_name)
@@ -38,10 +46,16 @@ class RobotCollisionQueries:
         plant.SetPositionsInArray(self.robot_model_instance, np.arange(1.0, 7.0), marker)
         self._arm_slots = np.array([int(np.flatnonzero(marker == k + 1)[0]) for k in range(6)])
         self.parallelize = parallelize
+        self.motion_checker = motion_checker
         self.num_config_checks = 0
         self.num_edge_checks = 0
         self.edge_step = float(checker.edge_step_size())
         self._linear_metric = self._uses_linear_euclidean_metric()
+
+    @property
+    def edge_check(self) -> str:
+        """ "certified" or "sampled" (see `glfd_drake.scenario.MapParams.edge_check`)."""
+        return "certified" if self.motion_checker is not None else "sampled"
 
     def _uses_linear_euclidean_metric(self) -> bool:
         """Whether the checker's distance is the plain Euclidean norm and its interpolation linear.
@@ -66,27 +80,36 @@ class RobotCollisionQueries:
 
     def configs_free(self, Q) -> np.ndarray:
         """(M,) True where the arm configuration is collision-free."""
-        full = self.full_positions(Q)
-        self.num_config_checks += len(full)
-        if len(full) == 0:
+        Q = np.asarray(Q, dtype=float).reshape(-1, 6)
+        if len(Q) == 0:
             return np.zeros(0, dtype=bool)
-        result = self.checker.CheckConfigsCollisionFree(list(full), parallelize=self.parallelize)
+        if self.motion_checker is not None:
+            before = self.motion_checker.statistics["num_drake_config_checks"]
+            free = self.motion_checker.configs_free(Q)
+            self.num_config_checks += self.motion_checker.statistics["num_drake_config_checks"] - before
+            return free
+        self.num_config_checks += len(Q)
+        result = self.checker.CheckConfigsCollisionFree(list(self.full_positions(Q)), parallelize=self.parallelize)
         return np.asarray(result, dtype=bool)
 
     def edges_free(self, Q_a, Q_b, endpoints_known_free=False) -> np.ndarray:
-        """(M,) True where the straight joint motion Q_a -> Q_b is collision-free at the checker's edge step.
+        """(M,) True where the straight joint motion Q_a -> Q_b is collision-free.
 
-        The answer is Drake's `CheckEdgeCollisionFree`: the configurations at ratios k / n, k = 0..n, with
-        n = max(1, ceil(|q_b - q_a| / edge_step)), are all collision-free. When the caller knows both
-        end configurations are collision-free (map candidates are), `endpoints_known_free=True` checks
-        only the n - 1 interior samples -- the same samples Drake would check, minus the two it would
-        re-check -- in one parallel batch, which saves about a fifth of the work on map edges.
+        Certified (with a motion checker): every configuration along the motion is free
+        (`CertifiedMotionChecker.segments_free`). Sampled: Drake's `CheckEdgeCollisionFree`, the
+        configurations at ratios k / n, k = 0..n, with n = max(1, ceil(|q_b - q_a| / edge_step)), are all
+        collision-free. When the caller knows both end configurations are collision-free (map candidates
+        are), `endpoints_known_free=True` skips them: certified, they are not checked again; sampled,
+        only the n - 1 interior samples are checked -- the same samples Drake would check, minus the two
+        it would re-check -- in one parallel batch, which saves about a fifth of the work on map edges.
         """
         Q_a = np.asarray(Q_a, dtype=float).reshape(-1, 6)
         Q_b = np.asarray(Q_b, dtype=float).reshape(-1, 6)
         self.num_edge_checks += len(Q_a)
         if len(Q_a) == 0:
             return np.zeros(0, dtype=bool)
+        if self.motion_checker is not None:
+            return self.motion_checker.segments_free(Q_a, Q_b, endpoints_known_free=endpoints_known_free).free
         if not (endpoints_known_free and self._linear_metric):
             full_a = self.full_positions(Q_a)
             full_b = self.full_positions(Q_b)
@@ -104,7 +127,8 @@ class RobotCollisionQueries:
         return colliding == 0
 
     def num_edge_samples(self, Q_a, Q_b) -> np.ndarray:
-        """(M,) Drake's step count n of each edge (n + 1 configurations are checked)."""
+        """(M,) Drake's step count n of each edge at the checker's edge step (n + 1 configurations are
+        checked by the sampled check; a cost estimate of the certified one)."""
         distance = np.linalg.norm(np.asarray(Q_b) - np.asarray(Q_a), axis=-1)
         return np.maximum(1, np.ceil(distance / self.edge_step)).astype(np.int64)
 

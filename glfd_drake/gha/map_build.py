@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 import glfd_drake
+from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.candidates import compute_candidates
 from glfd_drake.gha.map_chunks import ChunkedMapStages
@@ -35,6 +36,8 @@ class BuiltMap:
         arm: the `UrArm` of the build.
         collision: the padded `RobotCollisionQueries` of the build (object updates reuse it).
         ik_free_mask: (N,) uint8 IK slot mask (`Candidates.free_slot_mask`), or None.
+        edge_pieces: (offsets (E+1,), breaks (K,)): the certified pieces of every stored edge
+            (`SegmentCertificates`), or None for sampled edge checks.
     """
 
     poses: np.ndarray
@@ -48,6 +51,7 @@ class BuiltMap:
     arm: object
     collision: object
     ik_free_mask: np.ndarray | None
+    edge_pieces: tuple | None = None
 
 
 def build_map(
@@ -73,7 +77,7 @@ def build_map(
     bar.set_postfix_str("task space")
     task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
     arm = make_ur_arm(scenario)
-    collision = make_map_collision_queries(scenario, parallelize=True)
+    collision = make_map_collision_queries(scenario, parallelize=True, arm=arm)
     chunked = None
     if executor is not None or resume_dir is not None:
         # Distributed / resumable build: the IK + collision and edge-check stages run in chunks.
@@ -114,17 +118,31 @@ def build_map(
     run_bar = tqdm(desc="wavefronts", unit="run", disable=disable, leave=False)
     edge_bar = tqdm(desc="edge checks", unit="edge", disable=disable, leave=False)
 
+    pieces = EdgePieces()
+
     def check_edges(q_a, q_b):
-        # Both ends are candidates, already checked collision-free: only interior samples remain.
-        if chunked is None:
-            free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
+        # Both ends are candidates, already checked collision-free.
+        if chunked is not None:
+            free, offsets, breaks = chunked.edge_certificates(q_a, q_b)
+        elif collision.motion_checker is not None:
+            certificates = collision.motion_checker.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True)
+            free, offsets, breaks = certificates.free, certificates.leaf_offsets, certificates.leaf_breaks
         else:
-            free = chunked.edges_free(q_a, q_b)
+            free, offsets, breaks = collision.edges_free(q_a, q_b, endpoints_known_free=True), None, None
+        if offsets is not None:
+            pieces.record(q_a, q_b, free, offsets, breaks)
         edge_bar.update(len(q_a))
         return free
 
     roadmap_pose_pairs = _lattice_pair_filter(task_space) if roadmap == "lattice" else None
-    config_checks_before_edges = collision.num_config_checks
+
+    def edge_work():
+        """Configurations inside the edges the checks look at: Drake's samples, or the certified check's."""
+        if collision.motion_checker is not None:
+            return collision.motion_checker.statistics["num_inner_configurations"]
+        return collision.num_config_checks
+
+    edge_work_before = edge_work()
     result = plan_subspaces(
         candidates.node_pose,
         candidates.node_config,
@@ -142,11 +160,21 @@ def build_map(
     bar.update(2)
     bar.close()
 
+    num_edge_sample_checks = edge_work() - edge_work_before
     region, pose_class = _region_and_classes(candidates, result, task_space.num_poses)
-    num_edge_sample_checks = collision.num_config_checks - config_checks_before_edges
+    edge_pieces = None
+    stored_edges = result.edges
+    if collision.motion_checker is not None:
+        offsets, breaks, certified = pieces.of_edges(result.configs, result.edges, collision.motion_checker)
+        edge_pieces = (offsets, breaks)
+        stored_edges = result.edges[certified]
     statistics = _build_statistics(
         candidates, result, time.perf_counter() - start, setup_seconds, num_edge_sample_checks
     )
+    if collision.motion_checker is not None:
+        statistics["num_edges_certified_again"] = int(pieces.num_recertified)
+        statistics["num_edges_dropped_when_certified_again"] = int(len(result.edges) - len(stored_edges))
+        statistics["certified_checks"] = dict(collision.motion_checker.statistics)
     if chunked is not None:
         statistics["num_edge_sample_checks"] = int(chunked.num_edge_sample_checks)
         statistics["distributed"] = chunked.statistics()
@@ -164,6 +192,7 @@ def build_map(
         task_space=dataclasses.asdict(scenario.task_space),
         region_subspace=int(result.region_id),
         collision_padding=MAP_COLLISION_PADDING,
+        edge_check=edge_check_description(collision),
         roadmap=roadmap,
         statistics=statistics,
     )
@@ -173,12 +202,73 @@ def build_map(
         result.subspace,
         region,
         pose_class,
-        result.edges,
+        stored_edges,
         metadata,
         scenario=scenario,
         arm=arm,
         collision=collision,
         ik_free_mask=candidates.free_slot_mask,
+        edge_pieces=edge_pieces,
+    )
+
+
+class EdgePieces:
+    """The certified pieces of the edges the planner had checked, to store with the map's edges.
+
+    The planner checks candidate pairs once, with the configurations of the run that asked; the stored
+    edge of a pair normally has the very same configurations (then its pieces are the ones recorded), and
+    otherwise (another 2pi equivalent was stored) it is certified again at the end.
+    """
+
+    def __init__(self):
+        self._pieces = {}
+
+    @staticmethod
+    def _key(q_a, q_b) -> bytes:
+        return np.ascontiguousarray(q_a, dtype=float).tobytes() + np.ascontiguousarray(q_b, dtype=float).tobytes()
+
+    def record(self, q_a, q_b, free, offsets, breaks) -> None:
+        for m in np.flatnonzero(free):
+            self._pieces[self._key(q_a[m], q_b[m])] = breaks[offsets[m] : offsets[m + 1]]
+
+    def of_edges(self, configs, edges, motion_checker):
+        """(offsets (E+1,), breaks (K,), certified (E,) bool) of the stored edges, certifying again those
+        not recorded with their stored configurations.
+
+        A 2pi equivalent of a certified motion is the same motion, certified again with the same outcome
+        unless a bound sits within rounding of its test; `certified` says which edges passed (the caller
+        keeps only those, so that every stored edge is certified with its stored configurations).
+        """
+        found = [self._pieces.get(self._key(configs[a], configs[b])) for a, b in edges]
+        certified = np.ones(len(edges), dtype=bool)
+        missing = [k for k, breaks in enumerate(found) if breaks is None]
+        self.num_recertified = len(missing)
+        if missing:
+            q_a, q_b = configs[edges[missing, 0]], configs[edges[missing, 1]]
+            again = motion_checker.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True)
+            for position, k in enumerate(missing):
+                if again.free[position]:
+                    found[k] = again.leaf_breaks[again.leaf_offsets[position] : again.leaf_offsets[position + 1]]
+                else:
+                    found[k], certified[k] = np.zeros(0), False
+        counts = np.array([len(breaks) for breaks, ok in zip(found, certified) if ok], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        kept = [np.asarray(b, dtype=float) for b, ok in zip(found, certified) if ok]
+        breaks = np.concatenate(kept) if kept else np.zeros(0)
+        return offsets, breaks, certified
+
+
+def edge_check_description(collision) -> dict:
+    """What the map's guarantee on its stored edges is, for its metadata (`edge_check`)."""
+    if collision.motion_checker is None:
+        return dict(method="sampled", edge_step=float(collision.edge_step))
+    return dict(
+        method="certified",
+        resolution=float(collision.motion_checker.resolution),
+        margin=float(CERTIFICATE_MARGIN),
+        max_piece_motion=float(collision.motion_checker.max_piece_motion),
+        num_pairs=int(collision.motion_checker.num_pairs),
+        num_separated_pairs=int(collision.motion_checker.model.num_separated_pairs),
     )
 
 

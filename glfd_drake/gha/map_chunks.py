@@ -147,7 +147,8 @@ def worker_context(spec: ScenarioSpec, parallelize: bool = False) -> WorkerConte
             f"{scenario.content_hash[:12]}, the driver's to {spec.content_hash[:12]}; install the same "
             f"glfd_drake (and model files) on every worker"
         )
-    context = WorkerContext(make_ur_arm(scenario), make_map_collision_queries(scenario, parallelize))
+    arm = make_ur_arm(scenario)
+    context = WorkerContext(arm, make_map_collision_queries(scenario, parallelize, arm=arm))
     _WORKER_CONTEXTS[spec.content_hash] = context
     return context
 
@@ -200,14 +201,30 @@ def edges_chunk(task: dict) -> dict:
             `parallelize` (bool).
 
     Returns:
-        dict of arrays: free (m,) bool, num_samples () interior configurations checked, seconds (1,)
-        the worker's time on the chunk.
+        dict of arrays: free (m,) bool, num_samples () configurations inside the edges checked (Drake's edge
+        samples, or the certified check's midpoints), seconds (1,) the worker's time on the chunk, and for
+        certified checks piece_offsets (m+1,), piece_breaks (K,): the certified pieces of each free edge
+        (`SegmentCertificates`).
     """
     context = worker_context(task["scenario"], task["parallelize"])
     _maybe_crash_once()
     collision = context.collision
-    before = collision.num_config_checks
     start = time.perf_counter()
+    if collision.motion_checker is not None:
+        before = collision.motion_checker.statistics["num_inner_configurations"]
+        certificates = collision.motion_checker.segments_free(
+            task["q_a"], task["q_b"], endpoints_known_free=True, keep_leaves=True
+        )
+        return dict(
+            free=np.asarray(certificates.free, dtype=bool),
+            num_samples=np.array(
+                collision.motion_checker.statistics["num_inner_configurations"] - before, dtype=np.int64
+            ),
+            seconds=np.array([time.perf_counter() - start]),
+            piece_offsets=certificates.leaf_offsets.astype(np.int64),
+            piece_breaks=certificates.leaf_breaks.astype(float),
+        )
+    before = collision.num_config_checks
     free = collision.edges_free(task["q_a"], task["q_b"], endpoints_known_free=True)
     return dict(
         free=np.asarray(free, dtype=bool),
@@ -344,7 +361,12 @@ class ChunkedMapStages:
         )
 
     def edges_free(self, q_a, q_b) -> np.ndarray:
-        """(M,) True where the straight motion q_a -> q_b is collision-free (ends known free), chunked.
+        """(M,) True where the straight motion q_a -> q_b is collision-free (ends known free), chunked."""
+        return self.edge_certificates(q_a, q_b)[0]
+
+    def edge_certificates(self, q_a, q_b):
+        """(free (M,), piece_offsets (M+1,) or None, piece_breaks (K,) or None) of the straight motions
+        q_a -> q_b (ends known free), chunked; the pieces are those of certified checks (`edges_chunk`).
 
         Chunks are named by a digest of their inputs: a resumed build, replaying the planner's
         deterministic rounds, asks for the same edges and gets them from the store.
@@ -365,8 +387,13 @@ class ChunkedMapStages:
         results = self._run("edges", edges_chunk, named_tasks)
         self.num_edge_sample_checks += int(sum(int(result["num_samples"]) for result in results))
         if not results:
-            return np.zeros(0, dtype=bool)
-        return np.concatenate([result["free"].astype(bool) for result in results])
+            return np.zeros(0, dtype=bool), None, None
+        free = np.concatenate([result["free"].astype(bool) for result in results])
+        if not all("piece_offsets" in result for result in results):
+            return free, None, None
+        counts = np.concatenate([np.diff(result["piece_offsets"].astype(np.int64)) for result in results])
+        breaks = np.concatenate([result["piece_breaks"].astype(float) for result in results])
+        return free, np.concatenate([[0], np.cumsum(counts)]), breaks
 
     def statistics(self) -> dict:
         statistics = self.runner.statistics()

@@ -3,8 +3,11 @@
 Map file (.npz, written atomically, read with allow_pickle=False), as in DESIGN.md:
 `poses (N,4,4)`, `configs (N,6)` (NaN where unmapped), `subspace (N,)` (-1 where unmapped), `region (N,)`
 bool (R*), `pose_class (N,)` int8 (see `PoseClass`), `edges (E,2)` pose index pairs inside subspaces, the
-optional `ik_free_mask (N,)` uint8, and `metadata`, a JSON string with `format_version`, the scenario's
-path and hash, every map and task-space parameter, the package version and build statistics.
+optional `ik_free_mask (N,)` uint8, the optional certified pieces of the edges `edge_piece_offsets (E+1,)`
+int64 and `edge_piece_breaks (K,)` float64 (edge e's motion configs[a] -> configs[b] is certified free on
+each piece between consecutive fractions breaks[offsets[e]:offsets[e+1]], 0 first and 1 last), and
+`metadata`, a JSON string with `format_version`, the scenario's path and hash, every map and task-space
+parameter, how edges were checked (`edge_check`), the package version and build statistics.
 
 A map belongs to one scenario: reading refuses other format versions and maps whose scenario's content
 hash changed (`StaleMapError`). `GhaMap.save` / `GhaMap.load` wrap `write_map_file` / `read_map_file`;
@@ -35,7 +38,8 @@ from glfd_drake.gha.json_values import json_default
 from glfd_drake.input_files import decode_json_object, read_npz_arrays
 from glfd_drake.size_limits import MAX_ABS_JOINT_ANGLE, MAX_ABS_POSITION
 
-MAP_FORMAT_VERSION = 1
+# 2: stored edges are certified collision-free (`edge_check` in the metadata), not sampled at edge_step.
+MAP_FORMAT_VERSION = 2
 MAP_ARRAY_NAMES = ("poses", "configs", "subspace", "region", "pose_class", "edges")
 
 
@@ -78,7 +82,7 @@ def map_file_path(path) -> Path:
     return path
 
 
-def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Path:
+def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None, edge_pieces=None) -> Path:
     """Writes a map to `path` (.npz added if missing) atomically (temporary file, then rename).
 
     Args:
@@ -86,6 +90,7 @@ def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Pat
         arrays: {name: array} for every name of MAP_ARRAY_NAMES.
         metadata: the JSON-serialisable metadata (numpy values and paths are converted).
         ik_free_mask: optional (N,) uint8 IK slot mask, stored when known.
+        edge_pieces: optional (offsets (E+1,), breaks (K,)) certified pieces of the edges.
 
     Returns:
         The path written.
@@ -102,6 +107,9 @@ def write_map_file(path, arrays: dict, metadata: dict, ik_free_mask=None) -> Pat
     arrays = {name: arrays[name] for name in MAP_ARRAY_NAMES}
     if ik_free_mask is not None:
         arrays["ik_free_mask"] = ik_free_mask
+    if edge_pieces is not None:
+        arrays["edge_piece_offsets"] = np.asarray(edge_pieces[0], dtype=np.int64)
+        arrays["edge_piece_breaks"] = np.asarray(edge_pieces[1], dtype=float)
     arrays["metadata"] = np.array(json.dumps(metadata, default=json_default, sort_keys=True))
     return savez_atomically(path, **arrays)
 
@@ -113,6 +121,7 @@ class MapFileContents:
     Attributes:
         arrays: {name: array} for every name of MAP_ARRAY_NAMES.
         ik_free_mask: (N,) uint8, or None for files written without it.
+        edge_pieces: (offsets, breaks) of the edges' certified pieces, or None (sampled edge checks).
         metadata: the decoded metadata dict.
         scenario: the Scenario loaded (and checked) for the map, or None when none was checked.
     """
@@ -121,6 +130,7 @@ class MapFileContents:
     ik_free_mask: np.ndarray | None
     metadata: dict
     scenario: object
+    edge_pieces: tuple | None = None
 
 
 def _relative_to(target, directory: Path) -> str:
@@ -212,11 +222,33 @@ def _check_map_arrays(path, arrays: dict, ik_free_mask) -> None:
         raise GlfdInputError(f"{path}: not a glfd map file: 'ik_free_mask' has shape {ik_free_mask.shape}")
 
 
+def _edge_pieces(path, data: dict, num_edges: int):
+    """The edges' certified pieces of a map file, checked (None when the file has none)."""
+    if "edge_piece_offsets" not in data or "edge_piece_breaks" not in data:
+        return None
+    offsets, breaks = data["edge_piece_offsets"], data["edge_piece_breaks"]
+    if offsets.dtype.kind not in "iu" or offsets.shape != (num_edges + 1,) or breaks.ndim != 1:
+        raise GlfdInputError(f"{path}: not a glfd map file: 'edge_piece_offsets' do not match the {num_edges} edges")
+    offsets = offsets.astype(np.int64)
+    breaks = breaks.astype(float)
+    counts = np.diff(offsets)
+    if offsets[0] != 0 or offsets[-1] != len(breaks) or np.any(counts < 2):
+        raise GlfdInputError(f"{path}: not a glfd map file: 'edge_piece_offsets' do not match the {num_edges} edges")
+    first, last = offsets[:-1], offsets[1:] - 1
+    inner = np.diff(breaks)
+    inner[last[:-1]] = 1.0  # the step from one edge's last break to the next edge's first is no piece
+    if not (np.all(breaks[first] == 0.0) and np.all(breaks[last] == 1.0) and np.all(inner > 0.0)):
+        raise GlfdInputError(f"{path}: not a glfd map file: 'edge_piece_breaks' must run from 0 up to 1 per edge")
+    return offsets, breaks
+
+
 def read_map_file(path, scenario=None, check_scenario=True, package_paths=()) -> MapFileContents:
     """The contents of a map file, refusing other format versions and maps of a different (or changed)
     scenario. The arguments, and the errors raised (GlfdInputError, StaleMapError), are `GhaMap.load`'s."""
     path = Path(path)
-    data = read_npz_arrays(path, "map file", MAP_ARRAY_NAMES + ("metadata", "ik_free_mask"))
+    data = read_npz_arrays(
+        path, "map file", MAP_ARRAY_NAMES + ("metadata", "ik_free_mask", "edge_piece_offsets", "edge_piece_breaks")
+    )
     missing = [name for name in MAP_ARRAY_NAMES + ("metadata",) if name not in data]
     if missing:
         raise GlfdInputError(f"{path}: not a glfd map file (missing arrays {missing})")
@@ -224,6 +256,7 @@ def read_map_file(path, scenario=None, check_scenario=True, package_paths=()) ->
     arrays = {name: data[name] for name in MAP_ARRAY_NAMES}
     ik_free_mask = data.get("ik_free_mask")
     _check_map_arrays(path, arrays, ik_free_mask)
+    edge_pieces = _edge_pieces(path, data, len(arrays["edges"]))
     version = metadata.get("format_version")
     if version != MAP_FORMAT_VERSION:
         raise StaleMapError(
@@ -247,4 +280,4 @@ def read_map_file(path, scenario=None, check_scenario=True, package_paths=()) ->
                     f"{scenario_label(loaded_scenario)} (robot '{loaded_scenario.robot_model_instance}') "
                     f"hashes to {actual[:12]}; rebuild it with `glfd map`"
                 )
-    return MapFileContents(arrays, ik_free_mask, metadata, loaded_scenario)
+    return MapFileContents(arrays, ik_free_mask, metadata, loaded_scenario, edge_pieces)

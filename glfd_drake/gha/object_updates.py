@@ -1,16 +1,28 @@
 """Objects added to a built map: what now collides leaves R*, and removing the object restores the map.
 
 `update_for_object` adds a shape to the map's (padded) collision checker and removes from the map what now
-collides with it, with exactly the R* a full re-check would give (see `GhaMap.update_for_object`). What makes
-it cheap: a capsule model of the arm (`proximity.RobotCapsules`) decides most configurations and edge
-samples without a Drake query; a spatial index of the capsules' boxes over every mapped configuration and
-stored edge (`_prefilter_cache`, built once per map) finds the few near the object; and of the uncertain
-edges only those joining two components of the cleared ones are checked (`_check_bridging_edges`).
+collides with it, with exactly the R* a full certified re-check would give (see `GhaMap.update_for_object`).
+What makes it cheap:
+
+* configurations: only the new object's pairs can collide (the mapped configurations were free); the
+  cached capsules of every mapped configuration (`_update_cache`, built once per map) clear most of them
+  (`_ObjectClearance`); the others are decided as every certified check decides a configuration
+  (`CertifiedMotionChecker.colliding_pairs`: bounds, Drake's exact distance where they cannot);
+* edges: every stored edge keeps the certified pieces of its check (`edge_pieces`). Over a piece a
+  geometry stays within its capsules at the piece's ends inflated by half its motion bound, so an
+  object farther than the padding from all of them cannot fail the new pairs there: the edge stays free
+  -- and a full certified re-check, which reaches the same pieces (its decisions depend on the
+  configurations and pairs only), would pass them too. Per (edge, geometry) a box over those inflated
+  capsules (`_EdgeBoxes`) finds the entries the object may reach, the pieces' distances from the ends'
+  capsules clear most of those (`_ObjectClearance.pieces_passing`), and of the edges left only the ones
+  joining two components of the cleared edges are checked (`_check_bridging_edges`), by a certified
+  check that starts from their pieces and tests the new pairs there
+  (`segments_free(..., start_leaves=...)`), whose answer is the full re-check's.
 
 Each update keeps a snapshot of the map's arrays (`ObjectUpdate._previous`), so `remove_object` restores
 the map exactly and re-applies the later objects. The functions work on a GhaMap passed in: its arrays
 (read, and replaced through `GhaMap._state` / `GhaMap._restore`) and its object state (`_collision`, `_arm`,
-`_proximity`, `_objects`, `_capsule_caches`). This module does not import the map class
+`_objects`, `_update_caches`, `_edge_box_caches`). This module does not import the map class
 (`glfd_drake.gha.region`), which imports it and delegates `update_for_object` / `remove_object` here.
 """
 
@@ -23,11 +35,17 @@ import numpy as np
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
+from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
+from glfd_drake.collision.distance_kernels import segment_box_distance
 from glfd_drake.errors import GlfdInputError
-from glfd_drake.gha.map_collision import make_map_collision_queries
+from glfd_drake.gha.edge_pieces import as_certificates, replace_pieces, select_pieces
+from glfd_drake.gha.map_collision import make_map_collision_queries, map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
-from glfd_drake.gha.proximity import CERTAINTY_MARGIN, CLEAR, NEAR, OVERLAP, CapsuleBoxIndex, ObjectBound, RobotCapsules
 from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
+
+#: DH frame of the flange: a geometry fixed there sits where the TCP pose puts it, in every IK solution.
+_FLANGE_FRAME = 6
 
 
 @dataclasses.dataclass
@@ -41,15 +59,15 @@ class ObjectUpdate:
         removed_edges: (E1,2) stored edges dropped: their motion collides, an end pose left its subspace,
             or the pre-filter could not clear them and they were not needed for connectivity.
         reclassified: {pose index: new class} of the poses whose class changed.
-        num_near_configs: mapped configurations the capsules could not clear (decided geometrically as
-            colliding, or checked by Drake).
-        num_near_edges: stored edges (with both ends free) the capsule boxes could not clear.
-        num_bridging_edges: of those, the ones joining two components of the cleared edges (classified).
+        num_near_configs: mapped configurations the capsule index could not clear (decided by the bounds,
+            or by Drake's exact distance).
+        num_near_edges: stored edges (with both ends free) the inflated boxes could not clear.
+        num_bridging_edges: of those, the ones joining two components of the cleared edges (checked).
         num_unverified_edges: the others, dropped from the roadmap unchecked (connectivity needs none).
-        num_config_checks: Drake configuration queries spent (mapped configurations, edge samples, other
-            IK solutions of colliding poses).
-        num_edge_checks: bridging edges with at least one sample the capsules could not decide.
+        num_config_checks: Drake queries spent (exact pair distances and configuration checks).
+        num_edge_checks: bridging edges whose certified check needed more than their stored pieces.
         seconds: wall time of the update.
+        geometry_ids: the checker's GeometryIds of the object.
     """
 
     name: str
@@ -70,30 +88,47 @@ class ObjectUpdate:
     _previous: dict = dataclasses.field(default=None, repr=False)
     edge_policy: str = "bridging"
     exact: bool = True
-    bound: object = dataclasses.field(default=None, repr=False)
+    geometry_ids: list = dataclasses.field(default_factory=list, repr=False)
 
 
 def ensure_collision(gha_map):
-    """The collision queries, arm and capsule model of the map's scenario (created on first use).
+    """The collision queries (with their certified motion checker) and arm of the map's scenario.
 
-    A built map keeps the padded checker and arm of its build; a loaded one makes them on its first object.
+    A built map keeps the padded checker and arm of its build; a loaded one makes them on its first
+    object. Updates always decide with certified checks (a map built with sampled edge checks gets a
+    motion checker here too).
     """
     if gha_map.scenario is None:
         raise GlfdInputError(
             "this map was loaded without its scenario; load it with GhaMap.load(path, scenario) to add objects"
         )
-    if gha_map._collision is None:
-        gha_map._collision = make_map_collision_queries(gha_map.scenario, parallelize=True)
     if gha_map._arm is None:
         # Lazy: glfd_drake.scenario imports pydrake (about a second), which loading a map never needs.
         from glfd_drake.scenario import make_ur_arm
 
         gha_map._arm = make_ur_arm(gha_map.scenario)
-    if gha_map._proximity is None:
-        gha_map._proximity = RobotCapsules(
-            gha_map._collision.checker, gha_map._arm, gha_map.scenario.robot_model_instance
+    if gha_map._collision is None:
+        gha_map._collision = make_map_collision_queries(gha_map.scenario, parallelize=True, arm=gha_map._arm)
+    collision = gha_map._collision
+    if collision.motion_checker is None:
+        collision.motion_checker = map_motion_checker(
+            collision.checker, gha_map._arm, gha_map.scenario.robot_model_instance
         )
-    return gha_map._collision, gha_map._arm, gha_map._proximity
+    return collision, gha_map._arm, collision.motion_checker
+
+
+def _drake_queries(motion: CertifiedMotionChecker) -> int:
+    statistics = motion.statistics
+    return int(statistics["num_drake_pairs"] + statistics["num_drake_config_checks"])
+
+
+def _object_pairs(motion: CertifiedMotionChecker, geometry_ids) -> np.ndarray:
+    """(P,) bool: the checker's pairs with the environment geometries `geometry_ids`."""
+    wanted = {int(gid.get_value()) for gid in geometry_ids}
+    environment = [
+        index for index, gid in enumerate(motion.model.environment.geometry_id) if int(gid.get_value()) in wanted
+    ]
+    return motion.pairs_of_environment(environment)
 
 
 def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", exact=True) -> ObjectUpdate:
@@ -106,106 +141,93 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
     from pydrake.math import RigidTransform
 
     start = time.perf_counter()
-    collision, arm, capsules = ensure_collision(gha_map)
+    collision, arm, motion = ensure_collision(gha_map)
     X = X_WO if isinstance(X_WO, RigidTransform) else RigidTransform(np.asarray(X_WO, dtype=float))
     if name is None:
         used = {update.name for update in gha_map._objects}
         name = next(f"object_{k}" for k in range(len(used) + 1) if f"object_{k}" not in used)
     if any(update.name == name for update in gha_map._objects):
         raise GlfdInputError(f"an object named '{name}' is already in the map; remove it first")
+    if edge_policy not in ("bridging", "conservative"):
+        raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
     checker = collision.checker
     plant = checker.plant()
+    motion.sync()
+    ids_before = {int(gid.get_value()) for gid in motion.model.environment.geometry_id}
+    cache = _update_cache(gha_map, motion)  # of the map as it is, without the object
     added = checker.AddCollisionShapeToFrame(name, plant.world_frame(), shape, X)
     if not added:
         raise GlfdInputError(f"the collision checker refused object '{name}' ({shape})")
     previous = gha_map._state()
     try:
-        try:
-            bound = None if capsules.exact_only else ObjectBound(shape, X.GetAsMatrix4())
-        except ValueError:
-            bound = None
-
-        mapped, segments, config_index, edge_index, live, current_of_base = _prefilter_cache(
-            gha_map, capsules, collision
-        )
-        S = capsules.num_capsules
-        padding = float(checker.GetPaddingMatrix().max())
+        motion.sync()
+        environment = motion.model.environment
+        new_ids = [gid for gid in environment.geometry_id if int(gid.get_value()) not in ids_before]
+        new_pairs = _object_pairs(motion, new_ids)
+        queries_before = _drake_queries(motion)
         edges = gha_map.edges
-        config_checks_before = collision.num_config_checks
-        # 1. Mapped configurations: the capsules decide most of them (clear of the object, or certainly
-        #    overlapping it); the rest are checked exactly.
+        bounds = _ObjectClearance(gha_map, motion, cache, new_pairs)
+        # 1. Mapped configurations: only the new object's pairs can make them collide. Where the capsules'
+        #    boxes keep clear of the object's box by more than the margin they cannot; the others are
+        #    decided as every certified check decides a configuration.
+        near_poses = cache.mapped[bounds.near_poses()]
         tool_overlap = np.zeros(gha_map.num_poses, dtype=bool)
-        if bound is not None:
-            lo_O, hi_O = bound.world_box()
-            pairs = config_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
-            pairs = pairs[live[pairs // S]]
-            rows, pair_capsule = pairs // S, pairs % S
-            pair_state = capsules.classify_pairs(segments[rows, pair_capsule], pair_capsule, bound, padding)
-            config_state = np.zeros(len(mapped), dtype=np.int8)
-            np.maximum.at(config_state, rows, pair_state)
-            # A geometry fixed to the flange (DH frame 6) sits where the TCP pose puts it, whatever the IK
-            # solution: if it overlaps the object, every solution of the pose collides (class 2).
-            tool_overlap[mapped[rows[(pair_state == OVERLAP) & (capsules.frame[pair_capsule] == 6)]]] = True
-            arm_near = np.zeros(gha_map.num_poses, dtype=bool)  # a geometry off the flange may touch it
-            arm_near[mapped[rows[(pair_state != CLEAR) & (capsules.frame[pair_capsule] != 6)]]] = True
-        else:
-            config_state = np.where(live, NEAR, CLEAR).astype(np.int8)
-            arm_near = np.ones(gha_map.num_poses, dtype=bool)
-        near_poses = mapped[config_state != CLEAR]
-        queried = mapped[config_state == NEAR]
-        if exact or bound is None:
-            queried_colliding = queried[~collision.configs_free(gha_map.configs[queried])]
-        else:  # the fast path: undecided configurations count as colliding
-            queried_colliding = queried
-        # A queried configuration that collides although only flange geometries can reach the object
-        # collides through them. They sit where the TCP pose puts them, in every IK solution of the pose
-        # (to ~1e-12 m), so every solution collides too -- unless the flange geometry's distance to the
-        # object were within ~1e-12 m of the checker's padding (1e-5 m), where no two checks agree anyway.
-        # (On the fast path the same holds for "counts as colliding": the flange is as near in every
-        # solution.)
-        tool_overlap[queried_colliding[~arm_near[queried_colliding]]] = True
-        colliding = np.sort(np.concatenate([mapped[config_state == OVERLAP], queried_colliding]))
+        colliding = np.zeros(0, dtype=np.int64)
+        if len(near_poses):
+            hits = motion.colliding_pairs(gha_map.configs[near_poses], new_pairs, use_drake=exact)
+            hit_rows = np.flatnonzero(hits.any(axis=1))
+            colliding = np.sort(near_poses[hit_rows])
+            # A geometry fixed to the flange sits where the TCP pose puts it, whatever the IK solution: if
+            # it collides with the object, every solution of the pose does (class 2).
+            robot_of_pair = motion.model.environment_pairs[:, 0]
+            Pe = len(robot_of_pair)
+            flange_pair = np.zeros(motion.num_pairs, dtype=bool)
+            flange_pair[:Pe] = motion.model.robot.frame[robot_of_pair] == _FLANGE_FRAME
+            tool_overlap[near_poses[hit_rows[hits[hit_rows][:, flange_pair].any(axis=1)]]] = True
         is_colliding = np.zeros(gha_map.num_poses, dtype=bool)
         is_colliding[colliding] = True
-        # 2. Stored edges: those touching a colliding pose go; the others are cleared when no capsule's box
-        #    over the edge's samples comes near the object, else uncertain. Uncertain edges are checked
-        #    (sample by sample: capsules first, Drake for the undecided samples) only where they join two
-        #    components of the cleared edges; that gives exactly the connectivity of a full re-check (an
-        #    uncertain edge inside a component cannot change it), at a fraction of the work.
+        # 2. Stored edges: those touching a colliding pose go; the others are cleared when none of their
+        #    geometries' boxes over their certified pieces (`_edge_boxes`) comes near the object, else
+        #    uncertain. Uncertain edges are checked only where they join two components of the cleared
+        #    edges; that gives exactly the connectivity of a full re-check (an uncertain edge inside a
+        #    component cannot change it).
         drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
-        near_edge_capsules = None
-        if bound is not None:
-            edge_pairs = edge_index.near(lo_O, hi_O, padding + CERTAINTY_MARGIN)
-            current = current_of_base[edge_pairs // S]
-            near_edge_capsules = np.zeros((len(edges), S), dtype=bool)
-            near_edge_capsules[current[current >= 0], (edge_pairs % S)[current >= 0]] = True
-            cleared = ~near_edge_capsules.any(axis=1)
-        else:
-            cleared = np.zeros(len(edges), dtype=bool)
-        cleared &= ~drop
+        entry_edges, entry_columns = bounds.near_entries(cache.edge_boxes())
+        keep_entry = ~drop[entry_edges]
+        entry_edges, entry_columns = entry_edges[keep_entry], entry_columns[keep_entry]
+        # Most entries the boxes could not clear are cleared piece by piece from the ends' capsules.
+        passing_pieces = bounds.pieces_passing(entry_edges, entry_columns)
+        offsets = gha_map.edge_pieces[0]
+        failing = (~passing_pieces).astype(np.int64)
+        failing[offsets[1:] - 1] = 0  # the last break of an edge starts no piece
+        near_edge = np.add.reduceat(failing, offsets[:-1]) > 0 if len(edges) else np.zeros(0, dtype=bool)
+        cleared = ~near_edge & ~drop & ~cache.uncertified
         uncertain = np.flatnonzero(~drop & ~cleared)
         keep = cleared.copy()
-        bridging = np.zeros(0, dtype=np.int64)
+        new_pieces = {}
         edge_checks = [0]
 
         def check_edges(batch):
-            free, queried_edges = _edges_free(
-                gha_map, edges[batch], near_edge_capsules, batch, bound, padding, collision, capsules, exact
-            )
-            edge_checks[0] += queried_edges
+            free, certificates, needed_more = _certified_edges(gha_map, batch, new_pairs, motion, exact, passing_pieces)
+            edge_checks[0] += needed_more
+            for position, edge in enumerate(batch):
+                if free[position]:
+                    new_pieces[int(edge)] = certificates.leaf_breaks[
+                        certificates.leaf_offsets[position] : certificates.leaf_offsets[position + 1]
+                    ]
             return free
 
+        bridging = np.zeros(0, dtype=np.int64)
         if edge_policy == "bridging":
             bridging = _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges)
-        elif edge_policy != "conservative":
-            raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
         unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
         removed_edges = edges[~keep]
-        kept_edges = edges[keep]
+        kept_index = np.flatnonzero(keep)
 
         # 3. Each subspace keeps its largest connected component.
         subspace = gha_map.subspace.copy()
         subspace[colliding] = -1
+        kept_edges = edges[kept_index]
         graph = scipy.sparse.coo_matrix(
             (np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
             shape=(gha_map.num_poses, gha_map.num_poses),
@@ -225,7 +247,15 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             cut_off = members[component[members] != keep_component[subspace[members]]]
             subspace[cut_off] = -1
         in_subspace = subspace >= 0
-        kept_edges = kept_edges[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
+        kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
+        kept_edges = edges[kept_index]
+        kept_pieces = gha_map.edge_pieces
+        rechecked = np.asarray([edge for edge in kept_index if int(edge) in new_pieces], dtype=np.int64)
+        if len(rechecked):
+            kept_pieces = replace_pieces(
+                kept_pieces, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
+            )
+        kept_pieces = select_pieces(kept_pieces, kept_index)
         sizes = np.bincount(subspace[in_subspace], minlength=max(int(gha_map.subspace.max()) + 1, 1))
         region_id = gha_map._region_id()
         if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
@@ -237,10 +267,10 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         left_subspace = (gha_map.subspace >= 0) & ~in_subspace
         pose_class[(left_subspace | (gha_map.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
         if len(colliding):
-            bounds = [u.bound for u in gha_map._objects] + [bound]
+            object_ids = [gid for update in gha_map._objects for gid in update.geometry_ids] + new_ids
             undecided = colliding[~tool_overlap[colliding]]
             pose_class[colliding[tool_overlap[colliding]]] = PoseClass.COLLISION
-            pose_class[undecided[_all_candidates_collide(gha_map, undecided, bounds, exact)]] = PoseClass.COLLISION
+            pose_class[undecided[_all_candidates_collide(gha_map, undecided, object_ids, exact)]] = PoseClass.COLLISION
         pose_class[region] = PoseClass.REPRODUCIBLE
         configs = gha_map.configs.copy()
         configs[~in_subspace] = np.nan
@@ -248,8 +278,16 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         removed = np.flatnonzero(gha_map.region & ~region)
         changed = np.flatnonzero(pose_class != gha_map.pose_class)
         gha_map._restore(
-            dict(configs=configs, subspace=subspace, region=region, pose_class=pose_class, edges=kept_edges)
+            dict(
+                configs=configs,
+                subspace=subspace,
+                region=region,
+                pose_class=pose_class,
+                edges=kept_edges,
+                edge_pieces=kept_pieces,
+            )
         )
+        _derive_cache(gha_map, motion, cache, kept_index, rechecked)
         update = ObjectUpdate(
             name=name,
             shape_description=repr(shape),
@@ -262,14 +300,14 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             num_near_edges=int(len(uncertain)),
             num_bridging_edges=int(len(bridging)),
             num_unverified_edges=int(len(unverified)),
-            num_config_checks=int(collision.num_config_checks - config_checks_before),
+            num_config_checks=int(_drake_queries(motion) - queries_before),
             num_edge_checks=int(edge_checks[0]),
             seconds=time.perf_counter() - start,
             shape=shape,
             _previous=previous,
             edge_policy=edge_policy,
             exact=exact,
-            bound=bound,
+            geometry_ids=new_ids,
         )
         gha_map._objects.append(update)
     except BaseException:
@@ -278,6 +316,13 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         gha_map._restore(previous)
         raise
     return update
+
+
+def _certificates_of(break_lists):
+    counts = np.array([len(b) for b in break_lists], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    certificates = as_certificates((offsets, np.concatenate(break_lists)), np.arange(len(break_lists)))
+    return certificates
 
 
 def remove_object(gha_map, update_or_name) -> None:
@@ -348,112 +393,385 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
     return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
 
 
-def _edges_free(gha_map, pose_pairs, near_edge_capsules, edge_ids, bound, padding, collision, capsules, exact=True):
-    """(free (B,), number of edges Drake was asked about) for stored edges whose end configurations are
-    collision-free.
+@dataclasses.dataclass
+class _UpdateCache:
+    """What updates of one map state share (built once, reused by every update of that state and of the
+    states later updates derive from it: fewer mapped poses and edges, the same configurations).
 
-    The answer is Drake's discrete edge check (`RobotCollisionQueries.edges_free`): every interior
-    sample k / n must be free. Each sample is first classified with the capsules -- only the capsules
-    whose box over the edge came near the object (`near_edge_capsules`), the others cannot reach it --
-    and only the samples the capsules cannot decide, of edges with no certainly colliding sample, go
-    to Drake.
+    Attributes:
+        mapped: (n,) the poses mapped when the cache was built; live (n,) bool: still mapped now.
+        row_of_pose: (N,) row of each pose in `mapped`, -1 for the others.
+        capsule_ends: (n,G,2,3) world ends of every robot geometry's enclosing capsule at those poses.
+        capsule_lo, capsule_hi: (n,G,3) the capsules' axis-aligned boxes.
+        edge_boxes: callable returning the `_EdgeBoxes` of the current edges (built or derived on first use).
+        uncertified: (E,) bool, current edges whose pieces are not a certificate (a map built with sampled
+            edge checks): never cleared without a check from scratch.
     """
-    q_a, q_b = gha_map.configs[pose_pairs[:, 0]], gha_map.configs[pose_pairs[:, 1]]
-    if bound is None or near_edge_capsules is None:
-        return collision.edges_free(q_a, q_b, endpoints_known_free=True), len(pose_pairs)
-    steps = collision.num_edge_samples(q_a, q_b)
-    interior = steps - 1
-    edge_of = np.repeat(np.arange(len(q_a)), interior)
-    k = np.arange(interior.sum()) - np.repeat(np.cumsum(interior) - interior, interior) + 1
-    samples = q_a[edge_of] + (k / steps[edge_of])[:, None] * (q_b[edge_of] - q_a[edge_of])
-    sample_state = np.zeros(len(samples), dtype=np.int8)
-    if len(samples):
-        rows, capsule = np.nonzero(near_edge_capsules[edge_ids][edge_of])
-        used = np.unique(rows)
-        segments = capsules.segments_in_world(samples[used])
-        local = np.searchsorted(used, rows)
-        np.maximum.at(sample_state, rows, capsules.classify_pairs(segments[local, capsule], capsule, bound, padding))
-    colliding = np.bincount(edge_of[sample_state == OVERLAP], minlength=len(q_a)) > 0
-    ask = np.flatnonzero((sample_state == NEAR) & ~colliding[edge_of])
-    if not exact:  # the fast path: undecided samples count as colliding
-        colliding[edge_of[ask]] = True
-        return ~colliding, 0
-    if len(ask):
-        free = collision.configs_free(samples[ask])
-        colliding |= np.bincount(edge_of[ask[~free]], minlength=len(q_a)) > 0
-    return ~colliding, int(len(np.unique(edge_of[ask])))
+
+    mapped: np.ndarray
+    live: np.ndarray
+    row_of_pose: np.ndarray
+    capsule_ends: np.ndarray
+    capsule_lo: np.ndarray
+    capsule_hi: np.ndarray
+    edge_boxes: object
+    uncertified: np.ndarray
 
 
-def _prefilter_cache(gha_map, capsules, collision):
-    """(mapped poses, their capsule segments (n,S,2,3), CapsuleBoxIndex of those capsules (n*S),
-    CapsuleBoxIndex of each stored edge's capsules over all its Drake samples (E*S), live (n,) bool: the
-    pose is still mapped, current_of_base (E,): index of each indexed edge in `gha_map.edges`, or -1).
-
-    Objects do not move the arm, so these are computed once per map and reused by every update, also
-    on the states later updates derive from it (fewer mapped poses and edges, same configurations).
-    """
-    caches = gha_map.__dict__.setdefault("_capsule_caches", [])
+def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
+    """The capsules of the mapped configurations and the edges' motion bounds (see `_UpdateCache`),
+    cached per map state."""
+    caches = gha_map.__dict__.setdefault("_update_caches", [])
     N = gha_map.num_poses
-    for cache in caches:
-        configs, edges, mapped, segments, config_index, edge_index = cache
-        if configs is gha_map.configs and edges is gha_map.edges:
-            return mapped, segments, config_index, edge_index, np.ones(len(mapped), bool), np.arange(len(edges))
-    for cache in caches:
-        # A state derived from a cached one by object updates (poses unmapped, edges dropped) reuses it.
-        configs, edges, mapped, segments, config_index, edge_index = cache
-        live = gha_map.subspace[mapped] >= 0
-        if (
-            len(configs) != N
-            or np.count_nonzero(live) != np.count_nonzero(gha_map.subspace >= 0)
-            or not np.array_equal(configs[mapped[live]], gha_map.configs[mapped[live]])
-        ):
-            continue
-        base_keys = edges[:, 0] * N + edges[:, 1]
-        order = np.argsort(base_keys)
-        keys = gha_map.edges[:, 0] * N + gha_map.edges[:, 1]
-        position = np.minimum(np.searchsorted(base_keys[order], keys), max(len(order) - 1, 0))
-        if len(keys) and (len(order) == 0 or not np.array_equal(base_keys[order][position], keys)):
-            continue
-        current_of_base = np.full(len(edges), -1, dtype=np.int64)
-        current_of_base[order[position]] = np.arange(len(keys))
-        return mapped, segments, config_index, edge_index, live, current_of_base
-    mapped = np.flatnonzero(gha_map.subspace >= 0)
-    segments = capsules.segments_in_world(gha_map.configs[mapped])
-    lo, hi = capsules.capsule_boxes(segments)
-    config_index = CapsuleBoxIndex(lo.reshape(-1, 3), hi.reshape(-1, 3))
-    S = capsules.num_capsules
-    E = len(gha_map.edges)
-    # Boxes in float32, rounded outward by 10 micrometres (float32 resolution near 2 m is 0.24 um).
-    edge_lo = np.empty((E, S, 3), dtype=np.float32)
-    edge_hi = np.empty((E, S, 3), dtype=np.float32)
-    q_a, q_b = gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]]
-    steps = collision.num_edge_samples(q_a, q_b) if E else np.zeros(0, dtype=np.int64)
-    for chunk in np.array_split(np.arange(E), max(1, E // 2000)):
+    entry = next((e for e in caches if e["configs"] is gha_map.configs), None)
+    if entry is None:
+        for candidate in caches:
+            # A state derived from a cached one by object updates: fewer mapped poses, same configurations.
+            mapped = candidate["mapped"]
+            live = gha_map.subspace[mapped] >= 0
+            if (
+                len(candidate["configs"]) == N
+                and np.count_nonzero(live) == np.count_nonzero(gha_map.subspace >= 0)
+                and np.array_equal(candidate["configs"][mapped[live]], gha_map.configs[mapped[live]])
+            ):
+                entry = candidate
+                break
+    if entry is None:
+        mapped = np.flatnonzero(gha_map.subspace >= 0)
+        ends = motion.bounds.capsules_world(motion.bounds.poses(gha_map.configs[mapped]))  # (n,G,2,3)
+        radius = motion.bounds.capsule_radius[None, :, None]
+        row_of_pose = np.full(N, -1, dtype=np.int64)
+        row_of_pose[mapped] = np.arange(len(mapped))
+        entry = dict(
+            configs=gha_map.configs,
+            mapped=mapped,
+            row_of_pose=row_of_pose,
+            capsule_ends=ends,
+            capsule_lo=ends.min(axis=2) - radius,
+            capsule_hi=ends.max(axis=2) + radius,
+        )
+        caches.insert(0, entry)
+        del caches[2:]
+    edges = gha_map.edges
+    if gha_map.edge_pieces is None:
+        _certify_stored_edges(gha_map, motion)
+    boxes = gha_map.__dict__.setdefault("_edge_box_caches", [])
+
+    def edge_boxes():
+        found = next((b for b in boxes if b.edges is edges), None)
+        if found is None:
+            found = _EdgeBoxes(edges, *_edge_boxes(gha_map, motion, np.arange(len(edges))))
+            boxes.insert(0, found)
+            del boxes[4:]
+        return found.materialised(gha_map, motion)
+
+    uncertified = np.zeros(len(edges), dtype=bool)
+    known = gha_map.__dict__.get("_uncertified_edges")
+    if known is not None and len(known) and len(edges):
+        uncertified = np.isin(edges[:, 0] * N + edges[:, 1], known[:, 0] * N + known[:, 1])
+    live = gha_map.subspace[entry["mapped"]] >= 0
+    return _UpdateCache(
+        entry["mapped"],
+        live,
+        entry["row_of_pose"],
+        entry["capsule_ends"],
+        entry["capsule_lo"],
+        entry["capsule_hi"],
+        edge_boxes,
+        uncertified,
+    )
+
+
+def _edge_boxes(gha_map, motion: CertifiedMotionChecker, edge_indices):
+    """(lo, hi) (K,G,3) float32: per edge of `edge_indices` and robot geometry, a box around the geometry
+    over the edge.
+
+    Over a certified piece t0 -> t1 every point of geometry g moves at most D_g = r[g] . |q1 - q0|
+    (`MotionBounds`), so until the middle of the piece g stays within D_g / 2 of g(t0) and after it within
+    D_g / 2 of g(t1): inside the capsules at both ends inflated by D_g / 2. The box covers those over all
+    pieces, rounded outward by 10 micrometres (float32 resolution near 2 m is 0.24 um).
+    """
+    edges = gha_map.edges[edge_indices]
+    K, G = len(edges), len(motion.model.robot)
+    bounds = motion.bounds
+    radii = motion.motion.geometry_radii  # (G,6)
+    capsule_radius = bounds.capsule_radius
+    edge_lo = np.empty((K, G, 3), dtype=np.float32)
+    edge_hi = np.empty((K, G, 3), dtype=np.float32)
+    Q_a, Q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    for chunk in np.array_split(np.arange(K), max(1, K // 2000)):
         if len(chunk) == 0:
             continue
-        count = steps[chunk] + 1  # samples k / n, k = 0..n
-        edge_of = np.repeat(np.arange(len(chunk)), count)
-        starts = np.cumsum(count) - count
-        k = np.arange(count.sum()) - np.repeat(starts, count)
-        ratio = k / steps[chunk][edge_of]
-        samples = q_a[chunk][edge_of] + ratio[:, None] * (q_b[chunk] - q_a[chunk])[edge_of]
-        sample_lo, sample_hi = capsules.capsule_boxes(capsules.segments_in_world(samples))
-        edge_lo[chunk] = np.minimum.reduceat(sample_lo, starts, axis=0) - 1e-5
-        edge_hi[chunk] = np.maximum.reduceat(sample_hi, starts, axis=0) + 1e-5
-    edge_index = CapsuleBoxIndex(edge_lo.reshape(-1, 3), edge_hi.reshape(-1, 3))
-    caches.insert(0, (gha_map.configs, gha_map.edges, mapped, segments, config_index, edge_index))
-    del caches[2:]
-    return mapped, segments, config_index, edge_index, np.ones(len(mapped), bool), np.arange(E)
+        offsets, breaks = select_pieces(gha_map.edge_pieces, np.asarray(edge_indices)[chunk])
+        counts = np.diff(offsets)
+        edge_of = np.repeat(np.arange(len(chunk)), counts)
+        # The configuration at every break (the ends are the edge's own), one FK each, as the check has them.
+        q = Q_a[chunk][edge_of] + breaks[:, None] * (Q_b[chunk] - Q_a[chunk])[edge_of]
+        q[offsets[:-1]] = Q_a[chunk]
+        q[offsets[1:] - 1] = Q_b[chunk]
+        ends = bounds.capsules_world(bounds.poses(q))  # (B,G,2,3)
+        node_lo, node_hi = ends.min(axis=2), ends.max(axis=2)  # (B,G,3)
+        first = np.ones(len(breaks), dtype=bool)
+        first[offsets[1:] - 1] = False  # a piece starts at every break but the last of its edge
+        piece = np.flatnonzero(first)
+        inflate = 0.5 * np.abs(q[piece + 1] - q[piece]) @ radii.T + capsule_radius[None, :]  # (pieces,G)
+        lo = np.minimum(node_lo[piece], node_lo[piece + 1]) - inflate[..., None]
+        hi = np.maximum(node_hi[piece], node_hi[piece + 1]) + inflate[..., None]
+        piece_starts = np.searchsorted(piece, offsets[:-1])
+        edge_lo[chunk] = np.minimum.reduceat(lo, piece_starts, axis=0) - 1e-5
+        edge_hi[chunk] = np.maximum.reduceat(hi, piece_starts, axis=0) + 1e-5
+    return edge_lo, edge_hi
 
 
-def _all_candidates_collide(gha_map, poses, bounds=(), exact=True) -> np.ndarray:
+class _EdgeBoxes:
+    """Per edge and robot geometry, a box around the geometry over the edge (`_edge_boxes`), stored per
+    geometry and coordinate (lo[g, i], hi[g, i]: (E,) float32), which is what a scan for one object reads.
+
+    A state made by an update holds its parent's boxes and what changed; they are put together only if
+    an update of that state asks for them (placement search never does: it removes every object again).
+    """
+
+    def __init__(self, edges, lo=None, hi=None, parent=None, kept_index=None, rechecked=None):
+        self.edges = edges
+        self.num_edges = len(edges)
+        self._parts = (parent, kept_index, rechecked)
+        if lo is not None:
+            self._set(lo, hi)
+
+    def _set(self, lo, hi) -> None:
+        self.lo = np.ascontiguousarray(np.transpose(lo, (1, 2, 0)))  # (G,3,E): one contiguous row per coordinate
+        self.hi = np.ascontiguousarray(np.transpose(hi, (1, 2, 0)))
+        self._parts = None
+
+    def boxes_of(self, edge_indices):
+        """(lo, hi) (K,G,3) of some edges."""
+        return np.transpose(self.lo[:, :, edge_indices], (2, 0, 1)), np.transpose(
+            self.hi[:, :, edge_indices], (2, 0, 1)
+        )
+
+    def materialised(self, gha_map, motion) -> _EdgeBoxes:
+        if self._parts is not None:
+            parent, kept_index, rechecked = self._parts
+            lo, hi = parent.boxes_of(kept_index)
+            lo, hi = lo.copy(), hi.copy()
+            changed = np.flatnonzero(np.isin(kept_index, rechecked))
+            if len(changed):
+                lo[changed], hi[changed] = _edge_boxes(gha_map, motion, changed)
+            self._set(lo, hi)
+        return self
+
+
+def _derive_cache(gha_map, motion, cache: _UpdateCache, kept_index, rechecked) -> None:
+    """Registers the edge boxes of the map's new state (after an update): derived lazily from the parent's
+    (kept edges; those whose pieces the update changed are computed again), see `_EdgeBoxes`."""
+    boxes = gha_map.__dict__.setdefault("_edge_box_caches", [])
+    parent = cache.edge_boxes()
+    boxes.insert(0, _EdgeBoxes(gha_map.edges, parent=parent, kept_index=kept_index, rechecked=rechecked))
+    del boxes[4:]
+
+
+def _certify_stored_edges(gha_map, motion: CertifiedMotionChecker) -> None:
+    """Gives a map built with sampled edge checks the certified pieces of its edges (once, before its
+    first object). An edge that is not certifiable (the sampled check let a collision through) gets the
+    single piece [0, 1] and is marked uncertified, so that updates check it from scratch."""
+    edges = gha_map.edges
+    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    certificates = motion.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True)
+    lists = [
+        certificates.leaf_breaks[certificates.leaf_offsets[e] : certificates.leaf_offsets[e + 1]]
+        if certificates.free[e]
+        else np.array([0.0, 1.0])
+        for e in range(len(edges))
+    ]
+    counts = np.array([len(b) for b in lists], dtype=np.int64)
+    gha_map.edge_pieces = (np.concatenate([[0], np.cumsum(counts)]), np.concatenate(lists) if lists else np.zeros(0))
+    gha_map.__dict__["_uncertified_edges"] = edges[~certificates.free]
+
+
+class _ObjectClearance:
+    """Lower bounds of the new object's pairs' clearances from the cached capsules and boxes (no kinematics).
+
+    For each mapped pose and pair (g, o) of the object: the distance between g's capsule box and o's box,
+    minus the padding (`pose_clearance`), replaced by the exact capsule-box distance where that decides
+    more (`near_poses`). Any certified check's clearance of the pair is at least these.
+    """
+
+    def __init__(self, gha_map, motion: CertifiedMotionChecker, cache: _UpdateCache, new_pairs):
+        model = motion.model
+        Pe = len(model.environment_pairs)
+        self.columns = np.flatnonzero(new_pairs[:Pe])
+        self.robot_of = model.environment_pairs[self.columns, 0]
+        other = model.environment_pairs[self.columns, 1]
+        environment = model.environment
+        self.R_o, self.p_o = environment.X_WO[other, :3, :3], environment.X_WO[other, :3, 3]
+        self.half_o = environment.half[other]
+        self.halfspace = environment.is_halfspace[other]
+        self.padding = model.environment_padding[self.columns]
+        reach = np.einsum("pij,pj->pi", np.abs(self.R_o), self.half_o)
+        self.lo_o = np.where(self.halfspace[:, None], -np.inf, self.p_o - reach)  # (pairs,3) world boxes
+        self.hi_o = np.where(self.halfspace[:, None], np.inf, self.p_o + reach)
+        lo, hi = cache.capsule_lo[:, self.robot_of], cache.capsule_hi[:, self.robot_of]
+        gap = np.maximum(np.maximum(lo - self.hi_o[None], self.lo_o[None] - hi), 0.0)
+        self.pose_clearance = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+        self.gha_map, self.motion, self.cache = gha_map, motion, cache
+
+    def near_poses(self) -> np.ndarray:
+        """(n,) bool over the cached poses: still mapped and possibly colliding with the object (a pair's
+        bound, exact capsule-box distance where the boxes were not enough, is not above the margin)."""
+        rows, columns = np.nonzero(self.cache.live[:, None] & (self.pose_clearance <= CERTIFICATE_MARGIN))
+        if len(rows):
+            g = self.robot_of[columns]
+            ends = self.cache.capsule_ends[rows, g]
+            local = np.einsum("knj,kji->kni", ends - self.p_o[columns][:, None], self.R_o[columns])
+            distance = segment_box_distance(local[:, 0], local[:, 1], self.half_o[columns])
+            distance = np.where(self.halfspace[columns], local[:, :, 2].min(axis=1), distance)
+            self.pose_clearance[rows, columns] = np.maximum(
+                self.pose_clearance[rows, columns],
+                distance - self.motion.bounds.capsule_radius[g] - self.padding[columns],
+            )
+        return self.cache.live & (self.pose_clearance <= CERTIFICATE_MARGIN).any(axis=1)
+
+    def near_entries(self, boxes) -> tuple[np.ndarray, np.ndarray]:
+        """(edges, columns): the (edge, object pair) entries whose geometry's box over the edge
+        (`_EdgeBoxes`) overlaps the object's box grown by the padding and margin (a superset of the
+        boxes within that distance; six comparisons per box)."""
+        if boxes.num_edges == 0 or len(self.columns) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        found_edges, found_columns = [], []
+        for column, g in enumerate(self.robot_of):
+            reach = self.padding[column] + CERTIFICATE_MARGIN
+            lo_o = (self.lo_o[column] - reach).astype(np.float32)
+            hi_o = (self.hi_o[column] + reach).astype(np.float32)
+            lo, hi = boxes.lo[g], boxes.hi[g]
+            overlap = (lo[0] <= hi_o[0]) & (hi[0] >= lo_o[0])
+            for axis in (1, 2):
+                overlap &= (lo[axis] <= hi_o[axis]) & (hi[axis] >= lo_o[axis])
+            near = np.flatnonzero(overlap)
+            found_edges.append(near)
+            found_columns.append(np.full(len(near), column, dtype=np.int64))
+        return np.concatenate(found_edges), np.concatenate(found_columns)
+
+    def _exact(self, rows, columns) -> None:
+        """Replaces the box bounds of pose entries (rows, columns) by the exact capsule-box distances."""
+        key = np.unique(rows * len(self.columns) + columns)
+        rows, columns = key // len(self.columns), key % len(self.columns)
+        g = self.robot_of[columns]
+        ends = self.cache.capsule_ends[rows, g]
+        local = np.einsum("knj,kji->kni", ends - self.p_o[columns][:, None], self.R_o[columns])
+        distance = segment_box_distance(local[:, 0], local[:, 1], self.half_o[columns])
+        distance = np.where(self.halfspace[columns], local[:, :, 2].min(axis=1), distance)
+        self.pose_clearance[rows, columns] = np.maximum(
+            self.pose_clearance[rows, columns], distance - self.motion.bounds.capsule_radius[g] - self.padding[columns]
+        )
+
+    def pieces_passing(self, entry_edges, entry_columns) -> np.ndarray:
+        """(K,) bool over the map's piece breaks: False where the piece starting there may fail one of the
+        entries (edge, object pair) given -- the other entries pass everywhere.
+
+        The capsule of geometry g moves at most Dc = c[g] . |dq| over the whole edge
+        (`MotionBounds.capsule_radii`), so at fraction t the pair's clearance is at least
+        L(t) = max(d_a - t Dc, d_b - (1 - t) Dc), d_a and d_b its bounds at the edge's ends (exact
+        capsule-box distances here). A certified check passes a piece t0 -> t1 for the pair when its
+        clearances at the ends are positive and sum to more than (t1 - t0) D plus the margin, D = r[g] . |dq|
+        the pair's motion bound over the edge -- which L guarantees, the check's own bounds being at
+        least the capsule's.
+        """
+        gha_map, cache = self.gha_map, self.cache
+        offsets, breaks = gha_map.edge_pieces
+        passing = np.ones(len(breaks), dtype=bool)
+        if len(entry_edges) == 0:
+            return passing
+        edges = gha_map.edges[entry_edges]
+        rows_a, rows_b = cache.row_of_pose[edges[:, 0]], cache.row_of_pose[edges[:, 1]]
+        self._exact(np.concatenate([rows_a, rows_b]), np.tile(entry_columns, 2))
+        g = self.robot_of[entry_columns]
+        dq = np.abs(gha_map.configs[edges[:, 1]] - gha_map.configs[edges[:, 0]])
+        D = np.einsum("kj,kj->k", dq, self.motion.motion.geometry_radii[g])
+        Dc = np.einsum("kj,kj->k", dq, self.motion.motion.capsule_radii[g])
+        d_a, d_b = self.pose_clearance[rows_a, entry_columns], self.pose_clearance[rows_b, entry_columns]
+        counts = np.diff(offsets)[entry_edges] - 1  # pieces per entry
+        k = np.repeat(np.arange(len(entry_edges)), counts)
+        first_break = np.repeat(offsets[entry_edges], counts) + (
+            np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        )
+        t0, t1 = breaks[first_break], breaks[first_break + 1]
+        rounding = 1e-9 * (D[k] + Dc[k]) + 1e-12  # the check computes the same sums with other roundings
+        L0 = np.maximum(d_a[k] - t0 * Dc[k], d_b[k] - (1.0 - t0) * Dc[k]) - rounding
+        L1 = np.maximum(d_a[k] - t1 * Dc[k], d_b[k] - (1.0 - t1) * Dc[k]) - rounding
+        passes = (L0 > 0.0) & (L1 > 0.0) & (L0 + L1 > (t1 - t0) * D[k] + CERTIFICATE_MARGIN + rounding)
+        passing[first_break[~passes]] = False
+        return passing
+
+
+def _certified_edges(gha_map, batch, new_pairs, motion: CertifiedMotionChecker, exact, passing_pieces):
+    """(free (B,), certificates, number of edges that needed more than their pieces) of stored edges
+    `batch` (indices), whose ends are free with the new object.
+
+    With stored pieces, the certified check starts from them and tests the new object's pairs there
+    (`segments_free(start_leaves=...)`, the answer of a check from scratch); without, it checks from scratch.
+    """
+    edges = gha_map.edges[batch]
+    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    start = as_certificates(gha_map.edge_pieces, batch)
+    offsets = gha_map.edge_pieces[0]
+    counts = np.diff(offsets)[batch] - 1
+    first_break = np.repeat(offsets[batch], counts) + (
+        np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    )
+    passing = passing_pieces[first_break]  # pieces proved to pass: the check keeps them as they are
+    uncertified = gha_map.__dict__.get("_uncertified_edges")
+    if uncertified is not None and len(uncertified):
+        N = gha_map.num_poses
+        from_scratch = np.isin(edges[:, 0] * N + edges[:, 1], uncertified[:, 0] * N + uncertified[:, 1])
+        if from_scratch.any():
+            # Not certified with the old obstacles: start from the whole motion, every pair tested.
+            free = np.zeros(len(batch), dtype=bool)
+            parts = {}
+            for subset, kwargs in (
+                (np.flatnonzero(from_scratch), {}),
+                (
+                    np.flatnonzero(~from_scratch),
+                    dict(start_leaves=as_certificates(gha_map.edge_pieces, batch[~from_scratch]), new_pairs=new_pairs),
+                ),
+            ):
+                if len(subset):
+                    parts[tuple(subset)] = motion.segments_free(
+                        q_a[subset], q_b[subset], endpoints_known_free=True, keep_leaves=True, use_drake=exact, **kwargs
+                    )
+            lists = [None] * len(batch)
+            for subset, certificates in parts.items():
+                for position, row in enumerate(subset):
+                    free[row] = certificates.free[position]
+                    lists[row] = certificates.leaf_breaks[
+                        certificates.leaf_offsets[position] : certificates.leaf_offsets[position + 1]
+                    ]
+            merged = _certificates_of([b if len(b) else np.array([0.0, 1.0]) for b in lists])
+            merged.free = free
+            return free, merged, int(len(batch))
+    certificates = motion.segments_free(
+        q_a,
+        q_b,
+        endpoints_known_free=True,
+        keep_leaves=True,
+        start_leaves=start,
+        new_pairs=new_pairs,
+        use_drake=exact,
+        start_passing=passing,
+    )
+    old_counts = np.diff(start.leaf_offsets)
+    new_counts = np.diff(certificates.leaf_offsets)
+    needed_more = int(np.sum(~certificates.free | (old_counts != new_counts)))
+    return certificates.free, certificates, needed_more
+
+
+def _all_candidates_collide(gha_map, poses, object_ids, exact=True) -> np.ndarray:
     """(len(poses),) True where every IK solution inside the limits collides (objects included).
 
-    The capsules decide most solutions (certainly overlapping an object, or a former candidate clear of
-    every object); the others are checked in two batches: first one per pose (preferring those clear of
-    every object), then the other solutions of the poses still without a free one.
+    A solution that was a candidate when the map was built (its bit in `ik_free_mask`) is free unless an
+    object's pair collides (`colliding_pairs`, only those pairs); one that was not collides with the scene
+    anyway. Without the mask every solution is checked against everything.
     """
-    collision, arm, capsules = ensure_collision(gha_map)
+    collision, arm, motion = ensure_collision(gha_map)
     if len(poses) == 0:
         return np.zeros(0, dtype=bool)
     Q, valid = arm.ik_world(gha_map.poses[poses])
@@ -461,39 +779,16 @@ def _all_candidates_collide(gha_map, poses, bounds=(), exact=True) -> np.ndarray
     inside = nearest_equivalent(Q, Q, arm.lower, arm.upper)
     valid = np.asarray(valid, dtype=bool) & ~np.isnan(inside).any(axis=2)
     pose_of, slot_of = np.nonzero(valid)
-    if len(pose_of) == 0:
-        return np.ones(len(poses), dtype=bool)
-    solutions = inside[pose_of, slot_of]
-    sure = np.zeros(len(solutions), dtype=bool)
-    clear = np.zeros(len(solutions), dtype=bool)
-    if bounds and all(b is not None for b in bounds) and not capsules.exact_only:
-        padding = float(collision.checker.GetPaddingMatrix().max())
-        segments = capsules.segments_in_world(solutions)
-        states = [capsules.classify(segments, b, padding) for b in bounds]
-        sure = np.any([state == OVERLAP for state in states], axis=0)
-        clear = np.all([state == CLEAR for state in states], axis=0)
-    # Solutions certain to collide with an object need no query.
-    pose_of, slot_of, solutions, clear = pose_of[~sure], slot_of[~sure], solutions[~sure], clear[~sure]
-    if len(pose_of) == 0:
-        return np.ones(len(poses), dtype=bool)
     has_free = np.zeros(len(poses), dtype=bool)
-    if gha_map.ik_free_mask is not None:
-        # A solution that was a candidate before, and that no object can reach, is still free; one that
-        # was not collides with the scene anyway.
-        was_free = (gha_map.ik_free_mask[poses][pose_of] >> slot_of.astype(np.uint8)) & 1 == 1
-        has_free[pose_of[was_free & clear]] = True
-        keep = was_free & ~has_free[pose_of]
-        pose_of, solutions, clear = pose_of[keep], solutions[keep], clear[keep]
-        if len(pose_of) == 0 or not exact:  # fast path: solutions near an object count as colliding
-            return ~has_free
-    # One query per pose first (the solutions clear of every object first), then the others.
-    order = np.lexsort((~clear, pose_of))
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = pose_of[order[1:]] != pose_of[order[:-1]]
-    batch = order[first]
-    has_free[pose_of[batch[collision.configs_free(solutions[batch])]]] = True
-    rest = order[~first]
-    rest = rest[~has_free[pose_of[rest]]]
-    if len(rest):
-        has_free[pose_of[rest[collision.configs_free(solutions[rest])]]] = True
+    if len(pose_of) == 0:
+        return ~has_free
+    solutions = inside[pose_of, slot_of]
+    if gha_map.ik_free_mask is None:
+        has_free[pose_of[collision.configs_free(solutions)]] = True
+        return ~has_free
+    was_free = (gha_map.ik_free_mask[poses][pose_of] >> slot_of.astype(np.uint8)) & 1 == 1
+    pose_of, solutions = pose_of[was_free], solutions[was_free]
+    if len(pose_of):
+        hits = motion.colliding_pairs(solutions, _object_pairs(motion, object_ids), use_drake=exact)
+        has_free[pose_of[~hits.any(axis=1)]] = True
     return ~has_free

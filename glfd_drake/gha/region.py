@@ -71,12 +71,13 @@ class GhaMap:
         self.metadata = dict(metadata)
         self._scenario = scenario
         self._collision = None  # lazily created RobotCollisionQueries (for objects)
-        self._proximity = None
         self._arm = None
         self._objects = []  # ObjectUpdate stack, oldest first
         self._nearest_tree = None
         # (N,) uint8: bit k = IK slot k is a candidate (see Candidates.free_slot_mask); None if unknown.
         self.ik_free_mask = None
+        # (offsets (E+1,), breaks (K,)): the certified pieces of each stored edge (`map_file`); None if unknown.
+        self.edge_pieces = None
 
     # ------------------------------------------------------------------------------------------------
     # Properties used by the GUI, reproduction and reports
@@ -204,6 +205,7 @@ class GhaMap:
         gha_map._arm = built.arm
         if built.ik_free_mask is not None:
             gha_map.ik_free_mask = built.ik_free_mask
+        gha_map.edge_pieces = built.edge_pieces
         return gha_map
 
     # ------------------------------------------------------------------------------------------------
@@ -214,7 +216,7 @@ class GhaMap:
         metadata = dict(self.metadata)
         metadata["objects"] = [update.name for update in self._objects]
         arrays = {name: getattr(self, name) for name in MAP_ARRAY_NAMES}
-        return write_map_file(path, arrays, metadata, self.ik_free_mask)
+        return write_map_file(path, arrays, metadata, self.ik_free_mask, self.edge_pieces)
 
     @staticmethod
     def load(path, scenario=None, check_scenario=True, package_paths=(), require_scenario=False) -> GhaMap:
@@ -241,6 +243,7 @@ class GhaMap:
             raise GlfdInputError(missing_scenario_message(path, contents.metadata))
         gha_map = GhaMap(metadata=contents.metadata, scenario=contents.scenario, **contents.arrays)
         gha_map.ik_free_mask = contents.ik_free_mask
+        gha_map.edge_pieces = contents.edge_pieces
         if contents.metadata.get("objects"):
             gha_map.metadata["objects_when_saved"] = contents.metadata["objects"]
         return gha_map
@@ -333,6 +336,7 @@ class GhaMap:
             region=self.region,
             pose_class=self.pose_class,
             edges=self.edges,
+            edge_pieces=self.edge_pieces,
         )
 
     def _restore(self, state: dict) -> None:
@@ -342,6 +346,7 @@ class GhaMap:
         self.region = state["region"]
         self.pose_class = state["pose_class"]
         self.edges = state["edges"]
+        self.edge_pieces = state["edge_pieces"]
         self._nearest_tree = None
 
     def _region_id(self) -> int:
@@ -353,47 +358,49 @@ class GhaMap:
         """Adds an object to the scene and removes from the map what now collides with it.
 
         The object (a pydrake Box, Cylinder or Sphere in its frame O, placed at X_WO) is added to the
-        collision checker, fixed to the world. A capsule model of the arm (`RobotCapsules`: an enclosing and
-        an enclosed capsule per robot geometry, exact segment-box distances) decides most configurations
-        and edge samples without a collision query (clear of the object by more than the padding, or
-        certainly inside it). Then:
+        collision checker, fixed to the world. Only the object's pairs (robot geometry, object) can make
+        anything collide that did not before; sound lower bounds of their clearances from the cached capsules
+        of the mapped configurations and boxes over the stored edges' certified pieces decide most of them
+        without kinematics (`object_updates`). Then:
 
-        * every mapped configuration the capsules cannot decide is checked exactly; a pose whose
-          configuration collides leaves its subspace and becomes class 2 (collision) if every one of its
-          IK solutions inside the limits now collides (certain without IK when a geometry fixed to the
-          flange collides: it sits where the TCP pose puts it), else class 3;
-        * a stored edge that touches a removed pose is dropped. An edge is cleared when no capsule's box
-          over the edge's Drake samples comes near the object (a cached spatial index). Of the remaining
-          uncertain edges, those joining two components of the cleared edges are checked, sample by
-          sample (capsules first, Drake for the undecided samples), and dropped if a sample collides; the
-          others are dropped from the roadmap unchecked. The connectivity -- and so R* -- is exactly that
-          of a full re-check of every edge: an uncertain edge between two poses already connected by
-          cleared edges cannot change it;
+        * every mapped configuration those bounds cannot clear is decided as any certified check decides a
+          configuration (bounds, Drake's exact distance where they cannot tell); a pose whose configuration
+          collides leaves its subspace and becomes class 2 (collision) if every one of its IK solutions
+          inside the limits now collides (certain without IK when a geometry fixed to the flange collides:
+          it sits where the TCP pose puts it), else class 3;
+        * a stored edge that touches a removed pose is dropped. An edge is cleared when the object's pairs
+          certainly pass on every certified piece of it (boxes, then the pieces' distances from the ends'
+          capsules). Of the remaining uncertain edges, those joining two components of the cleared edges are
+          certified with the object -- starting from their pieces, which gives the answer of a certified
+          check from scratch -- and dropped if it fails; the others are dropped from the roadmap unchecked.
+          The connectivity -- and so R* -- is exactly that of a full certified re-check of every edge: an
+          uncertain edge between two poses already connected by cleared edges cannot change it. Every edge
+          left is certified free with the object, and keeps its certified pieces;
         * every subspace keeps only its largest connected component (so each stays connected by stored
           edges); the poses cut off leave it and become class 3;
         * R* becomes the largest subspace; its poses are class 0, poses that left R* are class 3 unless
           they are class 2 by the rule above.
 
-        The first update on a map state builds the capsule cache (a few seconds on the default map);
-        later updates and `remove_object` reuse it.
-        Poses that were unmapped before are not re-examined. `remove_object` undoes the update exactly.
+        The first update on a map state builds its cache (the capsules of the mapped configurations and
+        the boxes over every edge's pieces, about a second on the default map); later updates and
+        `remove_object` reuse it. Poses that were unmapped before are not re-examined. `remove_object`
+        undoes the update exactly. A map built with `edge_check: sampled` has no certified pieces: its edges
+        are certified on its first update, and those that fail are checked from scratch when needed.
 
         Args:
-            shape: pydrake.geometry Box, Cylinder or Sphere (also Capsule, Ellipsoid; any other Drake
-                shape is checked exactly by Drake everywhere).
+            shape: pydrake.geometry Box, Cylinder or Sphere (also Capsule, Ellipsoid, Mesh and Convex by
+                their enclosing box; HalfSpace exactly).
             X_WO: pose of the object's frame in the world (RigidTransform or (4,4)).
             name: name of the object (default object_<k>); also its collision-checker geometry group.
             edge_policy: "bridging" (default) checks the uncertain edges that join components, so R* is
-                exactly that of a full re-check; "conservative" checks no edge and drops every edge the
-                capsule boxes cannot clear: every guarantee still holds, but R* may lose poses a full
-                re-check would keep (they become class 3).
-            exact: True (default): configurations and edge samples the capsules cannot decide are checked
-                by Drake, so R* is exactly that of a full re-check. False: the fast path, they count as
-                colliding without a query -- conservative (R* never keeps a colliding pose or edge), but it
-                may lose the few poses whose robot geometry is within CERTAINTY_MARGIN (0.1 mm) of touching
-                the object or whose only connection passes that close (on `bench_map.py` (d): 5 of
-                6,548 poses). Classes follow the same rule: a pose whose every IK solution is certainly
-                colliding or that near an object is class 2.
+                exactly that of a full certified re-check; "conservative" checks no edge and drops every edge
+                the bounds cannot clear: every guarantee still holds, but R* may lose poses a full re-check
+                would keep (they become class 3).
+            exact: True (default): what the bounds cannot decide is decided by Drake, so R* is exactly that
+                of a full certified re-check. False: the fast path, it counts as colliding without a query --
+                conservative (R* never keeps a colliding pose or edge), but it may lose the few poses whose
+                robot geometry is within the certificate margin (10 micrometres) of touching the object or
+                whose only connection passes that close. Classes follow the same rule.
 
         Returns:
             ObjectUpdate with what changed.

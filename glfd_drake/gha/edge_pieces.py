@@ -1,0 +1,87 @@
+"""The certified pieces of a map's stored edges, as arrays: select them, replace some, hand them to a check.
+
+A certified edge check (`glfd_drake.collision.CertifiedMotionChecker.segments_free`) ends with a partition
+0 = t_0 < t_1 < ... < t_n = 1 of the edge's motion into pieces, each certified free on every checked pair.
+A map keeps them per stored edge as `(offsets (E+1,), breaks (K,))`: edge e's fractions are
+breaks[offsets[e]:offsets[e + 1]] (the map file's `edge_piece_offsets` / `edge_piece_breaks`). Object
+updates clear most edges with them and start the check of the others from them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from glfd_drake.collision.certified_motion import SegmentCertificates
+
+
+def piece_counts(edge_pieces) -> np.ndarray:
+    """(E,) number of fractions (pieces + 1) of each edge."""
+    return np.diff(edge_pieces[0])
+
+
+def select_pieces(edge_pieces, edges) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of the edges `edges` (indices or a bool mask), in that order."""
+    offsets, breaks = edge_pieces
+    edges = np.flatnonzero(edges) if np.asarray(edges).dtype == bool else np.asarray(edges, dtype=np.int64)
+    counts = np.diff(offsets)[edges]
+    new_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    starts = np.repeat(offsets[edges], counts)
+    within = np.arange(new_offsets[-1]) - np.repeat(new_offsets[:-1], counts)
+    return new_offsets, breaks[starts + within]
+
+
+def as_certificates(edge_pieces, edges) -> SegmentCertificates:
+    """The pieces of `edges` as the `SegmentCertificates` of free motions (a check's `start_leaves`)."""
+    offsets, breaks = select_pieces(edge_pieces, edges)
+    count = len(offsets) - 1
+    return SegmentCertificates(
+        free=np.ones(count, dtype=bool),
+        unresolved=np.zeros(count, dtype=bool),
+        collision_fraction=np.full(count, np.nan),
+        leaf_offsets=offsets,
+        leaf_breaks=breaks,
+    )
+
+
+def replace_pieces(edge_pieces, edges, certificates: SegmentCertificates) -> tuple[np.ndarray, np.ndarray]:
+    """`edge_pieces` with the pieces of edges `edges` (indices) replaced by those of `certificates`
+    (one row per edge of `edges`, all free)."""
+    offsets, breaks = edge_pieces
+    counts = np.diff(offsets).copy()
+    edges = np.asarray(edges, dtype=np.int64)
+    new_counts = np.diff(certificates.leaf_offsets)
+    counts[edges] = new_counts
+    source_offsets = offsets.copy()
+    replaced = np.zeros(len(counts), dtype=bool)
+    replaced[edges] = True
+    result_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    result = np.empty(result_offsets[-1])
+    keep = np.flatnonzero(~replaced)
+    kept_offsets, kept_breaks = select_pieces((source_offsets, breaks), keep)
+    positions = np.repeat(result_offsets[keep], np.diff(kept_offsets)) + (
+        np.arange(kept_offsets[-1]) - np.repeat(kept_offsets[:-1], np.diff(kept_offsets))
+    )
+    result[positions] = kept_breaks
+    positions = np.repeat(result_offsets[edges], new_counts) + (
+        np.arange(certificates.leaf_offsets[-1]) - np.repeat(certificates.leaf_offsets[:-1], new_counts)
+    )
+    result[positions] = certificates.leaf_breaks
+    return result_offsets, result
+
+
+def piece_ends(edge_pieces, Q_a, Q_b):
+    """Every piece of every edge: (edge (K',), t0, t1, q0 (K',6), q1 (K',6)).
+
+    The configurations are computed as the certified check computes them: the edge's own ends at t = 0
+    and 1, Q_a + t (Q_b - Q_a) inside.
+    """
+    offsets, breaks = edge_pieces
+    counts = np.diff(offsets)
+    edge_of = np.repeat(np.arange(len(counts)), counts)
+    position = np.arange(len(breaks)) - np.repeat(offsets[:-1], counts)
+    q = Q_a[edge_of] + breaks[:, None] * (Q_b[edge_of] - Q_a[edge_of])
+    q[position == 0] = Q_a[edge_of[position == 0]]
+    last = position == np.repeat(counts, counts) - 1
+    q[last] = Q_b[edge_of[last]]
+    starts = np.flatnonzero(~last)
+    return edge_of[starts], breaks[starts], breaks[starts + 1], q[starts], q[starts + 1]
