@@ -141,19 +141,26 @@ def drake_tcp_poses(scenario, q):
     return np.array(poses)
 
 
-def fresh_collision_status(scenario, q):
-    """Independent collision re-check with a new Drake checker (serial), per sample of a joint path.
+def fresh_collision_status(scenario, q, step=1e-3):
+    """Independent collision re-check with a new Drake checker (the weld tool is part of its robot), per
+    sample of a joint path.
 
     Returns:
-        (sample (N,) bool: q[i] collides, motion (N,) bool: Drake's own edge check of q[i-1] -> q[i]
-        (its interpolation at the scenario's edge step, endpoints included) finds a collision).
+        (sample (N,) bool: q[i] collides, motion (N,) bool: some configuration of the straight motion
+        q[i-1] -> q[i], sampled at most `step` rad apart (L-infinity, ends included), collides).
     """
+    from glfd_drake.gha.candidates import RobotCollisionQueries
     from glfd_drake.scenario import make_collision_checker
 
-    checker = make_collision_checker(scenario, parallelize=False)
+    queries = RobotCollisionQueries(make_collision_checker(scenario, parallelize=True), scenario.robot_model_instance)
     q = np.atleast_2d(q)
-    sample = np.array([not checker.CheckConfigCollisionFree(row) for row in q])
+    sample = ~queries.configs_free(q)
     motion = np.zeros(len(q), dtype=bool)
-    for i in range(1, len(q)):
-        motion[i] = not checker.CheckEdgeCollisionFree(q[i - 1], q[i])
+    if len(q) > 1:
+        pieces = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(axis=1) / step)).astype(int)
+        motion_of = np.repeat(np.arange(1, len(q)), pieces + 1)
+        fraction = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in pieces])
+        configs = q[motion_of - 1] + fraction[:, None] * (q[motion_of] - q[motion_of - 1])
+        colliding = ~queries.configs_free(configs)
+        motion[np.unique(motion_of[colliding])] = True
     return sample, motion

@@ -267,8 +267,9 @@ def test_crossing_a_class_3_region_is_reported_as_large_configuration_change_the
     for indices, classes in grid_lines(gha_map, r"0+3+0+"):
         X_grid = gha_map.poses[indices]
         t, X = straight_demo(X_grid[0], X_grid[-1], 100 * (len(indices) - 1) + 1, 2.0 * (len(indices) - 1))
-        _, report = reproduce(gha_map, (t, X), robot=robot)
-        if report.collisions:
+        joints, report = reproduce(gha_map, (t, X), robot=robot)
+        sample, motion = fresh_collision_status(gha_map.scenario, joints.q)
+        if sample.any() or motion.any():
             continue  # the straight line also hits an obstacle: not a clean class-3 crossing
         checked += 1
         jumps = report.failures_with_reason("large_configuration_change")
@@ -381,3 +382,69 @@ def test_an_object_added_to_the_map_is_checked_and_removing_it_restores_the_verd
         gha_map.remove_object("test_box")
     _, after = reproduce(gha_map, (t, X), robot=robot)
     assert after.failures == before.failures
+
+
+# ------------------------------------------------------------------------------------------------
+# Sparse samples: checked along interpolated poses, never with a relaxed bound
+
+
+def _distant_tool_down_pair_with_an_elbow_switch(gha_map, robot):
+    """(a, b, q_b): two tool-down R* poses about 0.4 m apart and a collision-free IK solution of b on the other
+    elbow branch (elbow joint more than 3 rad from a's mapped configuration), whose straight joint motion
+    from a's configuration is certified free -- the case of issue 12."""
+    down = np.flatnonzero(gha_map.region & (gha_map.tool_axes[:, 2] < -0.999))
+    for a in down:
+        for b in down:
+            if not 0.38 < np.linalg.norm(gha_map.positions[a] - gha_map.positions[b]) < 0.42:
+                continue
+            candidates, admissible = admissible_solutions(
+                *robot.arm.ik_world(gha_map.poses[b][None]), robot.lower, robot.upper
+            )
+            for solution in np.flatnonzero(admissible[0]):
+                q_b = lift_near(candidates[0, solution], gha_map.configs[a], robot.lower, robot.upper)
+                if (
+                    abs(q_b[2] - gha_map.configs[a][2]) > 3.0
+                    and robot.collision_free(q_b[None])[0]
+                    and robot.motions_free(gha_map.configs[a][None], q_b[None]).free[0]
+                ):
+                    return a, b, q_b
+    raise AssertionError("the test map has no distant tool-down pair with a free elbow switch")
+
+
+def test_an_elbow_switch_between_distant_samples_is_a_large_configuration_change_however_slow(gha_map, robot):
+    from glfd_drake.reproduction import evaluate_joint_trajectory
+
+    a, b, q_b = _distant_tool_down_pair_with_an_elbow_switch(gha_map, robot)
+    X = gha_map.poses[[a, b]]
+    q = np.stack([gha_map.configs[a], q_b])
+    assert np.abs(q_b - gha_map.configs[a]).max() > 3.0
+    for duration in (1.0, 10.0, 1000.0):  # however slow (the speed limit is not what catches it)
+        report = evaluate_joint_trajectory(robot, JointTrajectory([0.0, duration], q), X, gha_map=gha_map)
+        assert not report.reproducible
+        jumps = report.failures_with_reason("large_configuration_change")
+        np.testing.assert_array_equal(jumps, [1])
+        assert report.max_joint_step > gha_map.metadata["map_params"]["epsilon"]
+        assert "collision" not in report.reason_counts  # the motion itself is free: only the jump is wrong
+
+
+def test_sparse_samples_on_one_branch_are_checked_along_interpolated_poses(gha_map, robot):
+    from glfd_drake.reproduction import evaluate_joint_trajectory
+
+    a, b, _ = _distant_tool_down_pair_with_an_elbow_switch(gha_map, robot)
+    X = gha_map.poses[[a, b]]
+    q_b = lift_near(gha_map.configs[b], gha_map.configs[a], robot.lower, robot.upper)  # the map's branch
+    q = np.stack([gha_map.configs[a], q_b])
+    report = evaluate_joint_trajectory(robot, JointTrajectory([0.0, 10.0], q), X, gha_map=gha_map)
+    # One step of the sparse trajectory turns a joint by more than epsilon, but along the interpolated poses
+    # the configurations change smoothly: no large configuration change.
+    epsilon = gha_map.metadata["map_params"]["epsilon"]
+    assert np.abs(q_b - gha_map.configs[a]).max() > 0.5 * epsilon
+    assert "large_configuration_change" not in report.reason_counts
+    assert report.max_joint_step < 0.5 * epsilon
+    # The dense demonstration of the same straight line, reproduced sample by sample, takes the same branch
+    # and ends at the same configuration (up to 2 pi).
+    t, X_dense = straight_demo(X[0], X[1], 401, 10.0)
+    joints, dense = reproduce(gha_map, (t, X_dense), robot=robot, initial_configuration=q[0])
+    assert "large_configuration_change" not in dense.reason_counts
+    end = np.angle(np.exp(1j * (joints.q[-1] - q_b)))
+    assert np.abs(end).max() < 1e-6

@@ -21,9 +21,10 @@ Two baselines answer the same question without the map, for the comparisons and 
   says `collision` there).
 
 All three return a `JointTrajectory` and a `ReproductionReport` produced by one verification
-(`evaluate_joint_trajectory`): joint steps against a bound tied to epsilon, joint speeds against the UR5
-limits, FK tracking error against the targets, collisions re-checked along the path (interpolated between
-samples) with the scenario's collision checker, and whether each pose lies inside R*.
+(`evaluate_joint_trajectory`): joint steps against epsilon (checked along interpolated poses between
+sparse samples, never relaxed), joint speeds against the UR5 limits, FK tracking error against the
+targets, every sample and every straight joint motion between samples certified collision-free with the
+scenario's collision checker (`glfd_drake.collision`), and whether each pose lies inside R*.
 
 The per-step decision of `reproduce` lives in two pure functions shared with the `GhaIkController`
 LeafSystem (`select_solutions` and `lift_near`), so the controller, stepping through the same samples,
@@ -35,10 +36,11 @@ One module per concept, each importing only those above it in this list (no cycl
 - `report`: status codes and their words, `ReproductionFailure`, `ReproductionReport` and its JSON.
 - `joint_trajectory`: `JointTrajectory` and its `t,q0,...,q5` CSV.
 - `robot`: `ReproductionRobot`, the UR5 with its limits, map numbers and collision checker.
-- `thresholds`: `ReproductionThresholds` and the numbers they resolve to (step bounds).
+- `thresholds`: `ReproductionThresholds` and the numbers they resolve to.
 - `selection`: the paper's selection rule, per step and along a trajectory, and the 2pi lifts.
 - `collision_aware_choice`: that rule among collision-free solutions, checked lazily.
 - `targets`: a trajectory as timed TCP poses, and their admissible IK solutions.
+- `densification`: sparse steps checked along the configurations of poses interpolated between samples.
 - `verification`: `evaluate_joint_trajectory` (every method's report) and `step_failures` (one step).
 - `gha_method`, `naive_method`, `optimal_method`: the three methods (`reproduce`, `reproduce_naive`,
   `reproduce_optimal`); `gha_method` also holds `choose_configuration` for `GhaIkController`.
@@ -74,11 +76,10 @@ from glfd_drake.reproduction.selection import (
 from glfd_drake.reproduction.selection import _follow_choices as _follow_choices
 from glfd_drake.reproduction.selection import _lift_sequence as _lift_sequence
 from glfd_drake.reproduction.targets import _ik_candidates as _ik_candidates
-from glfd_drake.reproduction.thresholds import ReproductionThresholds, resolved_thresholds, step_bounds
+from glfd_drake.reproduction.thresholds import ReproductionThresholds, resolved_thresholds
 from glfd_drake.reproduction.verification import (
     evaluate_joint_trajectory,
     inside_region,
-    interpolated_motion,
     step_failures,
 )
 
@@ -100,7 +101,6 @@ __all__ = [
     "choose_configuration",
     "evaluate_joint_trajectory",
     "inside_region",
-    "interpolated_motion",
     "lift_near",
     "map_distances",
     "per_sample_status",
@@ -110,7 +110,6 @@ __all__ = [
     "reproduce_optimal",
     "resolved_thresholds",
     "select_solutions",
-    "step_bounds",
     "step_failures",
     "wrapped_difference",
 ]

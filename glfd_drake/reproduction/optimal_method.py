@@ -19,6 +19,8 @@ from glfd_drake.reproduction.verification import evaluate_joint_trajectory
 
 #: Penalty (rad of summed joint motion) of a colliding node in the optimal ladder graph.
 _COLLISION_PENALTY = 1.0e4
+#: Rounds of the lazy edge checks (each round forbids the optimum's colliding motions and sweeps again).
+_MAX_EDGE_ROUNDS = 20
 
 
 def _equivalent_nodes(solutions, lower, upper):
@@ -43,11 +45,12 @@ def _equivalent_nodes(solutions, lower, upper):
     return np.concatenate(nodes, axis=0)
 
 
-def _min_plus_step(cost_before, nodes_before_T, nodes_after_T, scratch):
+def _min_plus_step(cost_before, nodes_before_T, nodes_after_T, scratch, forbidden=None):
     """One layer of the DAG sweep for the L-infinity edge cost.
 
     Returns (best predecessor (Kb,), new cost (Kb,)) of min_a cost_a + max_j |x_aj - x_bj|, computed
     joint by joint on (Ka, Kb) arrays (a reduction over a trailing axis of 6 is several times slower).
+    `forbidden` (a indices, b indices) are edges known to collide: they cost infinity.
     """
     num_before, num_after = nodes_before_T.shape[1], nodes_after_T.shape[1]
     total = np.abs(nodes_before_T[0][:, None] - nodes_after_T[0][None, :])
@@ -57,8 +60,27 @@ def _min_plus_step(cost_before, nodes_before_T, nodes_after_T, scratch):
         np.abs(temporary, out=temporary)
         np.maximum(total, temporary, out=total)
     total += cost_before[:, None]
+    if forbidden is not None and len(forbidden[0]):
+        total[forbidden[0], forbidden[1]] = np.inf
     best = np.argmin(total, axis=0)
     return best, total[best, np.arange(num_after)]
+
+
+def _sweep(node_configs, node_penalty, transposed, scratch, forbidden):
+    """The minimum-cost path (node index per layer) of the ladder graph, without the forbidden edges."""
+    cost = np.full(node_configs[0].shape[0], node_penalty[0])
+    back_pointers = []
+    for layer in range(1, len(node_configs)):
+        best, cost = _min_plus_step(cost, transposed[layer - 1], transposed[layer], scratch, forbidden[layer])
+        cost = cost + node_penalty[layer]
+        back_pointers.append(best)
+    node = int(np.argmin(cost))
+    path = [node]
+    for best in reversed(back_pointers):
+        node = int(best[node])
+        path.append(node)
+    path.reverse()
+    return path
 
 
 def reproduce_optimal(
@@ -76,9 +98,12 @@ def reproduce_optimal(
     limits (up to 8 x 32 per sample for the UR5); colliding solutions are dropped, except at a sample
     where all of them collide (there they stay, with a penalty of 1e4 rad, and are reported). Edges:
     every node of a sample to every node of the next sample with an admissible solution, cost
-    max_j |q_j - q'_j|. The minimum-cost path is found by a dynamic-programming sweep (min-plus
-    product per layer, vectorised in numpy) with back pointers; the first layer starts at cost 0 (free
-    start, as in Descartes).
+    max_j |q_j - q'_j|, as long as its straight joint motion is collision-free. The minimum-cost path is
+    found by a dynamic-programming sweep (min-plus product per layer, vectorised in numpy) with back
+    pointers; the first layer starts at cost 0 (free start, as in Descartes). Edges are checked lazily,
+    as in lazy PRM: the optimum's motions between free nodes are certified (`motions_free`), those that
+    collide are forbidden and the sweep runs again, until the optimum's motions are all free (at most
+    20 rounds; the verification reports what is left).
 
     Args:
         scenario, trajectory, thresholds, gha_map, k, robot: as for `reproduce_naive`. The collision
@@ -112,19 +137,28 @@ def reproduce_optimal(
         transposed = [np.ascontiguousarray(nodes.T) for nodes in node_configs]
         largest = max(nodes.shape[0] for nodes in node_configs)
         scratch = np.empty(largest * largest)
-        cost = np.full(node_configs[0].shape[0], node_penalty[0])
-        back_pointers = []
-        for layer in range(1, layers.size):
-            best, cost = _min_plus_step(cost, transposed[layer - 1], transposed[layer], scratch)
-            cost = cost + node_penalty[layer]
-            back_pointers.append(best)
-        node = int(np.argmin(cost))
-        path = [node]
-        for best in reversed(back_pointers):
-            node = int(best[node])
-            path.append(node)
-        path.reverse()
-        lifted = np.stack([node_configs[layer][path[layer]] for layer in range(layers.size)])
+        forbidden = [(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) for _ in range(layers.size)]
+        for _ in range(_MAX_EDGE_ROUNDS):
+            path = _sweep(node_configs, node_penalty, transposed, scratch, forbidden)
+            lifted = np.stack([node_configs[layer][path[layer]] for layer in range(layers.size)])
+            # Lazy edge checks: the optimum's motions between collision-free nodes, certified.
+            between_free = (
+                np.flatnonzero(
+                    (np.asarray(node_penalty[:-1]) == 0.0)
+                    & (np.asarray(node_penalty[1:]) == 0.0)
+                    & (np.abs(np.diff(lifted, axis=0)).max(axis=1) > 0.0)
+                )
+                if layers.size > 1
+                else np.zeros(0, dtype=np.int64)
+            )
+            if len(between_free) == 0:
+                break
+            motion_free = robot.motions_free(lifted[between_free], lifted[between_free + 1]).free
+            if motion_free.all():
+                break
+            for layer in between_free[~motion_free]:
+                a, b = forbidden[layer + 1]
+                forbidden[layer + 1] = (np.r_[a, path[layer]], np.r_[b, path[layer + 1]])
         mask = np.zeros(t.size, dtype=bool)
         mask[layers] = True
         last = np.maximum.accumulate(np.where(mask, np.arange(t.size), -1))

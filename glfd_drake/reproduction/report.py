@@ -142,7 +142,8 @@ class ReproductionReport:
         num_samples: number of samples.
         max_joint_velocity_ratio: largest |dq/dt| / velocity limit over joints and samples.
         summed_joint_motion: sum over samples of the L-infinity joint step, rad (the optimal's cost).
-        joint_step_bound: the per-sample bound used for samples closer than the ball radius, rad.
+        joint_step_bound: the L-infinity bound (rad) every step is checked against -- along interpolated
+            poses for samples farther apart than the densification spacing (`reproduction.densification`).
         thresholds: the thresholds used, resolved to numbers.
         timing_s: seconds spent choosing configurations ("pick") and verifying them ("verify").
         retiming: empty, or what retiming the path to the robot's limits did (`retiming.Retiming.summary`:

@@ -1,8 +1,8 @@
 """The target robot as reproduction sees it: kinematics, limits, map numbers, collision checks.
 
 Built once per scenario and shared by every method, the verification and `GhaIkController`, so the
-(expensive) collision checker is created once; it also mirrors the objects added to a map and names
-the bodies in contact for the report.
+(expensive) collision checker and its certified motion checks (`glfd_drake.collision`) are created once;
+it also mirrors the objects added to a map and names the bodies in contact for the report.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from glfd_drake.collision.certified_motion import CertifiedMotionChecker, SegmentCertificates
 
 #: Smallest batch of configurations checked with the collision checker's threads.
 _PARALLEL_BATCH = 64
@@ -31,8 +33,10 @@ class ReproductionRobot:
         control_period: the robot controller's servo period (s), from the arm's `UrParameters`: the sample
             spacing of exported `servoj` programs (None where unknown).
         home_configuration: (6,) the scenario's home configuration (start of the naive baseline).
-        epsilon, ball_radius, edge_step, min_tilt_rad: map parameters used for thresholds.
+        epsilon, ball_radius, min_tilt_rad: map parameters used for thresholds.
         collision_checker: a Drake `SceneGraphCollisionChecker` of the scenario, or None.
+        motion_checker: the `CertifiedMotionChecker` of that checker (configurations and straight joint
+            motions certified collision-free), or None without a checker.
         robot_position_indices: (6,) where the UR5's joints sit in the checker plant's positions.
         default_positions: (nq,) the checker plant's default positions (other joints stay there).
     """
@@ -44,11 +48,11 @@ class ReproductionRobot:
     home_configuration: np.ndarray
     epsilon: float = 1.0
     ball_radius: float = 0.16
-    edge_step: float = 0.1
     min_tilt_rad: float = math.radians(45.0)
     acceleration: np.ndarray | None = None
     control_period: float | None = None
     collision_checker: object | None = None
+    motion_checker: CertifiedMotionChecker | None = None
     robot_position_indices: np.ndarray | None = None
     default_positions: np.ndarray | None = None
     _objects: dict = field(default_factory=dict, repr=False)  # map objects mirrored in the checker: X_WO
@@ -83,7 +87,6 @@ class ReproductionRobot:
             home_configuration=np.asarray(scenario.home_configuration, dtype=float),
             epsilon=float(scenario.map.epsilon),
             ball_radius=float(scenario.map.ball_radius),
-            edge_step=float(scenario.map.edge_step),
             min_tilt_rad=math.radians(min(tilts)) if tilts else math.radians(45.0),
             acceleration=None if params.acceleration is None else np.asarray(params.acceleration, dtype=float),
             control_period=params.control_period,
@@ -92,10 +95,13 @@ class ReproductionRobot:
         return robot
 
     def attach_collision_checker(self, collision_checker, robot_model_instance="ur5") -> None:
-        """Uses `collision_checker`; finds where the UR5 joints sit in its plant's positions."""
+        """Uses `collision_checker` (and certified motion checks on it); finds where the UR5 joints sit in
+        its plant's positions."""
         self.collision_checker = collision_checker
+        self.motion_checker = None
         if collision_checker is None:
             return
+        self.motion_checker = CertifiedMotionChecker(collision_checker, self.arm, robot_model_instance)
         plant = collision_checker.plant()
         instance = plant.GetModelInstanceByName(robot_model_instance)
         indices = []
@@ -140,16 +146,22 @@ class ReproductionRobot:
         return full
 
     def collision_free(self, q: np.ndarray) -> np.ndarray:
-        """(M, 6) configurations -> (M,) bool, checked in parallel by the collision checker."""
+        """(M, 6) configurations -> (M,) bool: the checker's answer, decided by the clearance bounds where
+        they can and by the checker (in parallel for real batches) where they cannot."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.shape[0] == 0:
             return np.zeros(0, dtype=bool)
-        full = self.full_positions(q)
         # Threads only pay off for real batches: for a handful of configurations (one controller step)
         # waking the OpenMP team costs more than the checks, and much more on a busy machine.
-        parallel = q.shape[0] >= _PARALLEL_BATCH
-        result = self.collision_checker.CheckConfigsCollisionFree(list(full), parallelize=parallel)
-        return np.asarray(result, dtype=bool)
+        self.motion_checker.parallelize = q.shape[0] >= _PARALLEL_BATCH
+        return self.motion_checker.configs_free(q)
+
+    def motions_free(
+        self, q_from: np.ndarray, q_to: np.ndarray, endpoints_known_free: bool = True
+    ) -> SegmentCertificates:
+        """Certified checks of the straight joint motions q_from[i] -> q_to[i] (each (M, 6)): free means
+        every configuration along the motion is collision-free (`CertifiedMotionChecker.segments_free`)."""
+        return self.motion_checker.segments_free(q_from, q_to, endpoints_known_free=endpoints_known_free)
 
     def describe_collision(self, q: np.ndarray) -> str | None:
         """Names the bodies in contact at configuration q, e.g. 'wrist_3_link with wall'."""

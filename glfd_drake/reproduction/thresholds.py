@@ -9,8 +9,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from glfd_drake.reproduction.robot import ReproductionRobot
 
 
@@ -20,13 +18,18 @@ class ReproductionThresholds:
 
     Attributes:
         max_joint_step: bound (rad, L-infinity over the joints) on the configuration change between
-            consecutive samples. None = the map's epsilon (1.0 rad by default): the epsilon-GHA guarantee
-            is that R* poses within the ball radius r of each other have mapped configurations within
-            epsilon, so a motion that follows the map never needs a larger step between samples that
-            are closer than r. A step above it is a `large_configuration_change` (a wrist flip, an
-            elbow switch, a 2pi wrap forced by a joint limit).
-        step_bound_grows_with_distance: for samples farther apart than r (sparse trajectories) the bound
-            is max_joint_step * |dp| / r, the number of map balls the segment spans.
+            consecutive samples. None = the map's epsilon (1.0 rad by default): the epsilon-GHA map joins
+            R* poses within the ball radius r of each other by configurations within epsilon, so a motion
+            that follows the map never needs a larger step between samples that close. A step above it
+            is a `large_configuration_change` (a wrist flip, an elbow switch, a 2pi wrap forced by a joint
+            limit). The bound never grows with the samples' spacing: samples farther apart than
+            `densify_spacing_m` (or turned by more than `densify_angle_rad`) are checked along poses
+            interpolated between them (`reproduction.densification`), so a 3 rad jump is a large
+            configuration change however far apart its samples are.
+        densify_spacing_m: largest position step (m) between two samples checked directly; None = half the
+            map's ball radius.
+        densify_angle_rad: largest tool rotation (rad) between two samples checked directly; None = half
+            the smallest tilt angle of the scenario's orientation set.
         velocity_scale: joint speeds |dq|/dt must stay at or below this fraction of the robot's velocity
             limits (UR5: pi rad/s on every joint); otherwise `velocity_limit`.
         max_tracking_error_m: FK of the configuration vs the target, position (default 1 mm).
@@ -38,13 +41,14 @@ class ReproductionThresholds:
             halfway between two R* orientations counts as inside).
         require_inside_region: whether `outside_region` counts as a failure (it is the map's
             guarantee that is missing, not necessarily a bad motion).
-        check_collisions: whether to re-check collisions (the slow part of the verification).
-        collision_step_rad: interpolation step (L-infinity) of the collision re-check between samples;
-            None = the scenario's `map.edge_step` (0.1 rad), the step the map's own edges were checked at.
+        check_collisions: whether to re-check collisions: every sample's configuration and every straight
+            joint motion between consecutive samples, certified (free at every configuration along it,
+            `glfd_drake.collision`), as the map's own edges are.
     """
 
     max_joint_step: float | None = None
-    step_bound_grows_with_distance: bool = True
+    densify_spacing_m: float | None = None
+    densify_angle_rad: float | None = None
     velocity_scale: float = 1.0
     max_tracking_error_m: float = 1.0e-3
     max_tracking_error_rad: float = math.radians(0.5)
@@ -52,18 +56,23 @@ class ReproductionThresholds:
     region_tolerance_rad: float | None = None
     require_inside_region: bool = True
     check_collisions: bool = True
-    collision_step_rad: float | None = None
 
 
 def resolved_thresholds(thresholds: ReproductionThresholds, robot: ReproductionRobot, gha_map=None) -> dict:
     """The thresholds with every None replaced by the number it stands for."""
     grid = getattr(gha_map, "grid_resolution", None) if gha_map is not None else None
+    ball_radius = float(_map_parameter(gha_map, "ball_radius", robot.ball_radius))
     return {
         "max_joint_step": float(
             thresholds.max_joint_step if thresholds.max_joint_step is not None else _map_epsilon(gha_map, robot)
         ),
-        "step_bound_grows_with_distance": bool(thresholds.step_bound_grows_with_distance),
-        "ball_radius": float(_map_parameter(gha_map, "ball_radius", robot.ball_radius)),
+        "ball_radius": ball_radius,
+        "densify_spacing_m": float(
+            thresholds.densify_spacing_m if thresholds.densify_spacing_m is not None else 0.5 * ball_radius
+        ),
+        "densify_angle_rad": float(
+            thresholds.densify_angle_rad if thresholds.densify_angle_rad is not None else 0.5 * robot.min_tilt_rad
+        ),
         "velocity_scale": float(thresholds.velocity_scale),
         "max_tracking_error_m": float(thresholds.max_tracking_error_m),
         "max_tracking_error_rad": float(thresholds.max_tracking_error_rad),
@@ -75,9 +84,6 @@ def resolved_thresholds(thresholds: ReproductionThresholds, robot: ReproductionR
         ),
         "require_inside_region": bool(thresholds.require_inside_region),
         "check_collisions": bool(thresholds.check_collisions and robot.collision_checker is not None),
-        "collision_step_rad": float(
-            thresholds.collision_step_rad if thresholds.collision_step_rad is not None else robot.edge_step
-        ),
     }
 
 
@@ -92,12 +98,3 @@ def _map_parameter(gha_map, name, default):
 
 def _map_epsilon(gha_map, robot):
     return _map_parameter(gha_map, "epsilon", robot.epsilon)
-
-
-def step_bounds(X_WT: np.ndarray, resolved: dict) -> np.ndarray:
-    """(N-1,) per-step joint step bound: epsilon, grown by |dp|/r for samples farther apart than r."""
-    bound = np.full(max(X_WT.shape[0] - 1, 0), resolved["max_joint_step"])
-    if resolved["step_bound_grows_with_distance"] and bound.size:
-        spacing = np.linalg.norm(np.diff(X_WT[:, :3, 3], axis=0), axis=1)
-        bound = bound * np.maximum(1.0, spacing / resolved["ball_radius"])
-    return bound

@@ -2,7 +2,9 @@
 
 Every method's report comes from `evaluate_joint_trajectory` (and `GhaIkController`'s status from
 `step_failures`, which runs it on two samples), so the methods are compared by the same checks:
-joint steps, joint speeds, FK tracking, collisions along the interpolated motion, inside R*.
+joint steps (along interpolated poses where samples are sparse, `densification`), joint speeds, FK
+tracking, collisions of every straight joint motion between samples (certified, as the map's edges are),
+inside R*.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import time
 
 import numpy as np
 
+from glfd_drake.reproduction.densification import densified_steps, piece_counts
 from glfd_drake.reproduction.joint_trajectory import JointTrajectory
 from glfd_drake.reproduction.report import (
     STATUS_PRIORITY,
@@ -19,27 +22,7 @@ from glfd_drake.reproduction.report import (
     ReproductionStatus,
 )
 from glfd_drake.reproduction.robot import ReproductionRobot
-from glfd_drake.reproduction.thresholds import ReproductionThresholds, resolved_thresholds, step_bounds
-
-
-def interpolated_motion(q_from: np.ndarray, q_to: np.ndarray, step: float):
-    """Interior configurations of the straight joint motions q_from[i] -> q_to[i].
-
-    Each motion is cut into ceil(L-infinity length / step) equal pieces.
-
-    Returns:
-        (configs (M, 6), motion (M,) index of the motion each belongs to, fraction (M,) along it).
-    """
-    length = np.abs(q_to - q_from).max(axis=1) if q_from.size else np.zeros(0)
-    pieces = np.maximum(1, np.ceil(length / step - 1e-9)).astype(int)
-    interior = pieces - 1
-    motion = np.repeat(np.arange(q_from.shape[0]), interior)
-    if motion.size == 0:
-        return np.zeros((0, 6)), motion, np.zeros(0)
-    offsets = np.arange(motion.size) - np.repeat(np.cumsum(interior) - interior, interior) + 1
-    fraction = offsets / pieces[motion]
-    configs = q_from[motion] + fraction[:, None] * (q_to[motion] - q_from[motion])
-    return configs, motion, fraction
+from glfd_drake.reproduction.thresholds import ReproductionThresholds, resolved_thresholds
 
 
 def inside_region(gha_map, X_WT: np.ndarray, neighbour_index: np.ndarray, tolerance_m: float, tolerance_rad: float):
@@ -77,12 +60,16 @@ def evaluate_joint_trajectory(
     """Verifies a joint trajectory against its tool-pose targets; every method's report comes from here.
 
     Checks, per sample i (steps are from sample i-1 to i):
-      - unreachable: `reachable[i]` is False (no admissible IK solution; the arm held still);
-      - large_configuration_change: L-infinity step > `step_bounds` (epsilon, grown beyond r);
+      - unreachable: `reachable[i]` is False (no admissible IK solution; the arm held still), or a tool
+        pose interpolated between sparse samples i-1 and i has none (`densification`);
+      - large_configuration_change: L-infinity step > epsilon (the resolved `max_joint_step`), for sparse
+        samples along the chain of configurations at interpolated poses (`densification`: the bound
+        never grows with the spacing);
       - velocity_limit: |dq_j| / dt > velocity_scale * velocity_j for some joint;
       - tracking_error: FK(q_i) farther than 1 mm / 0.5 deg from the target (reachable samples);
-      - collision: q_i, or an interior point of the straight joint motion from q_{i-1} (interpolated at
-        `collision_step_rad`), collides according to the scenario's collision checker;
+      - collision: q_i collides, or the straight joint motion from q_{i-1} is not certified free
+        (`ReproductionRobot.motions_free`: every configuration along it, not samples); the value is the
+        fraction of the motion where the collision was found;
       - outside_region: with a map, none of the nearest R* poses within the grid resolution / tilt/2.
 
     Args:
@@ -147,16 +134,18 @@ def evaluate_joint_trajectory(
     # steps and speeds
     dq = np.diff(q, axis=0)
     step = np.abs(dq).max(axis=1) if num_samples > 1 else np.zeros(0)
-    step_joint = np.abs(dq).argmax(axis=1) if num_samples > 1 else np.zeros(0, dtype=int)
-    bounds = step_bounds(X_WT, resolved)
-    large = np.flatnonzero(step > bounds + 1e-12)
-    add(large + 1, ReproductionStatus.LARGE_CONFIGURATION_CHANGE.reason, step_joint[large], step[large])
+    pieces = piece_counts(X_WT, resolved["densify_spacing_m"], resolved["densify_angle_rad"])
+    chain_step, chain_joint, between_unreachable = densified_steps(robot, q, X_WT, pieces)
+    large = np.flatnonzero(chain_step > resolved["max_joint_step"] + 1e-12)
+    add(large + 1, ReproductionStatus.LARGE_CONFIGURATION_CHANGE.reason, chain_joint[large], chain_step[large])
+    lost = np.flatnonzero(np.isfinite(between_unreachable) & reachable[1:])
+    add(lost + 1, ReproductionStatus.UNREACHABLE.reason, value=between_unreachable[lost])
     ratio = np.abs(dq) / np.diff(t)[:, None] / robot.velocity[None, :] if num_samples > 1 else np.zeros((0, 6))
     ratio_max = ratio.max(axis=1) if num_samples > 1 else np.zeros(0)
     fast = np.flatnonzero(ratio_max > resolved["velocity_scale"] + 1e-12)
     add(fast + 1, ReproductionStatus.VELOCITY_LIMIT.reason, ratio.argmax(axis=1)[fast], ratio_max[fast])
 
-    # collisions along the path
+    # collisions of the samples and of the straight motions between them
     colliding_samples = np.zeros(0, dtype=int)
     if resolved["check_collisions"]:
         known = (
@@ -167,12 +156,15 @@ def evaluate_joint_trajectory(
         free_sample = known == 1
         unknown = np.flatnonzero(known < 0)
         free_sample[unknown] = robot.collision_free(q[unknown])
-        interior, motion, fraction = interpolated_motion(q[:-1], q[1:], resolved["collision_step_rad"])
-        free_interior = robot.collision_free(interior)
         first_fraction = np.where(free_sample, np.inf, 1.0)
-        hits = ~free_interior
-        if hits.any():
-            np.minimum.at(first_fraction, motion[hits] + 1, fraction[hits])
+        # A motion between free samples that are not the same configuration (a held pose is no motion).
+        moving = np.flatnonzero(free_sample[:-1] & free_sample[1:] & (step > 0.0)) if num_samples > 1 else []
+        if len(moving):
+            certificates = robot.motions_free(q[moving], q[moving + 1], endpoints_known_free=True)
+            hit = moving[~certificates.free]
+            first_fraction[hit + 1] = np.minimum(
+                first_fraction[hit + 1], certificates.collision_fraction[~certificates.free]
+            )
         colliding_samples = np.flatnonzero(np.isfinite(first_fraction))
         add(colliding_samples, ReproductionStatus.COLLISION.reason, value=first_fraction[colliding_samples])
         # name the bodies at the first sample of each run of colliding samples (a few Drake queries)
@@ -210,7 +202,7 @@ def evaluate_joint_trajectory(
     counting = [f for f in failures if resolved["require_inside_region"] or f.reason != "outside_region"]
     report = ReproductionReport(
         reproducible=not counting,
-        max_joint_step=float(step.max()) if step.size else 0.0,
+        max_joint_step=float(chain_step.max()) if chain_step.size else 0.0,
         max_tracking_error_m=float(position_error[reachable].max()) if reachable.any() else 0.0,
         max_tracking_error_rad=float(rotation_error[reachable].max()) if reachable.any() else 0.0,
         collisions=int(colliding_samples.size),
@@ -269,7 +261,9 @@ def step_failures(
     X_previous[0, :3, 3] = p_WT_previous
     X_previous[0, :3, :3] = X[0, :3, :3]
     joints = JointTrajectory([t_previous, t], np.stack([np.asarray(q_previous, float), np.asarray(q, float)]))
-    known = np.array([1, -1 if collision_free is None else int(collision_free)], dtype=np.int8)
+    # The previous configuration is checked again (cheap: the clearance bounds decide it): the motion from
+    # it is checked only when it is free, as in the report of the whole trajectory.
+    known = np.array([-1, -1 if collision_free is None else int(collision_free)], dtype=np.int8)
     index = None
     if neighbour_index is not None:
         row = np.asarray(neighbour_index).reshape(1, -1)
