@@ -9,9 +9,17 @@ Parts (run all, or pick with --parts):
   b  the default scenario (workbench + wall, >= 10,000 poses);
   c  a scaling series over 4 grid steps of the default scene (time against pose count);
   d  update_for_object for a 0.2 m box on the default map against a full re-check of every mapped
-     configuration (the paper's update) and of every configuration and stored edge.
+     configuration (the paper's update) and of every configuration and stored edge (certified);
+  e  certified against sampled edge checks (issue 13): per scene (the default one and two with thin
+     obstacles near R*: models/scenes/turned_wall_clamp.yaml, lowered_notched_table.yaml), the map built
+     with edge_check: certified and sampled at 0.1 and 0.01 rad, in the same run: build time, collision
+     and distance calls, and how many stored edges an independent re-check at 0.001 rad finds colliding
+     (a fresh unpadded checker, the weld tool part of its robot, Drake's own edge check at a 0.001 rad
+     step). Every edge of a certified map is re-checked; a sampled map's edges are re-checked where a
+     fresh certified check does not clear them (what it clears is free at every configuration:
+     tests/test_collision.py), or every edge with --recheck-all.
 
-Usage: python benchmarks/bench_map.py [--parts abcd] [--full-peer] [--map DEFAULT_MAP.npz]
+Usage: python benchmarks/bench_map.py [--parts abcde] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
 """
 
 from __future__ import annotations
@@ -270,9 +278,76 @@ def part_d(gha_map=None):
     )
 
 
+THIN_OBSTACLE_SCENES = ("workbench_wall.yaml", "turned_wall_clamp.yaml", "lowered_notched_table.yaml")
+
+
+def fine_recheck(scenario, gha_map, recheck_all, step=1e-3):
+    """(colliding edges, edges Drake re-checked at `step`, Drake samples): the stored edges a fresh
+    unpadded checker (the tool part of its robot) finds colliding at a `step` rad edge step."""
+    from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+
+    checker = make_collision_checker(scenario, parallelize=True)
+    edges = gha_map.edges
+    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
+    ask = np.arange(len(edges))
+    if not recheck_all:
+        certified = CertifiedMotionChecker(checker, make_ur_arm(scenario), scenario.robot_model_instance)
+        ask = np.flatnonzero(~certified.segments_free(q_a, q_b).free)
+    queries = RobotCollisionQueries(checker, scenario.robot_model_instance)
+    checker.set_edge_step_size(step)
+    queries.edge_step = step
+    free = queries.edges_free(q_a[ask], q_b[ask]) if len(ask) else np.zeros(0, dtype=bool)
+    samples = int(queries.num_edge_samples(q_a[ask], q_b[ask]).sum()) if len(ask) else 0
+    return int((~free).sum()), len(ask), samples
+
+
+def part_e(recheck_all):
+    print("== (e) certified vs sampled edge checks: builds and a 0.001 rad re-check of every stored edge ==")
+    for scene in THIN_OBSTACLE_SCENES:
+        base = load_scenario(SCENES / scene)
+        rows = []
+        for label, edge_check, edge_step in (
+            ("certified", "certified", base.map.edge_step),
+            ("sampled 0.1 rad", "sampled", 0.1),
+            ("sampled 0.01 rad", "sampled", 0.01),
+        ):
+            scenario = dataclasses.replace(
+                base, map=dataclasses.replace(base.map, edge_check=edge_check, edge_step=edge_step)
+            )
+            scenario.path = base.path
+            start = time.perf_counter()
+            gha_map = GhaMap.build(scenario, progress=False)
+            seconds = time.perf_counter() - start
+            stats = gha_map.metadata["statistics"]
+            certified = stats.get("certified_checks", {})
+            drake_checks = (
+                certified["num_drake_config_checks"]
+                if certified
+                else stats["num_config_checks"] + stats["num_edge_sample_checks"]
+            )
+            colliding, rechecked, samples = fine_recheck(scenario, gha_map, recheck_all or edge_check == "certified")
+            rows.append((label, seconds, gha_map, certified, drake_checks, colliding, rechecked, samples))
+        print(f"  {scene} ({load_note()}):")
+        for label, seconds, gha_map, certified, drake_checks, colliding, rechecked, samples in rows:
+            distance = (
+                f", {certified['num_configurations']:,} configurations bounded, {certified['num_drake_pairs']:,} "
+                f"exact pair distances, {certified['num_unresolved']} motions unresolved"
+                if certified
+                else ""
+            )
+            print(
+                f"    {label:17s} {seconds:6.1f} s ({seconds / rows[1][1]:.2f}x sampled 0.1), "
+                f"R* {int(gha_map.region.sum())}, {len(gha_map.edges):,} stored edges; "
+                f"Drake configuration checks {drake_checks:,}{distance}; "
+                f"0.001 rad re-check: {colliding} colliding of {len(gha_map.edges):,} ({rechecked:,} edges, "
+                f"{samples:,} samples re-checked by Drake)"
+            )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--parts", default="abcd")
+    parser.add_argument("--parts", default="abcde")
+    parser.add_argument("--recheck-all", action="store_true", help="part e: re-check every edge of sampled maps too")
     parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
     parser.add_argument("--map", help="part d: a saved map of the default scenario (else it is built)")
     args = parser.parse_args()
@@ -286,6 +361,8 @@ def main():
         part_c()
     if "d" in args.parts:
         part_d(default_map)
+    if "e" in args.parts:
+        part_e(args.recheck_all)
 
 
 if __name__ == "__main__":

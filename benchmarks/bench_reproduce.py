@@ -6,6 +6,11 @@ result, and the max joint step. Goals: gha picks 1,000 samples in <= 50 ms, <= 2
 (2) Many trajectories inside R* (shortest paths along roadmap edges between random R* poses, each
 edge turning the tool by at most one tilt): gha's max joint step against naive's and the optimal ladder
 graph's. Goals: never worse than naive, within 10% of optimal.
+(3) The verification (issue 13): its time on the 1,000 samples of (1) (goal < 250 ms), and, on straight
+demonstrations between random task-space poses (many of them along or through obstacles), how many
+motions between samples it calls collision-free that an independent re-check at 0.001 rad finds
+colliding (a fresh checker, the weld tool part of its robot; goal 0) -- against the former verification's
+peer, which re-checked the interpolated motion at 0.1 rad (L-infinity).
 
 Usage:
     python benchmarks/bench_reproduce.py [--map MAP.npz | --scenario SCENE.yaml] [--paths 40] [--repeat 5]
@@ -17,12 +22,14 @@ Without --map the map of --scenario (default: the default scene, models/scenes/w
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from glfd_drake.gha.candidates import RobotCollisionQueries
 from glfd_drake.gha.region import GhaMap
 from glfd_drake.kinematics.poses import interpolate_poses
 from glfd_drake.reproduction import (
@@ -30,6 +37,7 @@ from glfd_drake.reproduction import (
     ReproductionThresholds,
     _follow_choices,
     _ik_candidates,
+    evaluate_joint_trajectory,
     map_distances,
     reproduce,
     reproduce_naive,
@@ -53,6 +61,60 @@ def path_trajectory(gha_map, path, num_samples, seconds_per_edge=1.0):
     return u * seconds_per_edge, X
 
 
+def load_note() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.1f} {five:.1f} {fifteen:.1f}"
+
+
+def sampled_peer_collisions(robot, q, step=0.1):
+    """(N,) bool: the former verification's answer per sample -- q[i] or an interior configuration of
+    q[i-1] -> q[i] at ceil(L-infinity length / step) equal pieces collides."""
+    colliding = ~robot.collision_free(q)
+    pieces = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(axis=1) / step - 1e-9)).astype(int)
+    for i in np.flatnonzero(pieces > 1):
+        fraction = np.arange(1, pieces[i]) / pieces[i]
+        interior = q[i] + fraction[:, None] * (q[i + 1] - q[i])
+        colliding[i + 1] |= not robot.collision_free(interior).all()
+    return colliding
+
+
+def fine_motion_collisions(queries, q, step=1e-3):
+    """(N,) bool: some configuration of the straight motion q[i-1] -> q[i], sampled at most `step` rad apart
+    (L-infinity, ends included), collides for `queries` (a fresh checker)."""
+    pieces = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(axis=1) / step)).astype(int)
+    motion_of = np.repeat(np.arange(1, len(q)), pieces + 1)
+    fraction = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in pieces])
+    configs = q[motion_of - 1] + fraction[:, None] * (q[motion_of] - q[motion_of - 1])
+    colliding = np.zeros(len(q), dtype=bool)
+    colliding[np.unique(motion_of[~queries.configs_free(configs)])] = True
+    return colliding
+
+
+def part_verification_soundness(gha_map, robot, count, seed):
+    """(3): straight demonstrations between random poses; motions called free that collide at 0.001 rad."""
+    from glfd_drake.scenario import make_collision_checker
+
+    scenario = gha_map.scenario
+    fresh = RobotCollisionQueries(make_collision_checker(scenario, parallelize=True), scenario.robot_model_instance)
+    rng = np.random.default_rng(seed)
+    totals = dict(motions=0, fine=0, certified_missed=0, sampled_missed=0, certified_called=0, sampled_called=0)
+    for _ in range(count):
+        a, b = rng.choice(gha_map.num_poses, 2, replace=False)
+        t = np.linspace(0.0, 2.0, 101)
+        X = interpolate_poses(gha_map.poses[a], gha_map.poses[b], np.linspace(0.0, 1.0, 101))
+        joints, report = reproduce(gha_map, (t, X), robot=robot)
+        fine = fine_motion_collisions(fresh, joints.q)
+        called = np.isin(np.arange(len(t)), report.failures_with_reason("collision"))
+        peer = sampled_peer_collisions(robot, joints.q)
+        totals["motions"] += len(t) - 1
+        totals["fine"] += int(fine.sum())
+        totals["certified_missed"] += int((fine & ~called).sum())
+        totals["sampled_missed"] += int((fine & ~peer).sum())
+        totals["certified_called"] += int(called.sum())
+        totals["sampled_called"] += int(peer.sum())
+    return totals
+
+
 def best_time(function, repeat):
     times, result = [], None
     for _ in range(repeat):
@@ -69,6 +131,7 @@ def main(argv=None):
     parser.add_argument("--paths", type=int, default=40)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--demos", type=int, default=100, help="part (3): straight demonstrations")
     args = parser.parse_args(argv)
 
     if args.map:
@@ -89,7 +152,7 @@ def main(argv=None):
     pick_gha, (_, report) = best_time(
         lambda: reproduce(gha_map, (t, X), robot=robot, thresholds=no_checks, avoid_collisions=False), args.repeat
     )
-    full_gha, (_, report_full) = best_time(lambda: reproduce(gha_map, (t, X), robot=robot), args.repeat)
+    full_gha, (report_joints, report_full) = best_time(lambda: reproduce(gha_map, (t, X), robot=robot), args.repeat)
     rows.append(("gha", pick_gha, full_gha, report_full.max_joint_step, report_full.reproducible))
     pick_naive, _ = best_time(
         lambda: reproduce_naive(None, (t, X), robot=robot, thresholds=no_checks, avoid_collisions=False), args.repeat
@@ -112,6 +175,13 @@ def main(argv=None):
         f"with collisions {full_gha * 1e3:.1f} ms (<= 250); optimal / gha time = {full_optimal / full_gha:.1f}x"
     )
 
+    verify_time, _ = best_time(
+        lambda: evaluate_joint_trajectory(
+            robot, report_joints, X, reachable=None, gha_map=gha_map, sample_collision_free=None
+        ),
+        args.repeat,
+    )
+
     # where gha's picking time goes
     candidates, admissible = _ik_candidates(robot, X)
     ik_time, _ = best_time(lambda: _ik_candidates(robot, X), args.repeat)
@@ -121,6 +191,11 @@ def main(argv=None):
     print(
         f"  gha pick breakdown: IK {ik_time * 1e3:.1f} ms, nearest_mapped (k=5) {knn_time * 1e3:.1f} ms, "
         f"map distances {dist_time * 1e3:.1f} ms, choice chain {chain_time * 1e3:.1f} ms"
+    )
+    print(
+        f"  verification of the 1,000 samples alone (every sample and motion certified, nothing known from the "
+        f"pick): {verify_time * 1e3:.1f} ms (goal < 250; in reproduce() {report_full.timing_s['verify'] * 1e3:.1f} "
+        f"ms); {load_note()}"
     )
 
     # (2) many trajectories inside R*
@@ -168,6 +243,16 @@ def main(argv=None):
             f"{len(steps)} paths; there gha/optimal max step ratio is at most {np.max(gha[same] / optimal[same]):.4f}"
             f"; the other paths differ only by the branch R* assigns"
         )
+
+    # (3) the verification's soundness
+    print(f"\n(3) {args.demos} straight demonstrations between random task-space poses (101 samples, 2 s):")
+    totals = part_verification_soundness(gha_map, robot, args.demos, args.seed + 2)
+    print(
+        f"  {totals['motions']:,} motions between samples, {totals['fine']} of them colliding at 0.001 rad "
+        f"(fresh checker with the tool); the certified verification calls {totals['certified_called']} samples "
+        f"colliding and lets {totals['certified_missed']} colliding motions through (goal 0); the former 0.1 rad "
+        f"re-check calls {totals['sampled_called']} and lets {totals['sampled_missed']} through ({load_note()})"
+    )
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import connected_components
 
 from glfd_drake import cli
 from glfd_drake.gha.candidates import RobotCollisionQueries
+from glfd_drake.gha.map_collision import map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION, GhaMap, StaleMapError
 from glfd_drake.scenario import load_scenario, make_collision_checker, make_plant, make_ur_arm, tcp_frame
@@ -75,10 +76,8 @@ def test_every_edge_is_shorter_than_epsilon_and_collision_free_for_a_fresh_check
 
 
 def test_every_stored_edge_is_certified_by_a_fresh_checker_with_the_pieces_the_map_stores(gha_map, scenario):
-    from glfd_drake.collision.certified_motion import CertifiedMotionChecker
-
-    queries = fresh_queries(scenario, padded=True)
-    motion = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    queries = fresh_queries(scenario, padded=True)  # the map's certified checks, on a checker of its own
+    motion = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
     edges = gha_map.edges
     certificates = motion.segments_free(
         gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]], endpoints_known_free=True, keep_leaves=True
@@ -245,11 +244,9 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
 
     # A full certified re-check: a fresh checker with the box checks every mapped configuration, and
     # certifies every stored edge from scratch.
-    from glfd_drake.collision.certified_motion import CertifiedMotionChecker
-
     queries = fresh_queries(scenario, padded=True)
     queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
-    certified = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    certified = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
     mapped = np.flatnonzero(before["subspace"] >= 0)
     colliding = mapped[~queries.configs_free(before["configs"][mapped])]
     assert len(colliding) > 10 and len(colliding) < int(before["region"].sum())  # part of R*, not all
@@ -321,7 +318,7 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
         ~any_solution_free(scenario, queries, gha_map.poses[removed_now]),
     )
     assert mapped_now.sum() < (before["subspace"] >= 0).sum()
-    both_certified = CertifiedMotionChecker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    both_certified = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
     assert both_certified.segments_free(
         gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]], endpoints_known_free=True
     ).free.all()

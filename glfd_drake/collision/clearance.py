@@ -58,7 +58,7 @@ class ConfigurationPoses:
             members = np.flatnonzero(frame_of == k)
             R, p = self.frames[:, k, :3, :3], self.frames[:, k, :3, 3]
             local = points_F[members].reshape(-1, 3)
-            world = np.einsum("mij,nj->mni", R, local) + p[:, None, :]
+            world = np.matmul(local[None], np.swapaxes(R, 1, 2)) + p[:, None, :]  # (M,n,3)
             result[:, members] = world.reshape((len(self.frames), len(members)) + points_F.shape[1:])
         return result
 

@@ -43,29 +43,27 @@ def as_certificates(edge_pieces, edges) -> SegmentCertificates:
     )
 
 
-def replace_pieces(edge_pieces, edges, certificates: SegmentCertificates) -> tuple[np.ndarray, np.ndarray]:
-    """`edge_pieces` with the pieces of edges `edges` (indices) replaced by those of `certificates`
-    (one row per edge of `edges`, all free)."""
+def kept_pieces(edge_pieces, kept, replaced, certificates: SegmentCertificates) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of the edges `kept` (indices, in order), those of edges `replaced` (a subset of `kept`)
+    taken from `certificates` (one row per edge of `replaced`, in its order) -- one pass over the breaks."""
     offsets, breaks = edge_pieces
-    counts = np.diff(offsets).copy()
-    edges = np.asarray(edges, dtype=np.int64)
-    new_counts = np.diff(certificates.leaf_offsets)
-    counts[edges] = new_counts
-    source_offsets = offsets.copy()
-    replaced = np.zeros(len(counts), dtype=bool)
-    replaced[edges] = True
+    kept = np.asarray(kept, dtype=np.int64)
+    replaced = np.asarray(replaced, dtype=np.int64)
+    counts = np.diff(offsets)[kept]
+    position_of = np.searchsorted(kept, replaced) if len(replaced) else np.zeros(0, dtype=np.int64)
+    if not np.all(np.diff(kept) > 0):
+        position_of = np.array([int(np.flatnonzero(kept == edge)[0]) for edge in replaced], dtype=np.int64)
+    new_counts = np.diff(certificates.leaf_offsets) if len(replaced) else np.zeros(0, dtype=np.int64)
+    counts[position_of] = new_counts
     result_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    result = np.empty(result_offsets[-1])
-    keep = np.flatnonzero(~replaced)
-    kept_offsets, kept_breaks = select_pieces((source_offsets, breaks), keep)
-    positions = np.repeat(result_offsets[keep], np.diff(kept_offsets)) + (
-        np.arange(kept_offsets[-1]) - np.repeat(kept_offsets[:-1], np.diff(kept_offsets))
-    )
-    result[positions] = kept_breaks
-    positions = np.repeat(result_offsets[edges], new_counts) + (
-        np.arange(certificates.leaf_offsets[-1]) - np.repeat(certificates.leaf_offsets[:-1], new_counts)
-    )
-    result[positions] = certificates.leaf_breaks
+    # Where every output break comes from: the edge's old breaks, or the certificates' for replaced edges.
+    source = np.repeat(offsets[kept], counts) + (np.arange(result_offsets[-1]) - np.repeat(result_offsets[:-1], counts))
+    result = breaks[np.minimum(source, len(breaks) - 1)] if len(breaks) else np.zeros(result_offsets[-1])
+    if len(replaced):
+        positions = np.repeat(result_offsets[position_of], new_counts) + (
+            np.arange(certificates.leaf_offsets[-1]) - np.repeat(certificates.leaf_offsets[:-1], new_counts)
+        )
+        result[positions] = certificates.leaf_breaks
     return result_offsets, result
 
 

@@ -57,7 +57,7 @@ def make_map_collision_queries(scenario, parallelize: bool, arm=None) -> RobotCo
     motion_checker = None
     if scenario.map.edge_check == "certified":
         arm = arm if arm is not None else make_ur_arm(scenario)
-        motion_checker = CertifiedMotionChecker(checker, arm, scenario.robot_model_instance, parallelize=parallelize)
+        motion_checker = map_motion_checker(checker, arm, scenario.robot_model_instance, parallelize)
     return RobotCollisionQueries(
         checker, scenario.robot_model_instance, parallelize=parallelize, motion_checker=motion_checker
     )

@@ -39,7 +39,7 @@ from glfd_drake.collision.certified_motion import CertifiedMotionChecker
 from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
 from glfd_drake.collision.distance_kernels import segment_box_distance
 from glfd_drake.errors import GlfdInputError
-from glfd_drake.gha.edge_pieces import as_certificates, replace_pieces, select_pieces
+from glfd_drake.gha.edge_pieces import as_certificates, kept_pieces, select_pieces
 from glfd_drake.gha.map_collision import make_map_collision_queries, map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
@@ -249,13 +249,10 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         in_subspace = subspace >= 0
         kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
         kept_edges = edges[kept_index]
-        kept_pieces = gha_map.edge_pieces
-        rechecked = np.asarray([edge for edge in kept_index if int(edge) in new_pieces], dtype=np.int64)
-        if len(rechecked):
-            kept_pieces = replace_pieces(
-                kept_pieces, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
-            )
-        kept_pieces = select_pieces(kept_pieces, kept_index)
+        rechecked = kept_index[np.isin(kept_index, np.fromiter(new_pieces, dtype=np.int64, count=len(new_pieces)))]
+        kept = kept_pieces(
+            gha_map.edge_pieces, kept_index, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
+        )
         sizes = np.bincount(subspace[in_subspace], minlength=max(int(gha_map.subspace.max()) + 1, 1))
         region_id = gha_map._region_id()
         if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
@@ -284,7 +281,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
                 region=region,
                 pose_class=pose_class,
                 edges=kept_edges,
-                edge_pieces=kept_pieces,
+                edge_pieces=kept,
             )
         )
         _derive_cache(gha_map, motion, cache, kept_index, rechecked)
@@ -319,10 +316,11 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
 
 
 def _certificates_of(break_lists):
+    """The `SegmentCertificates` of free motions with the given fractions (one array per motion)."""
     counts = np.array([len(b) for b in break_lists], dtype=np.int64)
-    offsets = np.concatenate([[0], np.cumsum(counts)])
-    certificates = as_certificates((offsets, np.concatenate(break_lists)), np.arange(len(break_lists)))
-    return certificates
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    breaks = np.concatenate(break_lists) if break_lists else np.zeros(0)
+    return as_certificates((offsets, breaks), np.arange(len(break_lists)))
 
 
 def remove_object(gha_map, update_or_name) -> None:
@@ -402,7 +400,7 @@ class _UpdateCache:
         mapped: (n,) the poses mapped when the cache was built; live (n,) bool: still mapped now.
         row_of_pose: (N,) row of each pose in `mapped`, -1 for the others.
         capsule_ends: (n,G,2,3) world ends of every robot geometry's enclosing capsule at those poses.
-        capsule_lo, capsule_hi: (n,G,3) the capsules' axis-aligned boxes.
+        capsule_lo, capsule_hi: (n,G,3) the capsules' axis-aligned boxes; whole_lo, whole_hi (n,3) their union.
         edge_boxes: callable returning the `_EdgeBoxes` of the current edges (built or derived on first use).
         uncertified: (E,) bool, current edges whose pieces are not a certificate (a map built with sampled
             edge checks): never cleared without a check from scratch.
@@ -414,6 +412,8 @@ class _UpdateCache:
     capsule_ends: np.ndarray
     capsule_lo: np.ndarray
     capsule_hi: np.ndarray
+    whole_lo: np.ndarray
+    whole_hi: np.ndarray
     edge_boxes: object
     uncertified: np.ndarray
 
@@ -450,6 +450,7 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
             capsule_lo=ends.min(axis=2) - radius,
             capsule_hi=ends.max(axis=2) + radius,
         )
+        entry["whole_lo"], entry["whole_hi"] = entry["capsule_lo"].min(axis=1), entry["capsule_hi"].max(axis=1)
         caches.insert(0, entry)
         del caches[2:]
     edges = gha_map.edges
@@ -462,7 +463,7 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
         if found is None:
             found = _EdgeBoxes(edges, *_edge_boxes(gha_map, motion, np.arange(len(edges))))
             boxes.insert(0, found)
-            del boxes[4:]
+            _forget_old_boxes(boxes)
         return found.materialised(gha_map, motion)
 
     uncertified = np.zeros(len(edges), dtype=bool)
@@ -477,6 +478,8 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
         entry["capsule_ends"],
         entry["capsule_lo"],
         entry["capsule_hi"],
+        entry["whole_lo"],
+        entry["whole_hi"],
         edge_boxes,
         uncertified,
     )
@@ -561,13 +564,20 @@ class _EdgeBoxes:
         return self
 
 
+def _forget_old_boxes(boxes) -> None:
+    """Keeps the newest states' boxes and the oldest one's (the map as built or loaded, which every
+    `remove_object` of a placement search returns to)."""
+    if len(boxes) > 5:
+        del boxes[4:-1]
+
+
 def _derive_cache(gha_map, motion, cache: _UpdateCache, kept_index, rechecked) -> None:
     """Registers the edge boxes of the map's new state (after an update): derived lazily from the parent's
     (kept edges; those whose pieces the update changed are computed again), see `_EdgeBoxes`."""
     boxes = gha_map.__dict__.setdefault("_edge_box_caches", [])
     parent = cache.edge_boxes()
     boxes.insert(0, _EdgeBoxes(gha_map.edges, parent=parent, kept_index=kept_index, rechecked=rechecked))
-    del boxes[4:]
+    _forget_old_boxes(boxes)
 
 
 def _certify_stored_edges(gha_map, motion: CertifiedMotionChecker) -> None:
@@ -610,9 +620,19 @@ class _ObjectClearance:
         reach = np.einsum("pij,pj->pi", np.abs(self.R_o), self.half_o)
         self.lo_o = np.where(self.halfspace[:, None], -np.inf, self.p_o - reach)  # (pairs,3) world boxes
         self.hi_o = np.where(self.halfspace[:, None], np.inf, self.p_o + reach)
-        lo, hi = cache.capsule_lo[:, self.robot_of], cache.capsule_hi[:, self.robot_of]
+        # Box-box distances (n, pairs), computed where the pose's whole arm box comes within the margin of the
+        # objects' box (elsewhere the whole box's distance bounds every pair; exact distances replace it
+        # where a decision needs more, `_exact`).
+        reach = (float(self.padding.max()) if len(self.padding) else 0.0) + CERTIFICATE_MARGIN
+        whole_gap = np.maximum(
+            np.maximum(cache.whole_lo - self.hi_o.max(axis=0), self.lo_o.min(axis=0) - cache.whole_hi), 0.0
+        )
+        whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
+        self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
+        near = np.flatnonzero(whole <= reach)
+        lo, hi = cache.capsule_lo[near][:, self.robot_of], cache.capsule_hi[near][:, self.robot_of]
         gap = np.maximum(np.maximum(lo - self.hi_o[None], self.lo_o[None] - hi), 0.0)
-        self.pose_clearance = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+        self.pose_clearance[near] = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
         self.gha_map, self.motion, self.cache = gha_map, motion, cache
 
     def near_poses(self) -> np.ndarray:
@@ -683,12 +703,10 @@ class _ObjectClearance:
             return passing
         edges = gha_map.edges[entry_edges]
         rows_a, rows_b = cache.row_of_pose[edges[:, 0]], cache.row_of_pose[edges[:, 1]]
-        self._exact(np.concatenate([rows_a, rows_b]), np.tile(entry_columns, 2))
         g = self.robot_of[entry_columns]
         dq = np.abs(gha_map.configs[edges[:, 1]] - gha_map.configs[edges[:, 0]])
         D = np.einsum("kj,kj->k", dq, self.motion.motion.geometry_radii[g])
         Dc = np.einsum("kj,kj->k", dq, self.motion.motion.capsule_radii[g])
-        d_a, d_b = self.pose_clearance[rows_a, entry_columns], self.pose_clearance[rows_b, entry_columns]
         counts = np.diff(offsets)[entry_edges] - 1  # pieces per entry
         k = np.repeat(np.arange(len(entry_edges)), counts)
         first_break = np.repeat(offsets[entry_edges], counts) + (
@@ -696,9 +714,25 @@ class _ObjectClearance:
         )
         t0, t1 = breaks[first_break], breaks[first_break + 1]
         rounding = 1e-9 * (D[k] + Dc[k]) + 1e-12  # the check computes the same sums with other roundings
-        L0 = np.maximum(d_a[k] - t0 * Dc[k], d_b[k] - (1.0 - t0) * Dc[k]) - rounding
-        L1 = np.maximum(d_a[k] - t1 * Dc[k], d_b[k] - (1.0 - t1) * Dc[k]) - rounding
-        passes = (L0 > 0.0) & (L1 > 0.0) & (L0 + L1 > (t1 - t0) * D[k] + CERTIFICATE_MARGIN + rounding)
+
+        def piece_passes(pieces):
+            kk = k[pieces]
+            d_a, d_b = (
+                self.pose_clearance[rows_a[kk], entry_columns[kk]],
+                self.pose_clearance[rows_b[kk], entry_columns[kk]],
+            )
+            L0 = np.maximum(d_a - t0[pieces] * Dc[kk], d_b - (1.0 - t0[pieces]) * Dc[kk]) - rounding[pieces]
+            L1 = np.maximum(d_a - t1[pieces] * Dc[kk], d_b - (1.0 - t1[pieces]) * Dc[kk]) - rounding[pieces]
+            gap = L0 + L1 - (t1[pieces] - t0[pieces]) * D[kk] - CERTIFICATE_MARGIN - rounding[pieces]
+            return (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
+
+        # The boxes' bounds first, then the exact capsule distances of the entries whose pieces they fail.
+        passes = piece_passes(np.arange(len(k)))
+        failing = np.flatnonzero(~passes)
+        if len(failing):
+            entries = np.unique(k[failing])
+            self._exact(np.concatenate([rows_a[entries], rows_b[entries]]), np.tile(entry_columns[entries], 2))
+            passes[failing] = piece_passes(failing)
         passing[first_break[~passes]] = False
         return passing
 
