@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
 from glfd_drake.collision.distance_kernels import segment_box_distance, segment_segment_distance
 from glfd_drake.collision.motion_bounds import joint_radii
 from glfd_drake.gha.candidates import RobotCollisionQueries
@@ -237,6 +238,11 @@ def test_clearance_bounds_are_below_drakes_distance_and_configurations_are_decid
     true = np.maximum(exact, -motion.model.pair_padding)  # clearance of a touching pair: minus its padding
     assert np.all(screen <= distance + 1e-12)
     assert np.all(distance <= true + 1e-12) and np.all(slab <= true + 1e-12)
+    # The final bounds the checks decide with: below the truth, and Drake's distance where the others are weak.
+    final, final_slab = motion.clearances(q)
+    assert np.all(final <= true + 1e-12) and np.all(final_slab <= true + 1e-12)
+    weak = (distance <= CERTIFICATE_MARGIN) & (slab <= CERTIFICATE_MARGIN)
+    np.testing.assert_allclose(final[weak], exact[weak], rtol=0, atol=1e-12)
     sure = bounds.certainly_colliding(poses, rows, pairs).reshape(len(q), P)
     assert sure.any() and np.all(exact[sure] <= 0.0)
     drake_free = queries.configs_free(q)

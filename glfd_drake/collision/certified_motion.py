@@ -18,10 +18,12 @@ counted in `statistics["num_unresolved"]`. Pieces whose largest motion bound exc
 are cut whatever their clearances, which keeps the pieces a map stores short (`glfd_drake.gha`).
 
 Which bound a decision uses is a function of the configuration and the pair alone, never of the order in
-which segments were examined: the ball bound where it certifies, else the refined numpy bounds, and
-Drake's exact distance only where those do not exceed the margin (they cannot tell the pair from a
-contact; Drake then also decides whether the configuration collides, exactly as the checker would). A
-segment passes or fails on the final bounds of its ends, so the whole check -- and the tree of pieces it
+which segments were examined: the ball bound where it certifies, else the boxes and slab gap, else the
+capsules too, and Drake's exact distance only where those do not exceed the margin (they cannot tell the
+pair from a contact; Drake then also decides whether the configuration collides, exactly as the checker
+would). Each level is at least the one before, so a test that passes early passes on the final bounds
+too, and a test that fails early is repeated with them: a segment passes or fails on the final bounds of
+its ends (computed only where needed), so the whole check -- and the tree of pieces it
 ends with -- is a function of the motion and the scene. `segments_free(..., keep_leaves=True)` returns
 that tree's leaves (`SegmentCertificates`); a later check after an object was added can start from them
 (`start_leaves`) and gets the answer a check from scratch gets.
@@ -66,18 +68,15 @@ class SegmentCertificates:
     leaf_offsets: np.ndarray | None = None
     leaf_breaks: np.ndarray | None = None
 
-    def leaves(self, motion: int) -> np.ndarray:
-        """(n,2) the certified pieces (t_start, t_end) of one free motion."""
-        breaks = self.leaf_breaks[self.leaf_offsets[motion] : self.leaf_offsets[motion + 1]]
-        return np.stack([breaks[:-1], breaks[1:]], axis=1)
-
 
 class _Nodes:
     """Configurations met by a breadth-first batch, with per-pair bounds and whether they are final.
 
     `clearance` holds the best distance bound so far (the ball screen until the entry is refined),
-    `slab` the pair's slab gap (-inf until refined), `level` 0 (screened) or 2 (final: refined, and Drake's
-    exact distance where neither the numpy bounds nor the slab are positive).
+    `slab` the pair's slab gap (-inf until refined), `level` how far the entry got: 0 screened (balls),
+    1 boxes and slab gap, 2 capsules too, 3 Drake's exact distance (for entries whose level-2 bounds do
+    not exceed the margin). A decision looks at level 2 (or 3) at most, and raises an entry only as far as
+    the decision needs, which does not change it: a test passing with lower levels passes with higher ones.
     """
 
     def __init__(self, num_pairs, capacity=4096):
@@ -252,12 +251,15 @@ class CertifiedMotionChecker:
             return np.zeros(0, dtype=bool)
         poses = self.bounds.poses(Q)
         screen = self.bounds.screen(poses)
-        rows, pairs = np.nonzero(screen <= 0.0)
+        rows, pairs = np.nonzero(screen <= CERTIFICATE_MARGIN)
         status = np.full(len(Q), _FREE, dtype=np.int8)
         if len(rows):
-            distance, slab = self.bounds.refine(poses, rows, pairs)
+            distance, slab = self.bounds.boxes(poses, rows, pairs)
             self.statistics["num_refined_entries"] += len(rows)
             weak = (distance <= CERTIFICATE_MARGIN) & (slab <= CERTIFICATE_MARGIN)
+            rows, pairs, distance, slab = rows[weak], pairs[weak], distance[weak], slab[weak]
+            distance = np.maximum(distance, self.bounds.capsules(poses, rows, pairs))
+            weak = distance <= CERTIFICATE_MARGIN
             rows, pairs = rows[weak], pairs[weak]
             sure = self.bounds.certainly_colliding(poses, rows, pairs)
             status[rows[sure]] = _COLLIDING
@@ -274,13 +276,13 @@ class CertifiedMotionChecker:
         return status == _FREE
 
     # --------------------------------------------------------------------------------------------
-    def _refine(self, nodes: _Nodes, rows, pairs):
-        """Brings screened entries (rows, pairs) to their final bounds.
+    def _refine(self, nodes: _Nodes, rows, pairs, target: int = 2):
+        """Raises entries (rows, pairs) to at least level `target` (1: boxes and slab gap, 2: capsules too).
 
-        An entry neither of whose bounds exceeds the margin is *weak*: the bounds cannot tell it from a
-        contact. It collides certainly (inscribed capsules, for nodes of unknown status) or is measured
-        by Drake, whose exact distance then is the entry's clearance (level 3) -- so that a configuration
-        is called free exactly when the checker calls it free, also at exact contacts.
+        An entry neither of whose level-2 bounds exceeds the margin is *weak*: the bounds cannot tell it
+        from a contact. It collides certainly (inscribed capsules, for nodes of unknown status) or is
+        measured by Drake, whose exact distance then is the entry's clearance (level 3) -- so that a
+        configuration is called free exactly when the checker calls it free, also at exact contacts.
 
         Returns:
             (rows, pairs) of the entries found colliding (certainly, by Drake, or weak without Drake).
@@ -288,7 +290,7 @@ class CertifiedMotionChecker:
         none = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
         rows = np.asarray(rows, dtype=np.int64)
         pairs = np.asarray(pairs, dtype=np.int64)
-        todo = nodes.level[rows, pairs] == 0
+        todo = nodes.level[rows, pairs] < target
         rows, pairs = rows[todo], pairs[todo]
         if len(rows) == 0:
             return none
@@ -296,12 +298,20 @@ class CertifiedMotionChecker:
         rows, pairs = key // self.num_pairs, key % self.num_pairs
         used, local = np.unique(rows, return_inverse=True)
         poses = self.bounds.poses(nodes.q[used])
-        distance, slab = self.bounds.refine(poses, local, pairs)
-        self.statistics["num_refined_entries"] += len(rows)
+        first = nodes.level[rows, pairs] == 0
+        if first.any():
+            distance, slab = self.bounds.boxes(poses, local[first], pairs[first])
+            r, p = rows[first], pairs[first]
+            nodes.clearance[r, p] = np.maximum(nodes.clearance[r, p], distance)
+            nodes.slab[r, p] = slab
+            nodes.level[r, p] = 1
+            self.statistics["num_refined_entries"] += int(first.sum())
+        if target < 2:
+            return none
+        distance = self.bounds.capsules(poses, local, pairs)
         nodes.clearance[rows, pairs] = np.maximum(nodes.clearance[rows, pairs], distance)
-        nodes.slab[rows, pairs] = slab
         nodes.level[rows, pairs] = 2
-        weak = (nodes.clearance[rows, pairs] <= CERTIFICATE_MARGIN) & (slab <= CERTIFICATE_MARGIN)
+        weak = (nodes.clearance[rows, pairs] <= CERTIFICATE_MARGIN) & (nodes.slab[rows, pairs] <= CERTIFICATE_MARGIN)
         if not weak.any():
             return none
         rows, pairs, local = rows[weak], pairs[weak], local[weak]
@@ -348,7 +358,13 @@ class CertifiedMotionChecker:
         rows, pairs = np.nonzero(screened)
         colliding = np.zeros((len(index), self.num_pairs), dtype=bool)
         if len(rows):
-            hit_rows, hit_pairs = self._refine(nodes, index[rows], pairs)
+            # The boxes first; what they leave within the margin gets the capsules (then Drake if weak).
+            self._refine(nodes, index[rows], pairs, target=1)
+            left = (nodes.clearance[index[rows], pairs] <= CERTIFICATE_MARGIN) & (
+                nodes.slab[index[rows], pairs] <= CERTIFICATE_MARGIN
+            )
+            rows, pairs = rows[left], pairs[left]
+            hit_rows, hit_pairs = self._refine(nodes, index[rows], pairs, target=2)
             # Entries refined earlier (level 3) that collide, and those found now.
             earlier = (nodes.level[index[rows], pairs] == 3) & (nodes.clearance[index[rows], pairs] <= 0.0)
             colliding[rows[earlier], pairs[earlier]] = True
@@ -376,16 +392,21 @@ class CertifiedMotionChecker:
         if len(segments) == 0:
             return too_long
         D_slab = np.einsum("ij,ij->i", np.abs(dq[segments]), self.motion.slab_radii[pairs]) + CERTIFICATE_MARGIN
-        rows = np.concatenate([a[segments], b[segments]])
-        both_pairs = np.concatenate([pairs, pairs])
-        if (nodes.level[rows, both_pairs] == 0).any():
-            self._refine(nodes, rows, both_pairs)
         A, B = a[segments], b[segments]
-        still = (nodes.clearance[A, pairs] + nodes.clearance[B, pairs] <= D[segments, pairs]) & (
-            nodes.slab[A, pairs] + nodes.slab[B, pairs] <= D_slab
-        )
+        for target in (1, 2):
+            # Raise the failing entries' ends one level (boxes, then capsules and Drake) and test again.
+            rows = np.concatenate([A, B])
+            both_pairs = np.concatenate([pairs, pairs])
+            if (nodes.level[rows, both_pairs] < target).any():
+                self._refine(nodes, rows, both_pairs, target=target)
+            still = (nodes.clearance[A, pairs] + nodes.clearance[B, pairs] <= D[segments, pairs]) & (
+                nodes.slab[A, pairs] + nodes.slab[B, pairs] <= D_slab
+            )
+            segments, pairs, A, B, D_slab = segments[still], pairs[still], A[still], B[still], D_slab[still]
+            if len(segments) == 0:
+                break
         result = too_long.copy()
-        result[segments[still]] = True
+        result[segments] = True
         return result
 
     def pairs_of_environment(self, environment_geometries) -> np.ndarray:

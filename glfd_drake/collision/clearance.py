@@ -8,13 +8,14 @@ array are the model's pairs, environment pairs first):
 
 * `screen` (all pairs of every configuration): bounding balls -- ball against the environment's box,
   ball against ball -- a few flops per pair;
-* `refine` (for the entries a decision needs): the best of the ball, the distance between the two
+* `boxes` (for the entries a decision needs): the best of the ball and the distance between the two
   geometries' bounding boxes in the frame of either (for a robot geometry its support's exact half width
-  along each axis, `ShapeSupport.extent`; exact when the nearest features are faces), the distance
-  between enclosing capsules (`segment_box_distance`, `segment_segment_distance`), and for half-spaces
+  along each axis, `ShapeSupport.extent`; exact when the nearest features are faces), for half-spaces
   the exact signed distance of the support; plus the pair's *slab gap*: the gap between the two
   geometries' projections on the pair's slab direction (`MotionBounds.slab_frame`), which certifies
   separation on its own;
+* `capsules` (for the entries the boxes cannot decide): the distance between enclosing capsules
+  (`segment_box_distance`, `segment_segment_distance`); `refine` is the best of all of these;
 * `DrakePairDistances`: the exact signed distance SceneGraph computes for the two geometries, which is
   what the checker compares with the padding.
 
@@ -186,12 +187,12 @@ class ClearanceBounds:
             bounds[:, Pe + columns] = np.sqrt((between * between).sum(axis=2)) - self._self_sphere_radii[columns]
         return bounds - self.padding
 
-    def refine(self, poses: ConfigurationPoses, rows, pairs):
+    def boxes(self, poses: ConfigurationPoses, rows, pairs):
         """(distance bound (K,), slab gap (K,)) of single entries: configuration rows (K,) of `poses`, pairs (K,).
 
-        The distance bound is the best of the bounds listed in the module docstring (at least the ball
-        bound); the slab gap is the gap between the two geometries' projections on the pair's slab
-        direction, minus the padding (-inf for half-spaces).
+        The distance bound is the best of the ball and the bounding boxes in either frame (the exact
+        signed distance for half-spaces); the slab gap is the gap between the two geometries' projections
+        on the pair's slab direction (-inf for half-spaces); both minus the padding.
         """
         rows = np.asarray(rows, dtype=np.int64)
         pairs = np.asarray(pairs, dtype=np.int64)
@@ -220,13 +221,6 @@ class ClearanceBounds:
             own_offset = np.einsum("kji,kj->ki", R, p_env - center)
             gap = np.maximum(np.abs(own_offset) - box_extent - self._own_extent[g], 0.0)
             best = np.maximum(best, np.linalg.norm(gap, axis=1))
-            # Enclosing capsule against the box.
-            ends = self._capsule_G[g] @ _transpose(R) + p[:, None]
-            ends_local = (ends - p_env[:, None]) @ R_env
-            capsule = (
-                segment_box_distance(ends_local[:, 0], ends_local[:, 1], half) - self.model.robot.capsule_radius[g]
-            )
-            best = np.maximum(best, capsule)
             # Half-spaces (z <= 0 of their frame): the support's exact signed distance.
             halfspace = self._env_halfspace[e]
             best = np.where(halfspace, local[:, 2] - extent[:, 2], best)
@@ -254,11 +248,6 @@ class ClearanceBounds:
                     np.abs(offset) - self._own_extent[first] - self._extent(second[:, None], axes_second), 0.0
                 )
                 best = np.maximum(best, np.linalg.norm(gap, axis=1))
-            a = self._capsule_G[low] @ _transpose(R1) + X1[:, None, :3, 3]
-            b = self._capsule_G[high] @ _transpose(R2) + X2[:, None, :3, 3]
-            capsule = segment_segment_distance(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
-            radius = self.model.robot.capsule_radius
-            best = np.maximum(best, capsule - radius[low] - radius[high])
             distance[~environment] = best
             n = poses.frames[k, self.slab_frame[pairs[~environment]], :3, 2]
             extent_1 = self._extent(low, np.einsum("kji,kj->ki", R1, n))
@@ -266,6 +255,40 @@ class ClearanceBounds:
             slab[~environment] = np.abs(np.einsum("ki,ki->k", between, n)) - extent_1 - extent_2
         padding = self.padding[pairs]
         return distance - padding, slab - padding
+
+    def capsules(self, poses: ConfigurationPoses, rows, pairs) -> np.ndarray:
+        """(K,) the distance between the enclosing capsules (or capsule and environment box), minus the
+        padding, of single entries; -inf for half-spaces (whose `boxes` bound is exact)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        pairs = np.asarray(pairs, dtype=np.int64)
+        distance = np.empty(len(pairs))
+        Pe = self.num_environment_pairs
+        radius = self.model.robot.capsule_radius
+        environment = pairs < Pe
+        if environment.any():
+            e = pairs[environment]
+            g = self._env_robot[e]
+            X = poses.at(rows[environment], g)
+            ends = self._capsule_G[g] @ _transpose(X[:, :3, :3]) + X[:, None, :3, 3]
+            ends_local = (ends - self._env_p[e][:, None]) @ self._env_R[e]
+            value = segment_box_distance(ends_local[:, 0], ends_local[:, 1], self._env_half[e]) - radius[g]
+            distance[environment] = np.where(self._env_halfspace[e], -np.inf, value)
+        if (~environment).any():
+            s = pairs[~environment] - Pe
+            low, high = self._self_low[s], self._self_high[s]
+            X1, X2 = poses.at(rows[~environment], low), poses.at(rows[~environment], high)
+            a = self._capsule_G[low] @ _transpose(X1[:, :3, :3]) + X1[:, None, :3, 3]
+            b = self._capsule_G[high] @ _transpose(X2[:, :3, :3]) + X2[:, None, :3, 3]
+            distance[~environment] = (
+                segment_segment_distance(a[:, 0], a[:, 1], b[:, 0], b[:, 1]) - radius[low] - radius[high]
+            )
+        return distance - self.padding[pairs]
+
+    def refine(self, poses: ConfigurationPoses, rows, pairs):
+        """(distance bound (K,), slab gap (K,)): the best of every numpy bound of single entries (`boxes` and
+        `capsules`) and the slab gap."""
+        distance, slab = self.boxes(poses, rows, pairs)
+        return np.maximum(distance, self.capsules(poses, rows, pairs)), slab
 
     def certainly_colliding(self, poses: ConfigurationPoses, rows, pairs) -> np.ndarray:
         """(K,) True where the pair certainly collides: inscribed capsules overlap by more than the margin.

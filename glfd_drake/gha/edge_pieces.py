@@ -65,21 +65,3 @@ def kept_pieces(edge_pieces, kept, replaced, certificates: SegmentCertificates) 
         )
         result[positions] = certificates.leaf_breaks
     return result_offsets, result
-
-
-def piece_ends(edge_pieces, Q_a, Q_b):
-    """Every piece of every edge: (edge (K',), t0, t1, q0 (K',6), q1 (K',6)).
-
-    The configurations are computed as the certified check computes them: the edge's own ends at t = 0
-    and 1, Q_a + t (Q_b - Q_a) inside.
-    """
-    offsets, breaks = edge_pieces
-    counts = np.diff(offsets)
-    edge_of = np.repeat(np.arange(len(counts)), counts)
-    position = np.arange(len(breaks)) - np.repeat(offsets[:-1], counts)
-    q = Q_a[edge_of] + breaks[:, None] * (Q_b[edge_of] - Q_a[edge_of])
-    q[position == 0] = Q_a[edge_of[position == 0]]
-    last = position == np.repeat(counts, counts) - 1
-    q[last] = Q_b[edge_of[last]]
-    starts = np.flatnonzero(~last)
-    return edge_of[starts], breaks[starts], breaks[starts + 1], q[starts], q[starts + 1]

@@ -68,6 +68,8 @@ class ObjectUpdate:
         num_edge_checks: bridging edges whose certified check needed more than their stored pieces.
         seconds: wall time of the update.
         geometry_ids: the checker's GeometryIds of the object.
+        stage_seconds: {stage: seconds} where the time went (setup, configurations, edges cleared, bridging
+            edges, components, classes).
     """
 
     name: str
@@ -89,6 +91,7 @@ class ObjectUpdate:
     edge_policy: str = "bridging"
     exact: bool = True
     geometry_ids: list = dataclasses.field(default_factory=list, repr=False)
+    stage_seconds: dict = dataclasses.field(default_factory=dict, repr=False)
 
 
 def ensure_collision(gha_map):
@@ -165,6 +168,15 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         new_ids = [gid for gid in environment.geometry_id if int(gid.get_value()) not in ids_before]
         new_pairs = _object_pairs(motion, new_ids)
         queries_before = _drake_queries(motion)
+        stages = {"setup": time.perf_counter() - start}
+        mark = time.perf_counter()
+
+        def stage(label):
+            nonlocal mark
+            now = time.perf_counter()
+            stages[label] = now - mark
+            mark = now
+
         edges = gha_map.edges
         bounds = _ObjectClearance(gha_map, motion, cache, new_pairs)
         # 1. Mapped configurations: only the new object's pairs can make them collide. Where the capsules'
@@ -186,6 +198,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             tool_overlap[near_poses[hit_rows[hits[hit_rows][:, flange_pair].any(axis=1)]]] = True
         is_colliding = np.zeros(gha_map.num_poses, dtype=bool)
         is_colliding[colliding] = True
+        stage("configurations")
         # 2. Stored edges: those touching a colliding pose go; the others are cleared when none of their
         #    geometries' boxes over their certified pieces (`_edge_boxes`) comes near the object, else
         #    uncertain. Uncertain edges are checked only where they join two components of the cleared
@@ -208,15 +221,14 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         edge_checks = [0]
 
         def check_edges(batch):
-            free, certificates, needed_more = _certified_edges(gha_map, batch, new_pairs, motion, exact, passing_pieces)
+            free, pieces, needed_more = _certified_edges(
+                gha_map, batch, new_pairs, motion, exact, passing_pieces, cache.uncertified
+            )
             edge_checks[0] += needed_more
-            for position, edge in enumerate(batch):
-                if free[position]:
-                    new_pieces[int(edge)] = certificates.leaf_breaks[
-                        certificates.leaf_offsets[position] : certificates.leaf_offsets[position + 1]
-                    ]
+            new_pieces.update(pieces)
             return free
 
+        stage("edges cleared")
         bridging = np.zeros(0, dtype=np.int64)
         if edge_policy == "bridging":
             bridging = _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges)
@@ -224,6 +236,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         removed_edges = edges[~keep]
         kept_index = np.flatnonzero(keep)
 
+        stage("bridging edges")
         # 3. Each subspace keeps its largest connected component.
         subspace = gha_map.subspace.copy()
         subspace[colliding] = -1
@@ -259,6 +272,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             region_id = int(np.argmax(sizes))
         region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(gha_map.region)
 
+        stage("components")
         # 4. Classes.
         pose_class = gha_map.pose_class.copy()
         left_subspace = (gha_map.subspace >= 0) & ~in_subspace
@@ -272,6 +286,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         configs = gha_map.configs.copy()
         configs[~in_subspace] = np.nan
 
+        stage("classes")
         removed = np.flatnonzero(gha_map.region & ~region)
         changed = np.flatnonzero(pose_class != gha_map.pose_class)
         gha_map._restore(
@@ -300,6 +315,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             num_config_checks=int(_drake_queries(motion) - queries_before),
             num_edge_checks=int(edge_checks[0]),
             seconds=time.perf_counter() - start,
+            stage_seconds=stages,
             shape=shape,
             _previous=previous,
             edge_policy=edge_policy,
@@ -737,65 +753,49 @@ class _ObjectClearance:
         return passing
 
 
-def _certified_edges(gha_map, batch, new_pairs, motion: CertifiedMotionChecker, exact, passing_pieces):
-    """(free (B,), certificates, number of edges that needed more than their pieces) of stored edges
-    `batch` (indices), whose ends are free with the new object.
+def _certified_edges(gha_map, batch, new_pairs, motion: CertifiedMotionChecker, exact, passing_pieces, uncertified):
+    """(free (B,), {edge: fractions} the certified pieces of the free ones, number of edges that needed more
+    than their stored pieces) of stored edges `batch` (indices), whose ends are free with the new object.
 
-    With stored pieces, the certified check starts from them and tests the new object's pairs there
-    (`segments_free(start_leaves=...)`, the answer of a check from scratch); without, it checks from scratch.
+    The certified check starts from an edge's stored pieces and tests the new object's pairs there
+    (`segments_free(start_leaves=...)`, the answer of a check from scratch; pieces `passing_pieces` proved to
+    pass are kept as they are). Edges marked `uncertified` (their pieces certify nothing, `_UpdateCache`)
+    are checked from scratch on every pair.
     """
-    edges = gha_map.edges[batch]
-    q_a, q_b = gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]]
-    start = as_certificates(gha_map.edge_pieces, batch)
+    free = np.zeros(len(batch), dtype=bool)
+    pieces = {}
+    needed_more = 0
     offsets = gha_map.edge_pieces[0]
-    counts = np.diff(offsets)[batch] - 1
-    first_break = np.repeat(offsets[batch], counts) + (
-        np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    )
-    passing = passing_pieces[first_break]  # pieces proved to pass: the check keeps them as they are
-    uncertified = gha_map.__dict__.get("_uncertified_edges")
-    if uncertified is not None and len(uncertified):
-        N = gha_map.num_poses
-        from_scratch = np.isin(edges[:, 0] * N + edges[:, 1], uncertified[:, 0] * N + uncertified[:, 1])
-        if from_scratch.any():
-            # Not certified with the old obstacles: start from the whole motion, every pair tested.
-            free = np.zeros(len(batch), dtype=bool)
-            parts = {}
-            for subset, kwargs in (
-                (np.flatnonzero(from_scratch), {}),
-                (
-                    np.flatnonzero(~from_scratch),
-                    dict(start_leaves=as_certificates(gha_map.edge_pieces, batch[~from_scratch]), new_pairs=new_pairs),
-                ),
-            ):
-                if len(subset):
-                    parts[tuple(subset)] = motion.segments_free(
-                        q_a[subset], q_b[subset], endpoints_known_free=True, keep_leaves=True, use_drake=exact, **kwargs
-                    )
-            lists = [None] * len(batch)
-            for subset, certificates in parts.items():
-                for position, row in enumerate(subset):
-                    free[row] = certificates.free[position]
-                    lists[row] = certificates.leaf_breaks[
-                        certificates.leaf_offsets[position] : certificates.leaf_offsets[position + 1]
-                    ]
-            merged = _certificates_of([b if len(b) else np.array([0.0, 1.0]) for b in lists])
-            merged.free = free
-            return free, merged, int(len(batch))
-    certificates = motion.segments_free(
-        q_a,
-        q_b,
-        endpoints_known_free=True,
-        keep_leaves=True,
-        start_leaves=start,
-        new_pairs=new_pairs,
-        use_drake=exact,
-        start_passing=passing,
-    )
-    old_counts = np.diff(start.leaf_offsets)
-    new_counts = np.diff(certificates.leaf_offsets)
-    needed_more = int(np.sum(~certificates.free | (old_counts != new_counts)))
-    return certificates.free, certificates, needed_more
+    for subset, incremental in (
+        (np.flatnonzero(~uncertified[batch]), True),
+        (np.flatnonzero(uncertified[batch]), False),
+    ):
+        if len(subset) == 0:
+            continue
+        edges = batch[subset]
+        q_a, q_b = gha_map.configs[gha_map.edges[edges, 0]], gha_map.configs[gha_map.edges[edges, 1]]
+        options = {}
+        if incremental:
+            counts = np.diff(offsets)[edges] - 1
+            first_break = np.repeat(offsets[edges], counts) + (
+                np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+            )
+            options = dict(
+                start_leaves=as_certificates(gha_map.edge_pieces, edges),
+                new_pairs=new_pairs,
+                start_passing=passing_pieces[first_break],
+            )
+        result = motion.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True, use_drake=exact, **options)
+        free[subset] = result.free
+        new_counts = np.diff(result.leaf_offsets)
+        needed_more += (
+            int(np.sum(~result.free | (new_counts != np.diff(offsets)[edges]))) if incremental else len(edges)
+        )
+        for position in np.flatnonzero(result.free):
+            pieces[int(edges[position])] = result.leaf_breaks[
+                result.leaf_offsets[position] : result.leaf_offsets[position + 1]
+            ]
+    return free, pieces, needed_more
 
 
 def _all_candidates_collide(gha_map, poses, object_ids, exact=True) -> np.ndarray:

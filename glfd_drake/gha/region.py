@@ -148,7 +148,12 @@ class GhaMap:
                 f"collision {stats.get('config_check_seconds', 0):.2f}, wavefronts "
                 f"{stats.get('wavefront_seconds', 0):.2f}, edge checks {stats.get('edge_check_seconds', 0):.2f}); "
                 f"collision checks: {stats.get('num_config_checks', 0)} IK solutions + "
-                f"{stats.get('num_edge_checks', 0)} edges ({stats.get('num_edge_sample_checks', 0)} samples)"
+                f"{stats.get('num_edge_checks', 0)} edges ({stats.get('num_edge_sample_checks', 0)} "
+                + (
+                    "configurations inside them, certified)"
+                    if (self.metadata.get("edge_check") or {}).get("method") == "certified"
+                    else "samples)"
+                )
             )
         if self._objects:
             lines.append("objects: " + ", ".join(update.name for update in self._objects))
