@@ -305,19 +305,26 @@ def part_e(recheck_all):
     print("== (e) certified vs sampled edge checks: builds and a 0.001 rad re-check of every stored edge ==")
     for scene in THIN_OBSTACLE_SCENES:
         base = load_scenario(SCENES / scene)
-        rows = []
-        for label, edge_check, edge_step in (
-            ("certified", "certified", base.map.edge_step),
-            ("sampled 0.1 rad", "sampled", 0.1),
-            ("sampled 0.01 rad", "sampled", 0.01),
-        ):
+        variants = {
+            "certified": ("certified", base.map.edge_step),
+            "sampled 0.1 rad": ("sampled", 0.1),
+            "sampled 0.01 rad": ("sampled", 0.01),
+        }
+        seconds, maps = {}, {}
+        # The two compared builds alternate twice (a shared machine's load drifts); each keeps its best time.
+        for label in ("sampled 0.1 rad", "certified", "sampled 0.1 rad", "certified", "sampled 0.01 rad"):
+            edge_check, edge_step = variants[label]
             scenario = dataclasses.replace(
                 base, map=dataclasses.replace(base.map, edge_check=edge_check, edge_step=edge_step)
             )
             scenario.path = base.path
             start = time.perf_counter()
-            gha_map = GhaMap.build(scenario, progress=False)
-            seconds = time.perf_counter() - start
+            maps[label] = GhaMap.build(scenario, progress=False)
+            seconds[label] = min(seconds.get(label, np.inf), time.perf_counter() - start)
+        print(f"  {scene} ({load_note()}; builds: best of two, alternating, except sampled 0.01 rad):")
+        for label, (edge_check, _edge_step) in variants.items():
+            gha_map = maps[label]
+            scenario = dataclasses.replace(base, map=dataclasses.replace(base.map, edge_check=edge_check))
             stats = gha_map.metadata["statistics"]
             certified = stats.get("certified_checks", {})
             drake_checks = (
@@ -326,9 +333,6 @@ def part_e(recheck_all):
                 else stats["num_config_checks"] + stats["num_edge_sample_checks"]
             )
             colliding, rechecked, samples = fine_recheck(scenario, gha_map, recheck_all or edge_check == "certified")
-            rows.append((label, seconds, gha_map, certified, drake_checks, colliding, rechecked, samples))
-        print(f"  {scene} ({load_note()}):")
-        for label, seconds, gha_map, certified, drake_checks, colliding, rechecked, samples in rows:
             distance = (
                 f", {certified['num_configurations']:,} configurations bounded, {certified['num_drake_pairs']:,} "
                 f"exact pair distances, {certified['num_unresolved']} motions unresolved"
@@ -336,11 +340,12 @@ def part_e(recheck_all):
                 else ""
             )
             print(
-                f"    {label:17s} {seconds:6.1f} s ({seconds / rows[1][1]:.2f}x sampled 0.1), "
-                f"R* {int(gha_map.region.sum())}, {len(gha_map.edges):,} stored edges; "
+                f"    {label:17s} {seconds[label]:6.1f} s ({seconds[label] / seconds['sampled 0.1 rad']:.2f}x sampled "
+                f"0.1), R* {int(gha_map.region.sum())}, {len(gha_map.edges):,} stored edges; "
                 f"Drake configuration checks {drake_checks:,}{distance}; "
                 f"0.001 rad re-check: {colliding} colliding of {len(gha_map.edges):,} ({rechecked:,} edges, "
-                f"{samples:,} samples re-checked by Drake)"
+                f"{samples:,} samples re-checked by Drake)",
+                flush=True,
             )
 
 

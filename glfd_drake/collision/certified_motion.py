@@ -36,7 +36,12 @@ import time
 
 import numpy as np
 
-from glfd_drake.collision.clearance import CERTIFICATE_MARGIN, ClearanceBounds, DrakePairDistances
+from glfd_drake.collision.clearance import (
+    CERTIFICATE_MARGIN,
+    ClearanceBounds,
+    ConfigurationPoses,
+    DrakePairDistances,
+)
 from glfd_drake.collision.geometry_model import CollisionGeometryModel
 from glfd_drake.collision.motion_bounds import MotionBounds
 
@@ -83,17 +88,19 @@ class _Nodes:
         self.num_pairs = num_pairs
         self.size = 0
         self.q = np.empty((capacity, 6))
+        self.frames = np.empty((capacity, 7, 4, 4))  # the DH frames, computed once per node
         self.clearance = np.empty((capacity, num_pairs))
         self.slab = np.empty((capacity, num_pairs))
         self.level = np.empty((capacity, num_pairs), dtype=np.int8)
         self.status = np.empty(capacity, dtype=np.int8)
         self.partial = np.zeros(capacity, dtype=bool)  # screened on some pairs only (incremental checks)
 
-    def add(self, q, clearance, status, partial=False) -> np.ndarray:
+    def add(self, q, frames, clearance, status, partial=False) -> np.ndarray:
         count = len(q)
-        while self.size + count > len(self.q):
-            grow = len(self.q)
+        if self.size + count > len(self.q):
+            grow = max(len(self.q), self.size + count - len(self.q))
             self.q = np.concatenate([self.q, np.empty((grow, 6))])
+            self.frames = np.concatenate([self.frames, np.empty((grow, 7, 4, 4))])
             self.clearance = np.concatenate([self.clearance, np.empty((grow, self.num_pairs))])
             self.slab = np.concatenate([self.slab, np.empty((grow, self.num_pairs))])
             self.level = np.concatenate([self.level, np.empty((grow, self.num_pairs), dtype=np.int8)])
@@ -101,6 +108,7 @@ class _Nodes:
             self.partial = np.concatenate([self.partial, np.zeros(grow, dtype=bool)])
         index = np.arange(self.size, self.size + count)
         self.q[index] = q
+        self.frames[index] = frames
         self.clearance[index] = clearance
         self.slab[index] = -np.inf
         self.level[index] = 0
@@ -224,6 +232,14 @@ class CertifiedMotionChecker:
     def num_pairs(self) -> int:
         return self.model.num_pairs
 
+    def _add_nodes(self, nodes: _Nodes, q, status, pairs=None, partial=False) -> np.ndarray:
+        """Adds configurations q as nodes: their DH frames and ball screen (on `pairs` (P,) bool, or all)."""
+        poses = self.bounds.poses(q)
+        return nodes.add(q, poses.frames, self.bounds.screen(poses, pairs), status, partial=partial)
+
+    def _poses(self, nodes: _Nodes, index) -> ConfigurationPoses:
+        return ConfigurationPoses(nodes.frames[index], self.bounds)
+
     # --------------------------------------------------------------------------------------------
     def clearances(self, Q):
         """(distance (M,P), slab (M,P)): the final bounds of every pair at Q (Drake where both are not positive).
@@ -233,7 +249,7 @@ class CertifiedMotionChecker:
         self.sync()
         Q = np.asarray(Q, dtype=float).reshape(-1, 6)
         nodes = _Nodes(self.num_pairs, max(len(Q), 1))
-        index = nodes.add(Q, self.bounds.screen(self.bounds.poses(Q)), _FREE)
+        index = self._add_nodes(nodes, Q, _FREE)
         self._refine(nodes, np.repeat(index, self.num_pairs), np.tile(np.arange(self.num_pairs), len(index)))
         return nodes.clearance[index], nodes.slab[index]
 
@@ -297,7 +313,7 @@ class CertifiedMotionChecker:
         key = np.unique(rows * self.num_pairs + pairs)
         rows, pairs = key // self.num_pairs, key % self.num_pairs
         used, local = np.unique(rows, return_inverse=True)
-        poses = self.bounds.poses(nodes.q[used])
+        poses = self._poses(nodes, used)
         first = nodes.level[rows, pairs] == 0
         if first.any():
             distance, slab = self.bounds.boxes(poses, local[first], pairs[first])
@@ -429,7 +445,7 @@ class CertifiedMotionChecker:
             return np.zeros((0, self.num_pairs), dtype=bool)
         pairs_mask = np.asarray(pairs_mask, dtype=bool)
         nodes = _Nodes(self.num_pairs, len(Q))
-        index = nodes.add(Q, self.bounds.screen(self.bounds.poses(Q), pairs_mask), _UNKNOWN)
+        index = self._add_nodes(nodes, Q, _UNKNOWN, pairs_mask)
         self.statistics["num_configurations"] += len(Q)
         self._use_drake = use_drake
         try:
@@ -520,18 +536,13 @@ class CertifiedMotionChecker:
         self, Q_a, Q_b, endpoints_known_free, keep_leaves, start_breaks=None, new_pairs=None, start_passing=None
     ):
         M = len(Q_a)
-        nodes = _Nodes(self.num_pairs, max(4 * M, 64))
+        nodes = _Nodes(self.num_pairs, max(4 * M, 64) + (len(start_breaks[1]) if start_breaks is not None else 0))
         ends, inverse = np.unique(np.concatenate([Q_a, Q_b]), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
         # An incremental check screens its earlier pieces' ends on the new pairs only, and the other pairs
         # only where a piece has to be cut (`_complete`).
         only = None if start_breaks is None else np.asarray(new_pairs, dtype=bool)
-        index = nodes.add(
-            ends,
-            self.bounds.screen(self.bounds.poses(ends), only),
-            _FREE if endpoints_known_free else _UNKNOWN,
-            partial=only is not None,
-        )
+        index = self._add_nodes(nodes, ends, _FREE if endpoints_known_free else _UNKNOWN, only, only is not None)
         self.statistics["num_configurations"] += len(ends)
         if not endpoints_known_free:
             self._decide_status(nodes, index)
@@ -591,7 +602,7 @@ class CertifiedMotionChecker:
             # the path that cut it.
             t_mid = 0.5 * (seg_t0 + seg_t1)
             q_mid = Q_a[seg_motion] + t_mid[:, None] * (Q_b[seg_motion] - Q_a[seg_motion])
-            mid = nodes.add(q_mid, self.bounds.screen(self.bounds.poses(q_mid)), _UNKNOWN)
+            mid = self._add_nodes(nodes, q_mid, _UNKNOWN)
             self.statistics["num_configurations"] += len(mid)
             self.statistics["num_inner_configurations"] += len(mid)
             self._decide_status(nodes, mid)
@@ -633,7 +644,7 @@ class CertifiedMotionChecker:
         index = np.unique(index[nodes.partial[index]])
         if len(index) == 0:
             return
-        full = self.bounds.screen(self.bounds.poses(nodes.q[index]), ~screened)
+        full = self.bounds.screen(self._poses(nodes, index), ~screened)
         nodes.clearance[np.ix_(index, np.flatnonzero(~screened))] = full[:, ~screened]
         nodes.partial[index] = False
 
@@ -668,7 +679,7 @@ class CertifiedMotionChecker:
             m, t = motion_of[inner], breaks[inner]
             q = Q_a[m] + t[:, None] * (Q_b[m] - Q_a[m])
             only = np.asarray(new_pairs, dtype=bool)
-            index = nodes.add(q, self.bounds.screen(self.bounds.poses(q), only), _UNKNOWN, partial=True)
+            index = self._add_nodes(nodes, q, _UNKNOWN, only, partial=True)
             self.statistics["num_configurations"] += len(index)
             self.statistics["num_inner_configurations"] += len(index)
             self._decide_status(nodes, index, np.asarray(new_pairs, dtype=bool))

@@ -158,34 +158,37 @@ class ClearanceBounds:
         """(M,P) ball bounds of every pair: the robot geometry's bounding ball against the environment's box
         (exact point-box distance) or the other geometry's ball.
 
-        `pairs` (P,) bool computes only those columns (the others are +inf).
+        `pairs` (P,) bool computes only those columns (the others are +inf). Computed pair-major (rows of
+        (3,M) coordinates gathered contiguously), the hot loop of every certified check.
         """
-        center = poses.centers  # (M,G,3)
-        M, G = center.shape[:2]
-        bounds = np.full((M, self.num_pairs), np.inf)
+        center = np.ascontiguousarray(poses.centers.transpose(1, 2, 0))  # (G,3,M)
+        M = center.shape[2]
+        bounds = np.full((self.num_pairs, M), np.inf)
         Pe = self.num_environment_pairs
         environment = self.model.environment
         wanted = np.ones(self.num_pairs, dtype=bool) if pairs is None else np.asarray(pairs, dtype=bool)
         if wanted[:Pe].any():
-            # Every robot ball against each environment box concerned (a handful), then the pairs' entries.
+            # Per environment box concerned (a handful): the balls of its pairs' robot geometries.
             columns = np.flatnonzero(wanted[:Pe])
-            flat = center.reshape(-1, 3)
-            distance = np.zeros((M, G, len(environment)))
             for o in np.unique(self._env_other[columns]):
-                local = (flat - environment.X_WO[o, :3, 3]) @ environment.X_WO[o, :3, :3]
+                mine = columns[self._env_other[columns] == o]
+                g = self._env_robot[mine]
+                R, p = environment.X_WO[o, :3, :3], environment.X_WO[o, :3, 3]
+                local = np.matmul(R.T, center[g] - p[None, :, None])  # (K,3,M) in the box's frame
                 if environment.is_halfspace[o]:
-                    distance[:, :, o] = local[:, 2].reshape(M, G)
+                    distance = local[:, 2]
                 else:
-                    excess = np.maximum(np.abs(local) - environment.half[o], 0.0)
-                    distance[:, :, o] = np.sqrt((excess * excess).sum(axis=1)).reshape(M, G)
-            g = self._env_robot[columns]
-            bounds[:, columns] = distance[:, g, self._env_other[columns]] - self._sphere_radius[g]
+                    excess = np.maximum(np.abs(local) - environment.half[o][None, :, None], 0.0)
+                    distance = np.sqrt(np.einsum("kim,kim->km", excess, excess))
+                bounds[mine] = distance - self._sphere_radius[g][:, None]
         if wanted[Pe:].any():
             columns = np.flatnonzero(wanted[Pe:])
-            low, high = self._self_low[columns], self._self_high[columns]
-            between = center[:, high] - center[:, low]
-            bounds[:, Pe + columns] = np.sqrt((between * between).sum(axis=2)) - self._self_sphere_radii[columns]
-        return bounds - self.padding
+            between = center[self._self_high[columns]] - center[self._self_low[columns]]  # (K,3,M)
+            bounds[Pe + columns] = (
+                np.sqrt(np.einsum("kim,kim->km", between, between)) - self._self_sphere_radii[columns][:, None]
+            )
+        bounds -= self.padding[:, None]
+        return np.ascontiguousarray(bounds.T)
 
     def boxes(self, poses: ConfigurationPoses, rows, pairs):
         """(distance bound (K,), slab gap (K,)) of single entries: configuration rows (K,) of `poses`, pairs (K,).

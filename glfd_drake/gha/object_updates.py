@@ -723,32 +723,45 @@ class _ObjectClearance:
         dq = np.abs(gha_map.configs[edges[:, 1]] - gha_map.configs[edges[:, 0]])
         D = np.einsum("kj,kj->k", dq, self.motion.motion.geometry_radii[g])
         Dc = np.einsum("kj,kj->k", dq, self.motion.motion.capsule_radii[g])
-        counts = np.diff(offsets)[entry_edges] - 1  # pieces per entry
-        k = np.repeat(np.arange(len(entry_edges)), counts)
-        first_break = np.repeat(offsets[entry_edges], counts) + (
-            np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-        )
-        t0, t1 = breaks[first_break], breaks[first_break + 1]
-        rounding = 1e-9 * (D[k] + Dc[k]) + 1e-12  # the check computes the same sums with other roundings
+        rounding = 1e-9 * (D + Dc) + 1e-12  # the check computes the same sums with other roundings
+        piece_counts = np.diff(offsets)[entry_edges] - 1
+        # The longest piece of each entry's edge: L(t) >= (d_a + d_b - Dc) / 2 everywhere, so an entry
+        # passes on every piece when that and twice that minus its longest piece's D do.
+        piece_length = np.diff(breaks)
+        piece_length[offsets[1:-1] - 1] = 0.0  # across two edges: no piece
+        longest = np.maximum.reduceat(piece_length, offsets[:-1])[entry_edges]
 
-        def piece_passes(pieces):
-            kk = k[pieces]
-            d_a, d_b = (
-                self.pose_clearance[rows_a[kk], entry_columns[kk]],
-                self.pose_clearance[rows_b[kk], entry_columns[kk]],
+        def entries_pass(entries):
+            d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]]
+            d_b = self.pose_clearance[rows_b[entries], entry_columns[entries]]
+            low = 0.5 * (d_a + d_b - Dc[entries]) - 2.0 * rounding[entries]
+            return (low > 0.0) & (
+                2.0 * low - longest[entries] * D[entries] - CERTIFICATE_MARGIN - rounding[entries] > 0.0
             )
-            L0 = np.maximum(d_a - t0[pieces] * Dc[kk], d_b - (1.0 - t0[pieces]) * Dc[kk]) - rounding[pieces]
-            L1 = np.maximum(d_a - t1[pieces] * Dc[kk], d_b - (1.0 - t1[pieces]) * Dc[kk]) - rounding[pieces]
-            gap = L0 + L1 - (t1[pieces] - t0[pieces]) * D[kk] - CERTIFICATE_MARGIN - rounding[pieces]
-            return (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
 
-        # The boxes' bounds first, then the exact capsule distances of the entries whose pieces they fail.
-        passes = piece_passes(np.arange(len(k)))
-        failing = np.flatnonzero(~passes)
-        if len(failing):
-            entries = np.unique(k[failing])
-            self._exact(np.concatenate([rows_a[entries], rows_b[entries]]), np.tile(entry_columns[entries], 2))
-            passes[failing] = piece_passes(failing)
+        def piece_passes(entries):
+            """(pieces' first breaks, passes) of every piece of the given entries."""
+            counts = piece_counts[entries]
+            k = np.repeat(entries, counts)
+            first_break = np.repeat(offsets[entry_edges[entries]], counts) + (
+                np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+            )
+            t0, t1 = breaks[first_break], breaks[first_break + 1]
+            d_a = self.pose_clearance[rows_a[k], entry_columns[k]]
+            d_b = self.pose_clearance[rows_b[k], entry_columns[k]]
+            L0 = np.maximum(d_a - t0 * Dc[k], d_b - (1.0 - t0) * Dc[k]) - rounding[k]
+            L1 = np.maximum(d_a - t1 * Dc[k], d_b - (1.0 - t1) * Dc[k]) - rounding[k]
+            gap = L0 + L1 - (t1 - t0) * D[k] - CERTIFICATE_MARGIN - rounding[k]
+            return k, first_break, (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
+
+        # Per entry first (one test for all its pieces) with the boxes' bounds, then with the exact capsule
+        # distances, then piece by piece. A piece passes here exactly when the piece-by-piece test with the
+        # exact distances passes it (each earlier test implies that one).
+        todo = np.flatnonzero(~entries_pass(np.arange(len(entry_edges))))
+        if len(todo):
+            self._exact(np.concatenate([rows_a[todo], rows_b[todo]]), np.tile(entry_columns[todo], 2))
+            todo = todo[~entries_pass(todo)]
+        k, first_break, passes = piece_passes(todo)
         passing[first_break[~passes]] = False
         return passing
 
