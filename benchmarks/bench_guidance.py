@@ -10,10 +10,14 @@ cached in benchmarks/out/):
    moving smoothly (0.25 m/s, tilting through the orientation layers, one update per 100 Hz sample) and for
    a tool jumping to a random pose every update (worst case: every mesh re-sent). The peer draws the same
    voxels the naive way, one Meshcat box object per voxel. Goal: >= 60 updates/s.
-3. lag: the full guidance diagram (UDP source -> filter -> GUI, scene visualiser) at realtime rate 1 follows a
-   100 Hz UDP tracker stream sent by a thread; for every GUI draw, lag = wall-clock time of the draw minus
-   the tracker timestamp of the sample drawn. Reported per interval so a growing lag shows. Default 30 s;
-   `--full` runs the 10 minutes of the goal.
+   Then the GUI's verdict (issue 12): per update the filter, the tool's exact status (`tool_status`, what
+   the filter's ``tool_status`` port computes), one step of the live reproduction preview (`preview_step`,
+   what the `GhaIkController` runs at 50 Hz; one per update is the worst case at a 60 Hz GUI) and the draw
+   with both (status lines, arrow, marker). Goal: >= 60 updates/s.
+3. lag: the full guidance diagram (UDP source -> filter with the tool status -> GUI, the preview controller,
+   scene visualiser) at realtime rate 1 follows a 100 Hz UDP tracker stream sent by a thread; for every GUI
+   draw, lag = wall-clock time of the draw minus the tracker timestamp of the sample drawn. Reported per
+   interval so a growing lag shows. Default 30 s; `--full` runs the 10 minutes of the goal.
 
 Usage:
 
@@ -202,6 +206,58 @@ def bench_publish(meshcat, gha_map, tool_poses, label: str):
     )
 
 
+def bench_verdict(meshcat, gha_map, robot, tool_poses, label: str):
+    """Filter + exact tool status + one preview step + draw with the verdict, per update."""
+    from glfd_drake.guidance import similarity_threshold_for_map
+    from glfd_drake.guidance_verdict import GUI_PREVIEW_THRESHOLDS
+    from glfd_drake.reproduction import DEFAULT_CONTINUITY_WEIGHT
+    from glfd_drake.reproduction.preview import PreviewState, preview_step
+    from glfd_drake.tool_status import task_space_bounds, tool_status
+
+    gui = GuidanceMeshcat(meshcat, prefix=f"bench_verdict_{label}", show_verdict=True)
+    ids = position_ids(gha_map.positions, gha_map.grid_resolution)
+    threshold = similarity_threshold_for_map(gha_map)
+    bounds = task_space_bounds(gha_map)
+    state = PreviewState.initial(robot.home_configuration)
+    times = dict(filter=0.0, status=0.0, preview=0.0, draw=0.0)
+    for k, X_WT in enumerate(tool_poses):
+        start = time.perf_counter()
+        voxels = visible_voxels(
+            X_WT,
+            gha_map.positions,
+            gha_map.pose_class,
+            tool_axes=gha_map.tool_axes,
+            voxel_size=gha_map.grid_resolution,
+            pose_position_ids=ids,
+            axis_similarity_threshold=threshold,
+        )
+        t1 = time.perf_counter()
+        status = tool_status(X_WT, robot, gha_map, bounds=bounds)
+        t2 = time.perf_counter()
+        state, _ = preview_step(
+            robot,
+            gha_map,
+            state,
+            0.02 * k,
+            X_WT,
+            continuity_weight=DEFAULT_CONTINUITY_WEIGHT,
+            thresholds=GUI_PREVIEW_THRESHOLDS,
+        )
+        t3 = time.perf_counter()
+        gui.Draw(voxels, RigidTransform(X_WT), tool=status, preview=state.verdict)
+        t4 = time.perf_counter()
+        times["filter"] += t1 - start
+        times["status"] += t2 - t1
+        times["preview"] += t3 - t2
+        times["draw"] += t4 - t3
+    start = time.perf_counter()
+    meshcat.Flush()
+    times["flush"] = time.perf_counter() - start
+    meshcat.Delete(f"/bench_verdict_{label}")
+    n = len(tool_poses)
+    return dict(updates_per_second=n / sum(times.values()), **{f"{k}_ms": 1e3 * v / n for k, v in times.items()})
+
+
 def bench_publish_peer(meshcat, gha_map, tool_poses):
     """One Meshcat box per voxel (the naive GUI): boxes appear/disappear as the set changes."""
     ids = position_ids(gha_map.positions, gha_map.grid_resolution)
@@ -239,6 +295,9 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
     from pydrake.systems.framework import DiagramBuilder
 
     from glfd_drake.diagrams import AddGuidanceScene
+    from glfd_drake.guidance_verdict import GUI_PREVIEW_THRESHOLDS
+    from glfd_drake.reproduction import ReproductionRobot
+    from glfd_drake.systems.gha_ik_controller import GhaIkController
     from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
     from glfd_drake.systems.pose_sources import DemoPoseSource, encode_udp_binary
 
@@ -258,10 +317,18 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
 
     builder = DiagramBuilder()
     source = builder.AddSystem(DemoPoseSource.udp(0, timeout=0.5))
-    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map))
+    robot = ReproductionRobot.from_scenario(gha_map.scenario)
+    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, robot=robot))
+    controller = builder.AddSystem(
+        GhaIkController(gha_map, robot, 0.02, gha_map.scenario.home_configuration, thresholds=GUI_PREVIEW_THRESHOLDS)
+    )
     AddGuidanceScene(builder, gha_map.scenario, meshcat)
-    gui = builder.AddSystem(TimedGuidanceMeshcat(meshcat, prefix="bench_lag"))
+    gui = builder.AddSystem(TimedGuidanceMeshcat(meshcat, prefix="bench_lag", show_verdict=True))
     builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
+    builder.Connect(source.get_X_WT_output_port(), controller.get_X_WT_input_port())
+    builder.Connect(source.get_valid_output_port(), controller.get_valid_input_port())
+    builder.Connect(guidance_filter.get_tool_status_output_port(), gui.get_tool_status_input_port())
+    builder.Connect(controller.get_preview_verdict_output_port(), gui.get_preview_verdict_input_port())
     builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
     builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
     builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
@@ -340,6 +407,7 @@ def main():
     lag_seconds = 600.0 if args.full else args.lag_seconds
 
     gha_map = load_default_map()
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
     print(
         f"default map: {gha_map.num_poses} poses, grid {gha_map.grid_resolution} m, "
         f"{int(np.sum(gha_map.pose_class != 0))} outside R*"
@@ -375,6 +443,18 @@ def main():
             smooth_rate = result["updates_per_second"]
         else:
             jumping_rate = result["updates_per_second"]
+    from glfd_drake.reproduction import ReproductionRobot
+
+    robot = ReproductionRobot.from_scenario(gha_map.scenario)
+    print("    with the GUI's verdict (filter + exact tool status + one preview step + draw, per update):")
+    for label, poses in (("smooth", smooth), ("jumping", jumping)):
+        result = bench_verdict(meshcat, gha_map, robot, poses, label)
+        print(
+            f"    {label:8s}: {result['updates_per_second']:7.0f} updates/s  (filter {result['filter_ms']:.3f} ms"
+            f" + tool status {result['status_ms']:.3f} ms + preview step {result['preview_ms']:.3f} ms + draw "
+            f"{result['draw_ms']:.3f} ms + flush {result['flush_ms']:.3f} ms per update); goal >= 60: "
+            f"{'met' if result['updates_per_second'] >= 60 else 'NOT met'}"
+        )
     peer_rate = bench_publish_peer(meshcat, gha_map, jumping[: args.peer_updates])
     print(f"    peer (one Meshcat box per voxel), jumping: {peer_rate:7.1f} updates/s")
     print(

@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--demos", type=int, default=None, help="demonstrations per scene (default 200)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--judges", default="voxels", help="comma-separated: gui, voxels")
+    parser.add_argument("--judges", default="gui,voxels", help="comma-separated: gui, voxels")
     parser.add_argument("--directions", type=int, default=None, help="tool axes for blind directions (2000)")
     parser.add_argument("--scene", action="append", default=None, help="scene YAML (repeatable)")
     parser.add_argument("--cache-dir", default=str(HERE / "out" / "maps"), help="map cache directory")

@@ -225,19 +225,30 @@ def build_guidance_diagram(
     gui_options: dict | None = None,
     reproduce: bool = False,
     reproduce_options: dict | None = None,
+    robot=None,
 ):
     """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
-    the scene (UR5, tool, workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
+    the live reproduction preview (a `GhaIkController` on the demonstrated pose) and the scene (UR5, tool,
+    workbench, obstacles; the Sawyer when it is the source) drawn by MeshcatVisualizer.
 
-    Named systems: ``demo_pose_source*`` (the source), ``guidance_voxel_filter``, ``guidance_meshcat``,
-    ``meshcat_visualizer``, and when asked ``demo_recorder``, the ``ghost_*`` systems and
-    ``gha_ik_controller``.
-    Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class``; with
+    The GUI's verdict (`guidance_verdict`) is the filter's exact status of the tool (``tool_status``) and
+    the preview controller's verdict of the reproduction so far (``preview_verdict``: the first sample that
+    failed, when, where and why; the motion's failures, not `outside_region`); the GUI draws both (status
+    lines, arrow colour, a marker where the preview failed). The preview skips samples the source marks
+    invalid; `GhaIkController.ResetPreview` starts it again.
+
+    Named systems: ``demo_pose_source*`` (the source), ``guidance_voxel_filter``, ``reproduction_preview``
+    (the preview's `GhaIkController`), ``guidance_meshcat``, ``meshcat_visualizer``, and when asked
+    ``demo_recorder``, the ``ghost_*`` systems and, with `reproduce`, those of `AddLearnAndReproduce`.
+    Exported ports: outputs ``X_WT``, ``valid``, ``voxels``, ``tool_inside_red``, ``tool_class`` (the
+    tool's voxel), ``tool_status`` and ``tool_status_code`` (the tool's exact status), ``preview_verdict``,
+    ``preview_q`` and ``preview_status`` (the preview's configuration and last sample's status); with
     `ghost`, the input ``ghost_q`` (6-vector: connect a controller, or fix it), or, with
-    `ghost_follows_controller`, the outputs ``ghost_q`` and ``ghost_status`` of a `GhaIkController`
-    that follows the demonstrated pose live (what the UR5 would do, as the study's users asked); with
-    `reproduce`, also the input ``learn`` and the outputs ``model`` and ``motion_start`` of
-    `AddLearnAndReproduce` (``cdmp_learner``, ``cdmp_retimer``, ``cdmp_rollout``, ``pose_switch``).
+    `ghost_follows_controller`, the outputs ``ghost_q`` and ``ghost_status``: the ghost UR5 shows the
+    preview's configuration (what the UR5 would do, as the study's users asked); with `reproduce`, also the
+    input ``learn`` and the outputs ``model``, ``motion_start``, ``ghost_q`` and ``ghost_status`` of
+    `AddLearnAndReproduce` (``cdmp_learner``, ``cdmp_retimer``, ``cdmp_rollout``, ``pose_switch``,
+    ``gha_ik_controller``), whose controller the ghost then follows.
 
     Args:
         scenario: the `Scenario` the map was built for.
@@ -245,9 +256,9 @@ def build_guidance_diagram(
         source: a `DemoPoseSource` (not yet in any diagram).
         meshcat: a `pydrake.geometry.Meshcat`, or None for a diagram without drawing (tests, batch runs).
         ghost: add the semi-transparent ghost UR5 and export its ``ghost_q`` input.
-        ghost_follows_controller: drive the ghost by a `GhaIkController` on the source's pose instead
-            (implies `ghost`).
-        controller_period: the controller's period (s).
+        ghost_follows_controller: drive the ghost by the preview's `GhaIkController` instead (implies
+            `ghost`).
+        controller_period: the preview controller's period (s).
         record: add a `DemoRecorder` (``diagram.GetSubsystemByName("demo_recorder").Save(path)``).
         record_period: the recorder's sampling period (s).
         filter_options: keyword arguments of `GuidanceVoxelFilter` (threshold, distances, opacities).
@@ -255,55 +266,60 @@ def build_guidance_diagram(
         reproduce: also learn a CDMP from the demonstration and reproduce it (`AddLearnAndReproduce`): the
             ghost then follows that controller (implies `ghost_follows_controller`).
         reproduce_options: keyword arguments of `AddLearnAndReproduce`.
+        robot: a prebuilt `reproduction.ReproductionRobot` (else built from the scenario); the filter's
+            tool status, the preview and the reproduction share it.
 
     Returns:
         The built Diagram (named ``guidance``).
     """
     from pydrake.systems.framework import DiagramBuilder
 
+    from glfd_drake.guidance_verdict import GUI_PREVIEW_THRESHOLDS
+    from glfd_drake.reproduction import ReproductionRobot
+    from glfd_drake.systems.gha_ik_controller import GhaIkController
     from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
     from glfd_drake.systems.pose_sources import AddDemoRecorder, SawyerPoseSource
 
+    robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
     builder = DiagramBuilder()
     builder.AddSystem(source)
-    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, **(filter_options or {})))
+    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, robot=robot, **(filter_options or {})))
     builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
+    preview = builder.AddNamedSystem(
+        "reproduction_preview",
+        GhaIkController(
+            gha_map, robot, controller_period, scenario.home_configuration, thresholds=GUI_PREVIEW_THRESHOLDS
+        ),
+    )
+    builder.Connect(source.get_X_WT_output_port(), preview.get_X_WT_input_port())
+    builder.Connect(source.get_valid_output_port(), preview.get_valid_input_port())
     AddGuidanceScene(builder, scenario, meshcat, sawyer_source=source if isinstance(source, SawyerPoseSource) else None)
     reproduction = None
     if reproduce:
         options = dict(reproduce_options or {})
         options.setdefault("period", controller_period)
+        options.setdefault("robot", robot)
         reproduction = AddLearnAndReproduce(builder, scenario, gha_map, source, **options)
     if meshcat is not None:
         from glfd_drake.visualization.guidance_meshcat import GuidanceMeshcat
 
-        gui = builder.AddSystem(GuidanceMeshcat(meshcat, **(gui_options or {})))
+        gui = builder.AddSystem(GuidanceMeshcat(meshcat, show_verdict=True, **(gui_options or {})))
         builder.Connect(guidance_filter.get_voxels_output_port(), gui.get_voxels_input_port())
         builder.Connect(source.get_X_WT_output_port(), gui.get_X_WT_input_port())
         builder.Connect(source.get_valid_output_port(), gui.get_valid_input_port())
+        builder.Connect(guidance_filter.get_tool_status_output_port(), gui.get_tool_status_input_port())
+        builder.Connect(preview.get_preview_verdict_output_port(), gui.get_preview_verdict_input_port())
         if ghost or ghost_follows_controller or reproduction is not None:
             ghost_parts = AddGhostRobot(builder, scenario, meshcat)
             if reproduction is not None:
                 builder.Connect(reproduction["controller"].get_q_desired_output_port(), ghost_parts["q_input"])
             elif ghost_follows_controller:
-                from glfd_drake.reproduction import ReproductionRobot
-                from glfd_drake.systems.gha_ik_controller import GhaIkController
-
-                controller = builder.AddNamedSystem(
-                    "gha_ik_controller",
-                    GhaIkController(
-                        gha_map,
-                        ReproductionRobot.from_scenario(scenario),
-                        controller_period,
-                        scenario.home_configuration,
-                    ),
-                )
-                builder.Connect(source.get_X_WT_output_port(), controller.get_X_WT_input_port())
-                builder.Connect(controller.get_q_desired_output_port(), ghost_parts["q_input"])
-                builder.ExportOutput(controller.get_q_desired_output_port(), "ghost_q")
-                builder.ExportOutput(controller.get_status_output_port(), "ghost_status")
+                builder.Connect(preview.get_q_desired_output_port(), ghost_parts["q_input"])
             else:
                 builder.ExportInput(ghost_parts["q_input"], "ghost_q")
+    if ghost_follows_controller and reproduction is None:
+        builder.ExportOutput(preview.get_q_desired_output_port(), "ghost_q")
+        builder.ExportOutput(preview.get_status_output_port(), "ghost_status")
     if record:
         AddDemoRecorder(builder, source, period=record_period)
     builder.ExportOutput(source.get_X_WT_output_port(), "X_WT")
@@ -311,6 +327,11 @@ def build_guidance_diagram(
     builder.ExportOutput(guidance_filter.get_voxels_output_port(), "voxels")
     builder.ExportOutput(guidance_filter.get_tool_inside_red_output_port(), "tool_inside_red")
     builder.ExportOutput(guidance_filter.get_tool_class_output_port(), "tool_class")
+    builder.ExportOutput(guidance_filter.get_tool_status_output_port(), "tool_status")
+    builder.ExportOutput(guidance_filter.get_tool_status_code_output_port(), "tool_status_code")
+    builder.ExportOutput(preview.get_preview_verdict_output_port(), "preview_verdict")
+    builder.ExportOutput(preview.get_q_desired_output_port(), "preview_q")
+    builder.ExportOutput(preview.get_status_output_port(), "preview_status")
     diagram = builder.Build()
     diagram.set_name("guidance")
     return diagram

@@ -31,14 +31,16 @@ import numpy as np
 
 from glfd_drake.gha.pose_class import PoseClass
 
-# Half-angle of the cone of tool axes shown at once. The default orientation set is the nominal axis plus
-# 45-degree tilts, so neighbouring orientations are 45 degrees apart. A cone narrower than 22.5 degrees
-# would leave directions between two neighbours where no layer is shown and the GUI falsely looks free;
-# one of 45 degrees or more would show two full layers whenever the tool sits on an orientation. 25 degrees
-# covers the arc between neighbours without a gap and overlaps only in a 5-degree band around the midpoint
-# (where the per-position collapse picks the most informative class): one orientation "layer" at a time.
+# Half-angle of the cone of tool axes shown at once for the default orientation set (the nominal axis plus
+# 45-degree tilts, neighbours 45 degrees apart): half the spacing plus 2.5 degrees, one orientation "layer" at
+# a time with a 5-degree overlap at the midpoints (`axis_similarity_threshold_for`). The GUI derives its cone
+# from the map's own set instead (`similarity_threshold_for_map`), wide enough that every direction of the
+# task space's orientation range sees at least one layer; this value remains the fallback for a set with a
+# single direction and the default of `visible_voxels` when called without a threshold.
 DEFAULT_AXIS_SIMILARITY_HALF_ANGLE_DEG = 25.0
 DEFAULT_AXIS_SIMILARITY_THRESHOLD = float(np.cos(np.radians(DEFAULT_AXIS_SIMILARITY_HALF_ANGLE_DEG)))
+#: How far (degrees) neighbouring orientation cones overlap beyond just touching.
+CONE_OVERLAP_DEG = 2.5
 
 # Which class a voxel shows when several similar poses at one position fail for different reasons. A
 # collision is caused by something the demonstrator can see and move (the user study placed objects); a
@@ -125,6 +127,92 @@ def axis_similarity_threshold_for(tool_axes, overlap_deg: float = 2.5) -> float:
     np.fill_diagonal(cosines, -1.0)
     smallest_angle = np.arccos(cosines.max())
     return float(np.cos(0.5 * smallest_angle + np.radians(overlap_deg)))
+
+
+def _fibonacci_sphere(count: int) -> np.ndarray:
+    """(count, 3) nearly uniform unit vectors (a Fibonacci lattice), deterministic."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    radius = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    angle = np.pi * (3.0 - np.sqrt(5.0)) * k
+    return np.stack([radius * np.cos(angle), radius * np.sin(angle), z], axis=1)
+
+
+def orientation_cover_angle(tool_axes, nominal_axes, max_tilt_rad: float, lattice: int = 40_000) -> float:
+    """The largest angle (rad) between a direction of the orientation range and its nearest set axis.
+
+    The orientation range is every direction within `max_tilt_rad` of a nominal axis (the cone the task
+    space's tilts span). A guidance cone of this half-angle leaves no direction of the range without a
+    layer. Computed on a Fibonacci lattice of the sphere (about 1 degree apart for the default `lattice`)
+    plus the range's boundary circles, where the maximum usually lies; callers add `CONE_OVERLAP_DEG`,
+    which is larger than the lattice's error.
+
+    Args:
+        tool_axes: (N, 3) unit tool axes of the map's poses (duplicates are fine).
+        nominal_axes: (A, 3) the task space's nominal axes.
+        max_tilt_rad: the largest tilt of the task space (0: the range is the nominal axes themselves).
+    """
+    axes = np.unique(np.round(np.asarray(tool_axes, dtype=float), 9), axis=0)
+    axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    nominal = np.atleast_2d(np.asarray(nominal_axes, dtype=float))
+    nominal = nominal / np.linalg.norm(nominal, axis=1, keepdims=True)
+    directions = [nominal]
+    if max_tilt_rad > 0.0:
+        lattice_points = _fibonacci_sphere(lattice)
+        inside = (lattice_points @ nominal.T).max(axis=1) >= np.cos(max_tilt_rad)
+        directions.append(lattice_points[inside])
+        azimuth = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+        for n in nominal:
+            helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            e1 = np.cross(n, helper)
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(n, e1)
+            ring = np.cos(max_tilt_rad) * n + np.sin(max_tilt_rad) * (
+                np.cos(azimuth)[:, None] * e1 + np.sin(azimuth)[:, None] * e2
+            )
+            directions.append(ring)
+    directions = np.concatenate(directions)
+    nearest = np.clip((directions @ axes.T).max(axis=1), -1.0, 1.0)
+    return float(np.arccos(nearest).max())
+
+
+def similarity_threshold_for_set(tool_axes, nominal_axes, max_tilt_rad: float) -> float:
+    """The GUI's cone for an orientation set: its cover angle of the range plus `CONE_OVERLAP_DEG`.
+
+    Never narrower than the default rule (half the smallest spacing plus the overlap), so neighbouring
+    layers always touch; a set with a single direction falls back to `DEFAULT_AXIS_SIMILARITY_THRESHOLD`.
+
+    Returns:
+        The dot-product threshold (cosine of the half-angle).
+    """
+    distinct = np.unique(np.round(np.asarray(tool_axes, dtype=float), 6), axis=0)
+    if len(distinct) < 2:
+        return DEFAULT_AXIS_SIMILARITY_THRESHOLD
+    half_angle = orientation_cover_angle(tool_axes, nominal_axes, max_tilt_rad) + np.radians(CONE_OVERLAP_DEG)
+    touching = np.arccos(axis_similarity_threshold_for(distinct, CONE_OVERLAP_DEG))
+    return float(np.cos(min(max(half_angle, touching), 0.5 * np.pi)))
+
+
+def orientation_range(gha_map) -> tuple[np.ndarray, float]:
+    """(nominal axes (A, 3), largest tilt (rad)) of a map's task space, from its metadata.
+
+    A map without task-space metadata gets the mean of its tool axes as the nominal axis and the largest
+    angle of an axis from it as the tilt.
+    """
+    task_space = (getattr(gha_map, "metadata", None) or {}).get("task_space") or {}
+    if "nominal_axes" in task_space and "tilt_angles_deg" in task_space:
+        tilts = [abs(float(a)) for a in task_space["tilt_angles_deg"]] or [0.0]
+        return np.atleast_2d(np.asarray(task_space["nominal_axes"], dtype=float)), float(np.radians(max(tilts)))
+    axes = np.asarray(gha_map.tool_axes, dtype=float)
+    mean = axes.mean(axis=0)
+    mean = mean / np.linalg.norm(mean) if np.linalg.norm(mean) > 1e-9 else axes[0]
+    return mean[None, :], float(np.arccos(np.clip(axes @ mean, -1.0, 1.0)).max())
+
+
+def similarity_threshold_for_map(gha_map) -> float:
+    """The GUI's cone for a map (`similarity_threshold_for_set` of its axes over its orientation range)."""
+    nominal_axes, max_tilt = orientation_range(gha_map)
+    return similarity_threshold_for_set(gha_map.tool_axes, nominal_axes, max_tilt)
 
 
 def infer_voxel_size(positions) -> float:

@@ -14,16 +14,24 @@ from pydrake.systems.analysis import Simulator
 from glfd_drake.demo import Demonstration
 from glfd_drake.diagrams import build_guidance_diagram
 from glfd_drake.errors import GlfdInputError
-from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD, visible_voxels
+from glfd_drake.guidance import similarity_threshold_for_map, visible_voxels
 from glfd_drake.kinematics.ur import UR5, fk
 from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
 from glfd_drake.systems.pose_sources import DemoPoseSource
+from glfd_drake.tool_status import status_words, tool_status
 from glfd_drake.visualization.guidance_meshcat import parse_object_spec
 
 
 @pytest.fixture(scope="module")
 def reference_map(request):
     return cached_reference_map(map_cache_directory(request))
+
+
+@pytest.fixture(scope="module")
+def robot(reference_map):
+    from glfd_drake.reproduction import ReproductionRobot
+
+    return ReproductionRobot.from_scenario(reference_map.scenario)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +71,7 @@ def test_filter_system_matches_brute_force_on_a_real_map(reference_map):
         guidance_filter.get_X_WT_input_port().FixValue(context, RigidTransform(X_WT))
         voxels = guidance_filter.get_voxels_output_port().Eval(context)
         expected, tool_class = brute_force_voxels(
-            X_WT, reference_map.poses, reference_map.pose_class, DEFAULT_AXIS_SIMILARITY_THRESHOLD, step
+            X_WT, reference_map.poses, reference_map.pose_class, similarity_threshold_for_map(reference_map), step
         )
         shown = {v[0]: v for v in expected.values() if not v[3]}
         assert sorted(voxels.indices.tolist()) == sorted(shown)
@@ -101,7 +109,7 @@ def test_set_gha_map_invalidates_the_cached_voxels_and_copies_the_map(reference_
     assert len(guidance_filter.get_voxels_output_port().Eval(context)) == 0
 
 
-def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, meshcat, tmp_path):
+def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, robot, meshcat, tmp_path):
     scenario = reference_map.scenario
     R_down = (
         reference_map.poses[0][:3, :3] if abs(reference_map.tool_axes[0, 2] + 1) < 1e-9 else np.diag([1.0, -1.0, -1.0])
@@ -113,19 +121,30 @@ def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, me
     context = simulator.get_mutable_context()
     simulator.Initialize()
     gui = diagram.GetSubsystemByName("guidance_meshcat")
-    statuses = set()
+    statuses, tool_codes = set(), set()
     for t in np.arange(0.05, 2.0, 0.1):
         simulator.AdvanceTo(t)
         X_WT = diagram.GetOutputPort("X_WT").Eval(context).GetAsMatrix4()
         np.testing.assert_allclose(X_WT[:3, 3], [0.35 + 0.2 * t, -0.35 + 0.35 * t, 0.25], atol=1e-9)
-        expected = visible_voxels(X_WT, reference_map.poses, reference_map.pose_class, voxel_size=0.1)
+        expected = visible_voxels(
+            X_WT,
+            reference_map.poses,
+            reference_map.pose_class,
+            voxel_size=0.1,
+            axis_similarity_threshold=similarity_threshold_for_map(reference_map),
+        )
         voxels = diagram.GetOutputPort("voxels").Eval(context)
         assert voxels.same_voxels_as(expected)
         assert diagram.GetOutputPort("tool_inside_red").Eval(context)[0] == float(expected.tool_inside_red)
         statuses.add(voxels.status_text)
+        tool = diagram.GetOutputPort("tool_status").Eval(context)
+        code = tool_status(X_WT, robot, reference_map).code[0]
+        assert tool.code[0] == code == diagram.GetOutputPort("tool_status_code").Eval(context)[0]
+        tool_codes.add(int(code))
         diagram.ForcedPublish(context)
-        assert gui.status == voxels.status_text  # the GUI draws this pose's status
+        assert gui.status == status_words(int(code))  # the GUI draws the tool's exact status
     assert len(statuses) >= 2, statuses  # the line crosses R* and red voxels
+    assert len(tool_codes) >= 2, tool_codes  # and the tool itself leaves R* on the way
     # Holding still: publishes continue at 60 Hz, but no mesh is re-sent.
     simulator.AdvanceTo(2.2)
     sends = gui.num_mesh_sends
@@ -217,7 +236,13 @@ def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request
     update = place_object(gha_map, diagram.GetSubsystemByName("guidance_voxel_filter"), context, meshcat, placed)
     assert len(update.removed) > 0 and target in update.removed
     after = diagram.GetOutputPort("voxels").Eval(context)
-    expected = visible_voxels(X_WT, gha_map.poses, gha_map.pose_class, voxel_size=gha_map.grid_resolution)
+    expected = visible_voxels(
+        X_WT,
+        gha_map.poses,
+        gha_map.pose_class,
+        voxel_size=gha_map.grid_resolution,
+        axis_similarity_threshold=similarity_threshold_for_map(gha_map),
+    )
     assert after.same_voxels_as(expected) and not after.same_voxels_as(before)
     assert after.tool_inside_red and len(after) > len(before)
     simulator.AdvanceTo(0.1)  # the next publish draws the new set
@@ -280,7 +305,13 @@ def test_guidance_diagram_with_teleop_follows_the_meshcat_sliders(reference_map,
         X_WT = diagram.GetOutputPort("X_WT").Eval(context).GetAsMatrix4()
         np.testing.assert_allclose(X_WT[:3, 3], [0.45, 0.05, 0.25], atol=1e-9)
         np.testing.assert_allclose(X_WT[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)
-        expected = visible_voxels(X_WT, reference_map.poses, reference_map.pose_class, voxel_size=0.1)
+        expected = visible_voxels(
+            X_WT,
+            reference_map.poses,
+            reference_map.pose_class,
+            voxel_size=0.1,
+            axis_similarity_threshold=similarity_threshold_for_map(reference_map),
+        )
         assert diagram.GetOutputPort("voxels").Eval(context).same_voxels_as(expected)
     finally:
         source.DeleteControls()

@@ -56,6 +56,8 @@ CORES = (
     "glfd_drake.reproduction",
     "glfd_drake.robot_programs",
     "glfd_drake.guidance",
+    "glfd_drake.tool_status",
+    "glfd_drake.guidance_verdict",
     "glfd_drake.demo",
     "glfd_drake.scenario",
     "glfd_drake.sawyer_model",

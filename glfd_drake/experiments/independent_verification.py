@@ -107,6 +107,11 @@ class IndependentVerifier:
             poses[row] = self._tcp.CalcPoseInWorld(self._context).GetAsMatrix4()
         return poses
 
+    def collision_free(self, q) -> np.ndarray:
+        """(N,) whether each configuration (N, 6) is collision-free for the fresh checker."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        return np.asarray(self._checker.CheckConfigsCollisionFree(list(q), parallelize=True), dtype=bool)
+
     def check(self, t, q, X_WT) -> IndependentVerdict:
         """Verifies the joint trajectory (t (N,), q (N, 6)) against its target TCP poses X_WT (N, 4, 4)."""
         t = np.asarray(t, dtype=float)
@@ -134,7 +139,7 @@ class IndependentVerifier:
         if len(q) > 1:
             speed_ratio = (np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / self.velocity[None, :]).max(axis=1)
             fail("speed", np.flatnonzero(speed_ratio > 1.0 + 1e-9) + 1)
-        free = np.asarray(self._checker.CheckConfigsCollisionFree(list(q), parallelize=True), dtype=bool)
+        free = self.collision_free(q)
         colliding = set(np.flatnonzero(~free).tolist())
         if len(q) > 1:
             edges_free = np.asarray(

@@ -162,14 +162,36 @@ class VoxelJudge:
         return self.tool_class(X_WT) == NO_VOXEL
 
 
+class GuiJudge:
+    """The GUI's verdict (`guidance_verdict.judge_demonstration`: exact tool status + live preview)."""
+
+    name = "gui"
+
+    def __init__(self, gha_map, robot):
+        from glfd_drake.tool_status import task_space_bounds
+
+        self._map = gha_map
+        self._robot = robot
+        self._bounds = task_space_bounds(gha_map)
+
+    def judge(self, t, X_WT):
+        from glfd_drake.guidance_verdict import judge_demonstration
+
+        judgement = judge_demonstration(t, X_WT, self._robot, self._map, bounds=self._bounds, until_first_flag=True)
+        return judgement.flagged, judgement.first_flag
+
+    def blind(self, X_WT) -> bool:
+        from glfd_drake.tool_status import tool_status
+
+        return int(tool_status(X_WT, self._robot, self._map, bounds=self._bounds).code[0]) == NO_VOXEL
+
+
 def _judges(gha_map, scenario, robot, names):
     judges = {}
     for name in names:
         if name == "voxels":
             judges[name] = VoxelJudge(gha_map)
         elif name == "gui":
-            from glfd_drake.guidance_verdict import GuiJudge
-
             judges[name] = GuiJudge(gha_map, robot)
         else:
             raise ValueError(f"unknown judge {name!r}; expected one of {JUDGES}")

@@ -1,11 +1,15 @@
 """GhaIkController: the paper's motion generator as a Drake system, one IK choice per control period.
 
-Wraps `glfd_drake.reproduction.choose_configuration` and `step_failures`, the per-step halves of
-`reproduce()`: with the same sampling it produces the same joint trajectory and the same per-sample
-verdict as `reproduce()` (tested in tests/test_gha_ik_controller.py).
+Wraps `glfd_drake.reproduction.preview.preview_step` (`choose_configuration` and `step_failures`, the
+per-step halves of `reproduce()`): with the same sampling it produces the same joint trajectory and the same
+per-sample verdict as `reproduce()` (tested in tests/test_gha_ik_controller.py). It also keeps the verdict
+of the reproduction so far (the first failing sample: when, where, why), which the guidance GUI shows
+live as the reproduction preview.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -16,12 +20,10 @@ from glfd_drake.reproduction import (
     DEFAULT_CONTINUITY_WEIGHT,
     ReproductionStatus,
     ReproductionThresholds,
-    choose_configuration,
-    primary_status,
-    step_failures,
 )
+from glfd_drake.reproduction.preview import PreviewState, PreviewVerdict, preview_step
 
-# Layout of the discrete state vector.
+# Layout of the discrete state vector (a packed `PreviewState`).
 _Q = slice(0, 6)  # last commanded configuration (held while a pose is unreachable)
 _HAS_SOLUTION = 6  # 1 once some sample had an IK solution (the continuity term needs a previous one)
 _HAS_SAMPLE = 7  # 1 once some sample was processed (the step checks need a previous sample)
@@ -29,7 +31,60 @@ _T_PREVIOUS = 8  # time of the previous sample
 _P_PREVIOUS = slice(9, 12)  # target TCP position of the previous sample
 _STATUS = 12  # ReproductionStatus code of the last sample
 _Q_FREE = 13  # collision status of the configuration in _Q: 1 free, 0 colliding, -1 unknown
-_STATE_SIZE = 14
+_VERDICT_STATUS = 14  # the verdict so far: status code of the first failing sample (0 none)
+_VERDICT_T = 15  # its time
+_VERDICT_P = slice(16, 19)  # its target TCP position
+_VERDICT_JOINT = 19  # its joint (-1: none)
+_VERDICT_VALUE = 20  # its value (nan: none)
+_VERDICT_FAILED = 21  # samples failed so far
+_VERDICT_SAMPLES = 22  # samples previewed so far
+_STATE_SIZE = 23
+
+
+def _pack(state: PreviewState) -> np.ndarray:
+    vector = np.zeros(_STATE_SIZE)
+    vector[_Q] = state.q
+    vector[_HAS_SOLUTION] = float(state.has_solution)
+    vector[_HAS_SAMPLE] = float(state.has_sample)
+    vector[_T_PREVIOUS] = state.t_previous
+    vector[_P_PREVIOUS] = state.p_previous
+    vector[_STATUS] = float(state.status)
+    vector[_Q_FREE] = float(state.q_free)
+    verdict = state.verdict
+    vector[_VERDICT_STATUS] = float(verdict.status)
+    vector[_VERDICT_T] = verdict.t
+    vector[_VERDICT_P] = verdict.p_WT
+    vector[_VERDICT_JOINT] = -1.0 if verdict.joint is None else float(verdict.joint)
+    vector[_VERDICT_VALUE] = float("nan") if verdict.value is None else float(verdict.value)
+    vector[_VERDICT_FAILED] = float(verdict.failed_samples)
+    vector[_VERDICT_SAMPLES] = float(verdict.samples)
+    return vector
+
+
+def _verdict_of(vector) -> PreviewVerdict:
+    return PreviewVerdict(
+        status=int(round(vector[_VERDICT_STATUS])),
+        t=float(vector[_VERDICT_T]),
+        p_WT=tuple(float(v) for v in vector[_VERDICT_P]),
+        joint=None if vector[_VERDICT_JOINT] < 0 else int(round(vector[_VERDICT_JOINT])),
+        value=None if math.isnan(vector[_VERDICT_VALUE]) else float(vector[_VERDICT_VALUE]),
+        failed_samples=int(round(vector[_VERDICT_FAILED])),
+        samples=int(round(vector[_VERDICT_SAMPLES])),
+    )
+
+
+def _unpack(vector) -> PreviewState:
+    vector = np.asarray(vector, dtype=float)
+    return PreviewState(
+        q=vector[_Q].copy(),
+        has_solution=bool(vector[_HAS_SOLUTION] > 0.5),
+        has_sample=bool(vector[_HAS_SAMPLE] > 0.5),
+        t_previous=float(vector[_T_PREVIOUS]),
+        p_previous=vector[_P_PREVIOUS].copy(),
+        status=int(round(vector[_STATUS])),
+        q_free=int(round(vector[_Q_FREE])),
+        verdict=_verdict_of(vector),
+    )
 
 
 class GhaIkController(LeafSystem):
@@ -44,6 +99,8 @@ class GhaIkController(LeafSystem):
 
     Input ports:
         X_WT: abstract `RigidTransform`, the desired pose of the tool's TCP in the world.
+        valid (optional): (1,) from a `DemoPoseSource`; when connected and 0 the sample is skipped (the
+            state is held), so a tracker dropout or the time before a replay starts is not previewed.
 
     Output ports:
         q_desired: (6,) the commanded configuration (the discrete state: it changes at the updates).
@@ -51,6 +108,9 @@ class GhaIkController(LeafSystem):
             0 ok, 1 unreachable, 2 collision, 3 large_configuration_change, 4 outside_region,
             5 velocity_limit, 6 tracking_error. A sample failing for several reasons reports the first
             in `reproduction.STATUS_PRIORITY`; the codes are those of `ReproductionReport` reasons.
+        preview_verdict: abstract `reproduction.preview.PreviewVerdict`, the verdict of the reproduction
+            so far: the first sample that failed (when, where, why; `outside_region` only when the
+            thresholds require it), and how many samples failed. `ResetPreview` starts it again.
 
     A logger on `q_desired` with the same period sees each update one period later (Drake publishes
     before the discrete update of the same instant), see `diagrams.simulate_reproduction`.
@@ -90,11 +150,12 @@ class GhaIkController(LeafSystem):
         self._avoid_collisions = bool(avoid_collisions)
         self._period = float(period)
 
-        initial = np.zeros(_STATE_SIZE)
-        initial[_Q] = np.asarray(initial_configuration, dtype=float).reshape(6)
-        initial[_Q_FREE] = -1.0
-        self._state_index = self.DeclareDiscreteState(BasicVector(initial))
+        self._initial_configuration = np.asarray(initial_configuration, dtype=float).reshape(6).copy()
+        self._state_index = self.DeclareDiscreteState(
+            BasicVector(_pack(PreviewState.initial(self._initial_configuration)))
+        )
         self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        self._valid_port = self.DeclareVectorInputPort("valid", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateConfiguration)
         state_ticket = {self.xd_ticket()}
         self._q_desired_port = self.DeclareVectorOutputPort(
@@ -102,6 +163,12 @@ class GhaIkController(LeafSystem):
         )
         self._status_port = self.DeclareVectorOutputPort(
             "status", 1, self._CalcStatus, prerequisites_of_calc=state_ticket
+        )
+        self._verdict_port = self.DeclareAbstractOutputPort(
+            "preview_verdict",
+            lambda: AbstractValue.Make(PreviewVerdict()),
+            self._CalcPreviewVerdict,
+            prerequisites_of_calc=state_ticket,
         )
 
     @property
@@ -117,55 +184,56 @@ class GhaIkController(LeafSystem):
     def get_status_output_port(self):
         return self._status_port
 
+    def get_valid_input_port(self):
+        return self._valid_port
+
+    def get_preview_verdict_output_port(self):
+        return self._verdict_port
+
+    def EvalPreviewState(self, context) -> PreviewState:
+        """The controller's state in `context` (this system's context) as a `PreviewState`."""
+        return _unpack(context.get_discrete_state(self._state_index).get_value())
+
+    def ResetPreview(self, context) -> None:
+        """Starts the preview again (a new demonstration): nothing previewed, the initial configuration.
+
+        Args:
+            context: this system's context, or the root context of a diagram that contains it.
+        """
+        try:
+            self.ValidateContext(context)
+            my_context = context
+        except RuntimeError:  # the root context of a diagram holding this controller
+            my_context = self.GetMyMutableContextFromRoot(context)
+        my_context.get_mutable_discrete_state(self._state_index).SetFromVector(
+            _pack(PreviewState.initial(self._initial_configuration))
+        )
+
     def _UpdateConfiguration(self, context, discrete_state):
-        state = np.array(context.get_discrete_state(self._state_index).get_value())
-        X_WT = self._X_WT_port.Eval(context).GetAsMatrix4()
-        t = context.get_time()
-        q_previous = state[_Q].copy()
-        previous_solution = q_previous if state[_HAS_SOLUTION] > 0.5 else None
-        q, free, neighbours = choose_configuration(
+        if self._valid_port.HasValue(context) and self._valid_port.Eval(context)[0] < 0.5:
+            return  # no trustworthy sample now: hold everything
+        state = self.EvalPreviewState(context)
+        new_state, _ = preview_step(
             self._robot,
             self._gha_map,
-            X_WT,
-            previous_solution,
-            self._k,
-            self._continuity_weight,
-            self._avoid_collisions,
+            state,
+            context.get_time(),
+            self._X_WT_port.Eval(context).GetAsMatrix4(),
+            k=self._k,
+            continuity_weight=self._continuity_weight,
+            thresholds=self._thresholds,
+            avoid_collisions=self._avoid_collisions,
         )
-        reachable = q is not None
-        if not reachable:
-            q = q_previous
-            free = None if state[_Q_FREE] < 0 else bool(state[_Q_FREE] > 0.5)
-        started = state[_HAS_SAMPLE] > 0.5
-        failures = step_failures(
-            self._robot,
-            state[_T_PREVIOUS] if started else None,
-            q_previous if started else None,
-            state[_P_PREVIOUS] if started else None,
-            t,
-            q,
-            X_WT,
-            reachable,
-            self._thresholds,
-            self._gha_map,
-            neighbours,
-            free,
-        )
-        state[_Q] = q
-        state[_HAS_SOLUTION] = 1.0 if (reachable or state[_HAS_SOLUTION] > 0.5) else 0.0
-        state[_HAS_SAMPLE] = 1.0
-        state[_T_PREVIOUS] = t
-        state[_P_PREVIOUS] = X_WT[:3, 3]
-        state[_STATUS] = float(int(primary_status(f.reason for f in failures)))
-        if reachable:
-            state[_Q_FREE] = -1.0 if free is None else float(free)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(state)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(_pack(new_state))
 
     def _CalcQDesired(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state_index).get_value()[_Q])
 
     def _CalcStatus(self, context, output):
         output.SetFromVector([context.get_discrete_state(self._state_index).get_value()[_STATUS]])
+
+    def _CalcPreviewVerdict(self, context, output):
+        output.set_value(_verdict_of(context.get_discrete_state(self._state_index).get_value()))
 
 
 __all__ = ["GhaIkController", "ReproductionStatus"]

@@ -1,7 +1,9 @@
-"""GuidanceVoxelFilter: the voxels to show a demonstrator for the current tool pose, as a Drake system.
+"""GuidanceVoxelFilter: the voxels to show a demonstrator for the current tool pose, and the tool's own
+exact status, as a Drake system.
 
-Wraps `glfd_drake.guidance.visible_voxels` (the pure function the simulated user study also calls). The map
-arrays the filter needs live in an abstract *parameter* of the context, not in a Python attribute, so that
+Wraps `glfd_drake.guidance.visible_voxels` and, given the reproduction robot, `glfd_drake.tool_status.
+tool_status` (the pure functions the soundness benchmark and the simulated user study also call). The map
+data the filter needs live in an abstract *parameter* of the context, not in a Python attribute, so that
 swapping in an updated map (after `GhaMap.update_for_object`) with `SetGhaMap` invalidates exactly the cached
 outputs that depend on it, in that context only.
 """
@@ -16,12 +18,14 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from glfd_drake.guidance import (
-    DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+    NO_VOXEL,
     GuidanceVoxels,
     infer_voxel_size,
     position_ids,
+    similarity_threshold_for_map,
     visible_voxels,
 )
+from glfd_drake.tool_status import MapSnapshot, ToolStatus, tool_status
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +39,11 @@ class GuidanceMapArrays:
         pose_class: (N,) int8 `PoseClass` codes.
         position_ids: (N,) grid-position id of each pose.
         voxel_size: the grid step (m).
+        axis_similarity_threshold: the cone derived from the map's orientation set
+            (`guidance.similarity_threshold_for_map`), used unless the filter was given one.
+        snapshot: a frozen copy of what the tool status reads (`tool_status.MapSnapshot`: R* and its
+            configurations, the placed objects), or None for map-like objects without configurations.
+        bounds: (lower, upper) of the mapped space: the position grid grown by half a step.
     """
 
     positions: np.ndarray
@@ -42,6 +51,9 @@ class GuidanceMapArrays:
     pose_class: np.ndarray
     position_ids: np.ndarray
     voxel_size: float
+    axis_similarity_threshold: float = float("nan")
+    snapshot: object = None
+    bounds: tuple = None
 
     @classmethod
     def from_map(cls, gha_map) -> GuidanceMapArrays:
@@ -61,7 +73,10 @@ class GuidanceMapArrays:
             array.setflags(write=False)
         ids = position_ids(positions, voxel_size)
         ids.setflags(write=False)
-        return cls(positions, tool_axes, pose_class, ids, voxel_size)
+        threshold = similarity_threshold_for_map(gha_map)
+        snapshot = MapSnapshot(gha_map) if hasattr(gha_map, "nearest_mapped") else None
+        bounds = (positions.min(axis=0) - 0.5 * voxel_size, positions.max(axis=0) + 0.5 * voxel_size)
+        return cls(positions, tool_axes, pose_class, ids, voxel_size, threshold, snapshot, bounds)
 
 
 class GuidanceVoxelFilter(LeafSystem):
@@ -69,31 +84,40 @@ class GuidanceVoxelFilter(LeafSystem):
 
     - ``voxels`` (abstract `GuidanceVoxels`): the voxels outside R* to draw (see `visible_voxels`);
     - ``tool_inside_red`` (1-vector, 1.0 when the tool is inside a shown red voxel);
-    - ``tool_class`` (1-vector, the `PoseClass` code of the tool's voxel, -1 outside the task space).
+    - ``tool_class`` (1-vector, the `PoseClass` code of the tool's voxel, -1 outside the task space);
+    - with a `robot`: ``tool_status`` (abstract `tool_status.ToolStatus` of the one current pose: the exact
+      check of the actual pose) and ``tool_status_code`` (1-vector, its code, -1 outside the task space).
 
-    Both vector outputs read the one cached `GuidanceVoxels`, so the filter runs once per new tool pose or
-    map, however many systems look at it.
+    The voxel outputs read the one cached `GuidanceVoxels`, the tool-status outputs the one cached
+    `ToolStatus`, so each runs once per new tool pose or map, however many systems look at it.
     """
 
     def __init__(
         self,
         gha_map,
-        axis_similarity_threshold: float = DEFAULT_AXIS_SIMILARITY_THRESHOLD,
+        axis_similarity_threshold: float | None = None,
         near_distance: float = 0.15,
         far_opacity: float = 0.15,
         near_opacity: float = 0.9,
         hide_radius: float = 0.10,
         hide_height_margin: float | None = None,
+        robot=None,
     ):
         """
         Args:
             gha_map: the `GhaMap` whose R* guides the demonstration (copied into the default parameter).
-            axis_similarity_threshold, near_distance, far_opacity, near_opacity, hide_radius,
-                hide_height_margin: see `glfd_drake.guidance.visible_voxels`.
+            axis_similarity_threshold: the cone of tool axes shown (a dot product); None derives it from
+                the map's orientation set (`guidance.similarity_threshold_for_map`: no direction of the
+                task space's orientation range without a layer).
+            near_distance, far_opacity, near_opacity, hide_radius, hide_height_margin: see
+                `glfd_drake.guidance.visible_voxels`.
+            robot: a `reproduction.ReproductionRobot` of the map's scenario; with it the filter also
+                outputs the tool's exact status (`tool_status`).
         """
         super().__init__()
+        self._robot = robot
+        self._fixed_threshold = None if axis_similarity_threshold is None else float(axis_similarity_threshold)
         self._filter_options = dict(
-            axis_similarity_threshold=float(axis_similarity_threshold),
             near_distance=float(near_distance),
             far_opacity=float(far_opacity),
             near_opacity=float(near_opacity),
@@ -127,6 +151,25 @@ class GuidanceVoxelFilter(LeafSystem):
         self._tool_class_port = self.DeclareVectorOutputPort(
             "tool_class", 1, self._CalcToolClass, prerequisites_of_calc=voxels_ticket
         )
+        self._tool_status_port = None
+        self._tool_status_code_port = None
+        if robot is not None:
+            blank = _blank_tool_status()
+            self._tool_status_cache = self.DeclareCacheEntry(
+                "tool_status",
+                ValueProducer(allocate=lambda: AbstractValue.Make(blank), calc=self._CalcToolStatusCache),
+                prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()},
+            )
+            status_ticket = {self._tool_status_cache.ticket()}
+            self._tool_status_port = self.DeclareAbstractOutputPort(
+                "tool_status",
+                lambda: AbstractValue.Make(blank),
+                self._CalcToolStatus,
+                prerequisites_of_calc=status_ticket,
+            )
+            self._tool_status_code_port = self.DeclareVectorOutputPort(
+                "tool_status_code", 1, self._CalcToolStatusCode, prerequisites_of_calc=status_ticket
+            )
         self.set_name("guidance_voxel_filter")
 
     # ---- ports ---------------------------------------------------------------------------------------
@@ -141,6 +184,20 @@ class GuidanceVoxelFilter(LeafSystem):
 
     def get_tool_class_output_port(self):
         return self._tool_class_port
+
+    def get_tool_status_output_port(self):
+        """The exact tool status (only with a `robot`; None otherwise)."""
+        return self._tool_status_port
+
+    def get_tool_status_code_output_port(self):
+        """The exact tool status code (only with a `robot`; None otherwise)."""
+        return self._tool_status_code_port
+
+    def axis_similarity_threshold(self, context) -> float:
+        """The cone the voxels are shown for in `context` (given, or derived from the map)."""
+        if self._fixed_threshold is not None:
+            return self._fixed_threshold
+        return self.GetMapArrays(context).axis_similarity_threshold
 
     # ---- the map -------------------------------------------------------------------------------------
     def SetGhaMap(self, context, gha_map) -> None:
@@ -178,6 +235,7 @@ class GuidanceVoxelFilter(LeafSystem):
                 tool_axes=arrays.tool_axes,
                 voxel_size=arrays.voxel_size,
                 pose_position_ids=arrays.position_ids,
+                axis_similarity_threshold=self.axis_similarity_threshold(context),
                 **self._filter_options,
             )
         )
@@ -195,3 +253,30 @@ class GuidanceVoxelFilter(LeafSystem):
     def _CalcToolClass(self, context, output):
         voxels = self.EvalVoxels(context)
         output.SetAtIndex(0, float(voxels.tool_class))
+
+    def _CalcToolStatusCache(self, context, abstract_value):
+        arrays = self.GetMapArrays(context)
+        X_WT = self._X_WT_port.Eval(context).GetAsMatrix4()
+        abstract_value.set_value(tool_status(X_WT, self._robot, arrays.snapshot, bounds=arrays.bounds))
+
+    def EvalToolStatus(self, context) -> ToolStatus:
+        """The cached exact status of the current tool pose (requires a `robot`)."""
+        return self._tool_status_cache.Eval(context)
+
+    def _CalcToolStatus(self, context, output):
+        output.set_value(self.EvalToolStatus(context))
+
+    def _CalcToolStatusCode(self, context, output):
+        output.SetAtIndex(0, float(self.EvalToolStatus(context).code[0]))
+
+
+def _blank_tool_status() -> ToolStatus:
+    """The value a tool-status port is allocated with (no pose yet: outside the task space)."""
+    return ToolStatus(
+        code=np.array([NO_VOXEL]),
+        configuration=np.full((1, 6), np.nan),
+        map_distance=np.array([np.inf]),
+        num_solutions=np.zeros(1, dtype=np.int64),
+        num_free=np.zeros(1, dtype=np.int64),
+        epsilon=float("nan"),
+    )

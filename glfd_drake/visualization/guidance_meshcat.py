@@ -34,7 +34,10 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.guidance import NO_VOXEL, GuidanceVoxels
+from glfd_drake.guidance_verdict import GuiVerdict
+from glfd_drake.reproduction.preview import PreviewVerdict
 from glfd_drake.size_limits import MAX_ABS_POSITION
+from glfd_drake.tool_status import ToolStatus, status_words
 from glfd_drake.visualization.meshcat_text import SetHudText
 
 # Shades of red, one per failure reason (the paper's figure uses red/green/blue for the same three; red
@@ -54,6 +57,9 @@ TOOL_RGBA_INSIDE_REGION = (0.10, 0.75, 0.20, 1.0)
 TOOL_RGBA_INSIDE_RED = (0.95, 0.05, 0.05, 1.0)
 TOOL_RGBA_NO_VOXEL = (0.45, 0.45, 0.50, 1.0)
 TOOL_RGBA_INVALID = (0.80, 0.80, 0.80, 0.5)
+#: The marker where the reproduction preview failed first (magenta: not a voxel class).
+PREVIEW_FAILURE_RGBA = (0.85, 0.0, 0.85, 0.9)
+PREVIEW_FAILURE_RADIUS = 0.015
 
 DEFAULT_OPACITY_LEVELS = (0.15, 0.4, 0.65, 0.9)  # the filter's far..near opacities, in 4 steps
 
@@ -95,15 +101,33 @@ def voxel_mesh_arrays(centres: np.ndarray, size: float, rgb) -> tuple[np.ndarray
     return (np.asfortranarray(vertices.T), np.asfortranarray(faces.T), np.asfortranarray(colours.T))
 
 
-def status_text(voxels: GuidanceVoxels, valid: bool = True) -> str:
-    """The status line: "inside R*", "outside R*: collision", ..., or "no tool pose" when invalid."""
-    return voxels.status_text if valid else "no valid tool pose"
+def status_text(voxels: GuidanceVoxels, valid: bool = True, tool: ToolStatus | None = None) -> str:
+    """The status line: "inside R*", "outside R*: collision", ..., or "no tool pose" when invalid.
+
+    With the tool's exact status (`tool_status`) the line is that status, else the status of the tool's
+    voxel."""
+    if not valid:
+        return "no valid tool pose"
+    return status_words(int(tool.code[0])) if tool is not None else voxels.status_text
 
 
-def tool_rgba(voxels: GuidanceVoxels, valid: bool = True) -> tuple[float, float, float, float]:
-    """The arrow colour for a status: green inside R*, red inside a red voxel, grey otherwise."""
+def tool_rgba(
+    voxels: GuidanceVoxels, valid: bool = True, tool: ToolStatus | None = None, preview: PreviewVerdict | None = None
+) -> tuple[float, float, float, float]:
+    """The arrow colour: green when the robot can do it, red when it cannot, grey outside the task space.
+
+    With the tool's exact status (and the preview), the arrow shows the GUI's verdict (`GuiVerdict`): green
+    only when the tool's pose is inside R* and the reproduction so far has not failed. Without them it
+    shows the tool's voxel: red inside a red voxel."""
     if not valid:
         return TOOL_RGBA_INVALID
+    if tool is not None:
+        verdict = GuiVerdict(int(tool.code[0]), preview if preview is not None else PreviewVerdict())
+        if verdict.green:
+            return TOOL_RGBA_INSIDE_REGION
+        if verdict.tool_code == NO_VOXEL and verdict.preview.ok:
+            return TOOL_RGBA_NO_VOXEL
+        return TOOL_RGBA_INSIDE_RED
     if voxels.tool_inside_red:
         return TOOL_RGBA_INSIDE_RED
     if voxels.tool_class == NO_VOXEL:
@@ -111,10 +135,18 @@ def tool_rgba(voxels: GuidanceVoxels, valid: bool = True) -> tuple[float, float,
     return TOOL_RGBA_INSIDE_REGION
 
 
-def legend_lines_and_colours() -> list[tuple[str, tuple]]:
-    """Legend entries with their colours, one per voxel class, and the arrow's."""
+def legend_lines_and_colours(verdict: bool = False) -> list[tuple[str, tuple]]:
+    """Legend entries with their colours, one per voxel class, and the arrow's.
+
+    Args:
+        verdict: the arrow shows the GUI's verdict (tool status and preview) rather than the voxel's.
+    """
     lines = [(f"{CLASS_COLOUR_NAMES[c]}: {c.reason.replace('_', ' ')}", CLASS_RGB[c]) for c in CLASS_RGB]
-    lines.append(("arrow: green inside R*, red in a red voxel", (0.2, 0.2, 0.2)))
+    if verdict:
+        lines.append(("arrow: green = the UR5 can do it so far, red = it cannot", (0.2, 0.2, 0.2)))
+        lines.append(("magenta ball: where the reproduction failed first", PREVIEW_FAILURE_RGBA[:3]))
+    else:
+        lines.append(("arrow: green inside R*, red in a red voxel", (0.2, 0.2, 0.2)))
     return lines
 
 
@@ -145,7 +177,12 @@ class GuidanceMeshcat(LeafSystem):
 
     Input ports: ``voxels`` (abstract `GuidanceVoxels`, from `GuidanceVoxelFilter`), ``X_WT`` (abstract
     RigidTransform, the tool pose) and the optional ``valid`` (1-vector from `DemoPoseSource`; when connected
-    and 0 the arrow is drawn greyed out and the status says so).
+    and 0 the arrow is drawn greyed out and the status says so), ``tool_status`` (abstract `ToolStatus`, the
+    filter's exact status of the tool) and ``preview_verdict`` (abstract `PreviewVerdict`, the
+    `GhaIkController`'s reproduction so far). With the last two connected the GUI shows its verdict
+    (`guidance_verdict.GuiVerdict`): the arrow is green only when both are, the first status line is the
+    tool's exact status, the second the reproduction so far (when and where it failed, and why), and a
+    magenta ball marks where it failed.
 
     What this system has sent to the browser (meshes, status label) is remembered on the system, like
     Drake's `MeshcatVisualizer` does: it is the outside world's state, not the diagram's, and never feeds
@@ -161,6 +198,7 @@ class GuidanceMeshcat(LeafSystem):
         voxel_fill: float = 0.88,
         tool_length: float = 0.15,
         show_hud: bool = True,
+        show_verdict: bool = False,
     ):
         """
         Args:
@@ -173,6 +211,8 @@ class GuidanceMeshcat(LeafSystem):
             voxel_fill: drawn cube side as a fraction of the grid step (small gaps separate the voxels).
             tool_length: arrow length (m).
             show_hud: draw the status line and the legend in the view (head-up text).
+            show_verdict: a second status line for the reproduction preview, and the legend of the
+                verdict (set it when ``tool_status`` and ``preview_verdict`` are connected).
         """
         super().__init__()
         self._meshcat = meshcat
@@ -198,6 +238,16 @@ class GuidanceMeshcat(LeafSystem):
         )
         self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
         self._valid_port = self.DeclareVectorInputPort("valid", 1)
+        self._tool_status_port = self.DeclareAbstractInputPort(
+            "tool_status",
+            AbstractValue.Make(
+                ToolStatus(
+                    np.array([NO_VOXEL]), np.full((1, 6), np.nan), np.array([np.inf]), np.zeros(1), np.zeros(1), 1.0
+                )
+            ),
+        )
+        self._preview_port = self.DeclareAbstractInputPort("preview_verdict", AbstractValue.Make(PreviewVerdict()))
+        self._show_verdict = bool(show_verdict)
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._Publish)
         self.DeclareForcedPublishEvent(self._Publish)
         self.DeclareInitializationPublishEvent(self._Publish)
@@ -210,6 +260,9 @@ class GuidanceMeshcat(LeafSystem):
         self._sent_tool_rgba = None
         self._sent_status: str | None = None
         self._status_paths: dict[str, str] = {}
+        self._sent_preview: str | None = None
+        self._preview_paths: dict[str, str] = {}
+        self._sent_marker: tuple | None = None  # where the failure marker is shown, or None (hidden)
         self._recording = False
         self._recorded_frames: set[bytes] = set()
         self._recorded_meshes: dict[bytes, str] = {}
@@ -217,9 +270,18 @@ class GuidanceMeshcat(LeafSystem):
         self.num_mesh_sends = 0  # meshes sent since construction (the benchmark reports it)
 
         AddToolArrow(meshcat, self.tool_path, length=tool_length)
+        meshcat.SetObject(self.preview_marker_path, Sphere(PREVIEW_FAILURE_RADIUS), Rgba(*PREVIEW_FAILURE_RGBA))
+        meshcat.SetProperty(self.preview_marker_path, "visible", False)
+        self._legend_first_line = 2 if self._show_verdict else 1
         if self._show_hud:
-            for number, (line, rgb) in enumerate(legend_lines_and_colours()):
-                SetHudText(meshcat, f"{prefix.strip('/')}_legend_{number}", line, line=number + 1, rgb=rgb)
+            for number, (line, rgb) in enumerate(legend_lines_and_colours(self._show_verdict)):
+                SetHudText(
+                    meshcat,
+                    f"{prefix.strip('/')}_legend_{number}",
+                    line,
+                    line=number + self._legend_first_line,
+                    rgb=rgb,
+                )
 
     # ---- ports and paths -----------------------------------------------------------------------------
     def get_voxels_input_port(self):
@@ -230,6 +292,27 @@ class GuidanceMeshcat(LeafSystem):
 
     def get_valid_input_port(self):
         return self._valid_port
+
+    def get_tool_status_input_port(self):
+        return self._tool_status_port
+
+    def get_preview_verdict_input_port(self):
+        return self._preview_port
+
+    @property
+    def preview_marker_path(self) -> str:
+        """Meshcat path of the ball marking where the reproduction preview failed first."""
+        return f"{self._prefix}/preview_failure"
+
+    @property
+    def preview_status(self) -> str | None:
+        """The preview's status line currently shown (None before one was drawn)."""
+        return self._sent_preview
+
+    @property
+    def preview_marker(self) -> tuple | None:
+        """Where the failure marker is shown (x, y, z), or None while it is hidden."""
+        return self._sent_marker
 
     @property
     def prefix(self) -> str:
@@ -269,9 +352,12 @@ class GuidanceMeshcat(LeafSystem):
         self._recording = True
         self._sent_X_WT = None  # key the arrow's pose and colour at the recording's first draw
         self._sent_tool_rgba = None
-        for path in self._status_paths.values():  # each keyed again when first shown in the recording
-            self._meshcat.SetProperty(path, "visible", False, 0.0)
+        for path in list(self._status_paths.values()) + list(self._preview_paths.values()):
+            self._meshcat.SetProperty(path, "visible", False, 0.0)  # each keyed again when first shown
         self._sent_status = None
+        self._sent_preview = None
+        self._meshcat.SetProperty(self.preview_marker_path, "visible", False, 0.0)
+        self._sent_marker = None
         self._meshcat.SetProperty(f"{self._prefix}/voxels", "visible", False)
 
     def StopRecording(self):
@@ -297,20 +383,37 @@ class GuidanceMeshcat(LeafSystem):
         voxels = self._voxels_port.Eval(context)
         X_WT = self._X_WT_port.Eval(context)
         valid = (not self._valid_port.HasValue(context)) or self._valid_port.Eval(context)[0] > 0.5
+        tool = self._tool_status_port.Eval(context) if self._tool_status_port.HasValue(context) else None
+        preview = self._preview_port.Eval(context) if self._preview_port.HasValue(context) else None
         time = context.get_time() if self._recording else None
-        self.Draw(voxels, X_WT, valid, time)
+        self.Draw(voxels, X_WT, valid, time, tool=tool, preview=preview)
         return EventStatus.Succeeded()
 
     def Draw(
-        self, voxels: GuidanceVoxels, X_WT: RigidTransform, valid: bool = True, time_in_recording: float | None = None
+        self,
+        voxels: GuidanceVoxels,
+        X_WT: RigidTransform,
+        valid: bool = True,
+        time_in_recording: float | None = None,
+        tool: ToolStatus | None = None,
+        preview: PreviewVerdict | None = None,
     ):
-        """Draws one update (also usable without a diagram, e.g. by the simulated user study)."""
+        """Draws one update (also usable without a diagram, e.g. by the simulated user study).
+
+        Args:
+            voxels: the filter's voxels.
+            X_WT: the tool pose.
+            valid: whether the pose is a trustworthy sample.
+            time_in_recording: the time to key a recording's animation at (None: live).
+            tool: the tool's exact status (`ToolStatus` of one pose), or None to show the voxel's status.
+            preview: the reproduction so far (`PreviewVerdict`), or None.
+        """
         meshcat = self._meshcat
         X = X_WT.GetAsMatrix4()
         if self._sent_X_WT is None or not np.array_equal(X, self._sent_X_WT):
             meshcat.SetTransform(self.tool_path, X_WT, time_in_recording)
             self._sent_X_WT = X
-        rgba = tool_rgba(voxels, valid)
+        rgba = tool_rgba(voxels, valid, tool, preview)
         if rgba != self._sent_tool_rgba:
             # On the parts, not the group: a browser that connects later (or a saved page) receives a
             # node's properties before its children's objects, so a group's colour would be lost.
@@ -322,9 +425,36 @@ class GuidanceMeshcat(LeafSystem):
             self._DrawRecordedVoxels(voxels, groups, time_in_recording or 0.0)
         else:
             self._DrawLiveVoxels(voxels, groups)
-        status = status_text(voxels, valid)
+        status = status_text(voxels, valid, tool)
         if status != self._sent_status:
             self._ShowStatus(status, rgba, time_in_recording)
+        if preview is not None:
+            self._ShowPreview(preview, time_in_recording)
+
+    def _ShowPreview(self, preview: PreviewVerdict, time_in_recording):
+        """The preview's status line and the marker where it failed first."""
+        words = preview.words()
+        if words != self._sent_preview:
+            rgb = (0.10, 0.55, 0.15) if preview.ok else PREVIEW_FAILURE_RGBA[:3]
+            if self._show_hud:
+                path = self._preview_paths.get(words)
+                if path is None:
+                    name = f"{self._prefix.strip('/')}_preview_{len(self._preview_paths)}"
+                    path = SetHudText(self._meshcat, name, words, line=1, rgb=rgb)
+                    self._preview_paths[words] = path
+                    if time_in_recording:
+                        self._meshcat.SetProperty(path, "visible", False, 0.0)
+                previous = self._preview_paths.get(self._sent_preview)
+                if previous is not None:
+                    self._meshcat.SetProperty(previous, "visible", False, time_in_recording)
+                self._meshcat.SetProperty(path, "visible", True, time_in_recording)
+            self._sent_preview = words
+        marker = None if preview.ok else tuple(float(v) for v in preview.p_WT)
+        if marker != self._sent_marker:
+            if marker is not None:
+                self._meshcat.SetTransform(self.preview_marker_path, RigidTransform(list(marker)), time_in_recording)
+            self._meshcat.SetProperty(self.preview_marker_path, "visible", marker is not None, time_in_recording)
+            self._sent_marker = marker
 
     def _ShowStatus(self, status: str, rgba, time_in_recording):
         if self._show_hud:
