@@ -166,16 +166,22 @@ def tool_status(
     known_free = np.zeros(admissible.shape, dtype=bool)
     known_colliding = np.zeros(admissible.shape, dtype=bool)
     checking = robot.collision_checker is not None
-    while True:
-        chosen = select_solutions(candidates, admissible, distance, None, continuity_weight, ~known_colliding)
+    # The preferred solution of each pose first (usually free: one check per pose); where it collides, every
+    # other admissible solution of that pose in one batch, then the choice among the free ones.
+    chosen = select_solutions(candidates, admissible, distance, None, continuity_weight, None)
+    if checking:
         rows = np.flatnonzero(chosen >= 0)
-        solutions = chosen[rows]
-        unknown = ~known_free[rows, solutions] & ~known_colliding[rows, solutions]
-        if not checking or not unknown.any():
-            break
-        free = robot.collision_free(candidates[rows[unknown], solutions[unknown]])
-        known_free[rows[unknown], solutions[unknown]] = free
-        known_colliding[rows[unknown], solutions[unknown]] = ~free
+        free = robot.collision_free(candidates[rows, chosen[rows]])
+        known_free[rows, chosen[rows]] = free
+        known_colliding[rows, chosen[rows]] = ~free
+        retry = rows[~free]
+        if retry.size:
+            rest = admissible[retry] & ~known_colliding[retry]
+            pose_rows, slots = np.nonzero(rest)
+            rest_free = robot.collision_free(candidates[retry[pose_rows], slots])
+            known_free[retry[pose_rows], slots] = rest_free
+            known_colliding[retry[pose_rows], slots] = ~rest_free
+            chosen = select_solutions(candidates, admissible, distance, None, continuity_weight, ~known_colliding)
     code = np.full(num_poses, int(PoseClass.REPRODUCIBLE), dtype=np.int64)
     configuration = np.full((num_poses, 6), np.nan)
     map_distance = np.full(num_poses, np.inf)
