@@ -12,7 +12,7 @@ from reproduction_testing import reproduction_map
 
 from glfd_drake.experiments import user_study
 from glfd_drake.experiments.placement import Workbench, seam_tool_axis_O
-from glfd_drake.guidance import visible_voxels
+from glfd_drake.guidance import similarity_threshold_for_map, visible_voxels
 
 PARTICIPANTS = 3
 SEED = 0
@@ -105,7 +105,7 @@ def test_demonstration_carries_tracker_noise_and_tremor_at_the_participants_freq
 
 
 def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map):
-    """The red voxels a guided participant judges are the union of visible_voxels along the motion."""
+    """The red voxels a guided participant judges are the union of what the GUI's filter shows along the motion."""
     from glfd_drake.experiments.user_study import DEFAULT_SEAM, _planned_motion, _Study, _Technique
 
     shape = Box(0.3, 0.15, 0.1)
@@ -124,7 +124,9 @@ def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map)
     expected, own_box = set(), set()
     for point in p[[0, len(p) // 4, len(p) // 2, (3 * len(p)) // 4, -1]]:
         X[:3, 3] = point
-        voxels = visible_voxels(X, view.poses, view.pose_class)
+        voxels = visible_voxels(
+            X, view.poses, view.pose_class, axis_similarity_threshold=similarity_threshold_for_map(gha_map)
+        )  # the GUI's cone for the map's orientation set (GuidanceVoxelFilter's default)
         for position, pose_class in zip(voxels.positions, voxels.classes):
             # Collision voxels the box fills (centre within half a voxel of it) are read as the box.
             p_O = position - [0.75, 0.0, 0.0]
@@ -193,3 +195,79 @@ def test_cli_study_writes_study_json(gha_map, tmp_path):
         timeout=300,
     )
     assert bad.returncode == 2 and "--participants" in bad.stderr
+
+
+class _Watching:
+    """Wraps a condition's eyes and records the plans they evaluate and the verdicts they read."""
+
+    def __init__(self, eyes):
+        self._eyes = eyes
+        self.name, self.stream, self.watches_while_welding = eyes.name, eyes.stream, eyes.watches_while_welding
+        self.evaluated, self.seen = [], []
+
+    def evaluate(self, study, rng, participant, plan, caution, other_grips):
+        self.evaluated.append(plan)
+        seen, effort = self._eyes.evaluate(study, rng, participant, plan, caution, other_grips)
+        self.seen.append(seen)
+        return seen, effort
+
+    def __getattr__(self, name):
+        return getattr(self._eyes, name)
+
+
+def test_both_conditions_start_from_the_same_habits_and_follow_the_same_rule(gha_map):
+    from glfd_drake.experiments.user_study import DEFAULT_SEAM, _Study, _Technique
+    from glfd_drake.experiments.user_study.guided import GuidedEyes
+    from glfd_drake.experiments.user_study.search import Plan, Seen, next_plan, pitch_variants, run_condition
+    from glfd_drake.experiments.user_study.unguided import UnguidedEyes
+
+    study = _Study(gha_map, Box(0.3, 0.15, 0.1), DEFAULT_SEAM, 1, 50, False, 0.02, seed=5)
+    participant = user_study.draw_participant(np.random.default_rng([5, 2]), 2, study.workbench, study.tool_axis_O)
+    habit = _Technique(participant.work_angle_deg, participant.travel_angle_deg, participant.roll_deg)
+    unguided = run_condition(study, participant, UnguidedEyes())
+    watching = _Watching(GuidedEyes())
+    guided = run_condition(study, participant, watching)
+    # The same first plan: the shared placement draw and the habitual grip.
+    first = watching.evaluated[0]
+    assert first.placement == (unguided[0].x, unguided[0].y, unguided[0].yaw_deg)
+    assert first.technique == habit and unguided[0].work_angle_deg == habit.work_angle_deg
+    # The unguided person sees nothing before welding; the guided one reads the GUI (or a glance at it).
+    assert unguided[0].evaluations == 0 and guided[0].evaluations >= 1
+    assert all(s is None or s.reason in {"red_voxels"} | _GUI_REASONS for s in watching.seen)
+    # The shared rule: a grip problem tries the closest untried grip; "unreachable" moves the box.
+    plan = Plan(first.placement, habit)
+    grip, moved = next_plan(study, UnguidedEyes(), None, participant, plan, Seen("collision"), habit, {}, 0.0)
+    assert grip == Plan(first.placement, pitch_variants(habit)[0]) and not moved
+    rng = np.random.default_rng(0)
+    moved_plan, moved = next_plan(study, UnguidedEyes(), rng, participant, plan, Seen("unreachable"), habit, {}, 0.0)
+    assert moved_plan.technique == habit and (moved or moved_plan.placement == plan.placement)
+
+
+_GUI_REASONS = {
+    "unreachable",
+    "collision",
+    "large_configuration_change",
+    "velocity_limit",
+    "tracking_error",
+    "outside_task_space",
+}
+
+
+def test_a_rehearsal_reads_exactly_the_guis_verdict(gha_map):
+    """What a guided person reads off a rehearsal is judge_demonstration on the samples the GUI's preview sees."""
+    from glfd_drake.experiments.user_study import DEFAULT_SEAM, _Study, _Technique
+    from glfd_drake.guidance_verdict import judge_demonstration
+
+    study = _Study(gha_map, Box(0.3, 0.15, 0.1), DEFAULT_SEAM, 1, 50, False, 0.02, seed=1)
+    participant = user_study.draw_participant(np.random.default_rng([1, 0]), 0, study.workbench, study.tool_axis_O)
+    technique = _Technique(30.0, 0.0, 0.0)
+    for placement in ((0.75, 0.0, 90.0), (0.6, 0.2, 270.0)):
+        judgement = study.rehearse(np.random.default_rng(3), participant, placement, technique)
+        demo = study._tracked(np.random.default_rng(3), participant, placement, technique)
+        view, X_WC, _ = study.maps.view(placement)
+        with study._object_in_checker(X_WC):
+            expected = judge_demonstration(
+                demo.t[::2], demo.poses()[::2], study.robot, view, bounds=study.bounds, until_first_flag=True
+            )
+        assert judgement.first_flag == expected.first_flag
+        np.testing.assert_array_equal(judgement.tool_code, expected.tool_code)

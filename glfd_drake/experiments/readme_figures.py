@@ -5,7 +5,12 @@
   configuration the reproduction needs there;
 - `validation_paths.png`, `validation_joints.png`: the validation figures (`validation_figures`);
 - `voxel_classes.png`: the paper's analysis of the poses outside R* (`voxel_classes`);
-- `study_*.png` and `study_table.txt`: the simulated user study (`user_study.run_user_study`).
+- `study_*.png` and `study_table.txt`: the simulated user study (`user_study.run_user_study`) of the first seed;
+- `soundness.png`: the soundness benchmark (`soundness`: false green, recall, false alarms, blind directions per
+  scene);
+
+and the README's generated blocks (`readme_results`): ``soundness`` (the benchmark's tables) and ``study`` (the
+study over several seeds: mean, range and every seed's table).
 """
 
 from __future__ import annotations
@@ -123,24 +128,38 @@ def make_readme_figures(
     screenshot: bool = True,
     progress: bool = True,
     out=None,
+    study_seeds=None,
+    soundness_scenes=None,
+    soundness_demos: int = 200,
+    soundness_json=None,
+    readme=None,
 ) -> dict:
-    """Regenerates every README figure into `out_dir`.
+    """Regenerates every README figure into `out_dir`, and the README's generated blocks.
 
     Args:
         out_dir: where the PNGs (and the study table) go.
         cache_dir: the map cache (default the user cache).
-        participants, seed: the user study run shown in the README.
+        participants, seed: the user study run whose plots are shown (the first of `study_seeds`).
         screenshot: take the GUI screenshot (needs Chromium).
         progress: progress bars.
         out: text stream for progress lines (default stdout).
+        study_seeds: the seeds of the study table in the README (default just `seed`).
+        soundness_scenes: scene YAMLs of the soundness benchmark (None: skip it).
+        soundness_demos: demonstrations per scene.
+        soundness_json: reuse the results `bench_soundness.py --json` wrote instead of running it (it must
+            be for the same scenes, by hash, and demonstration count).
+        readme: the README to rewrite the generated blocks of (None: leave it).
 
     Returns:
         {name: path} of the files written.
     """
     import sys
 
+    from glfd_drake.experiments import soundness
     from glfd_drake.experiments.map_cache import cached_map
+    from glfd_drake.experiments.readme_results import update_readme
     from glfd_drake.experiments.user_study import run_user_study
+    from glfd_drake.experiments.user_study.report import seeds_markdown
     from glfd_drake.experiments.validation import run_validation
     from glfd_drake.experiments.voxel_classes import plot_voxel_classes
     from glfd_drake.scenario import load_scenario
@@ -149,6 +168,7 @@ def make_readme_figures(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {}
+    blocks = {}
     gha_map = cached_map(load_scenario(None), cache_dir, progress=progress).gha_map
     with tempfile.TemporaryDirectory() as scratch:
         result = run_validation(gha_map, scratch, html=False, progress=progress)
@@ -160,20 +180,64 @@ def make_readme_figures(
     files["voxel_classes"] = plot_voxel_classes(gha_map, out_dir / "voxel_classes.png", wall=result.wall)
     if screenshot:
         files["gui"] = guidance_screenshot(gha_map.scenario, gha_map, result.cases["a"], out_dir / "gui.png")
-    with tempfile.TemporaryDirectory() as scratch:
-        study = run_user_study(gha_map, participants=participants, seed=seed, out_dir=scratch, progress=progress)
-        for key, path in study.files.items():
-            if str(path).endswith(".png"):
-                target = out_dir / Path(path).name
-                shutil.copyfile(path, target)
-                files[f"study_{key}"] = target
-    table = study.summary_table()
+    seeds = list(study_seeds) if study_seeds else [seed]
+    studies = []
+    for study_seed in seeds:
+        with tempfile.TemporaryDirectory() as scratch:
+            study = run_user_study(
+                gha_map, participants=participants, seed=study_seed, out_dir=scratch, progress=progress
+            )
+            if study_seed == seeds[0]:
+                for key, path in study.files.items():
+                    if str(path).endswith(".png"):
+                        target = out_dir / Path(path).name
+                        shutil.copyfile(path, target)
+                        files[f"study_{key}"] = target
+        studies.append(study)
+        print(f"study seed {study_seed}:\n{study.summary_table()}", file=out, flush=True)
+    table = studies[0].summary_table()
     from glfd_drake.atomic_files import write_text_atomically
 
     files["study_table"] = write_text_atomically(
-        out_dir / "study_table.txt", f"# glfd study --participants {participants} --seed {seed}\n{table}\n"
+        out_dir / "study_table.txt", f"# glfd study --participants {participants} --seed {seeds[0]}\n{table}\n"
     )
-    print(table, file=out)
+    blocks["study"] = seeds_markdown(studies)
+    if soundness_scenes:
+        results, settings = _soundness_results(soundness_scenes, soundness_demos, cache_dir, soundness_json, out)
+        files["soundness"] = soundness.plot_soundness(results, settings, out_dir / "soundness.png")
+        blocks["soundness"] = soundness.results_markdown(results, settings)
+        for judge in settings["judges"]:
+            print(soundness.scene_table(results, judge), file=out)
+    if readme is not None:
+        files["readme"] = update_readme(readme, blocks)
     for key, path in files.items():
         print(f"  {key:<22} {path}", file=out)
     return files
+
+
+def _soundness_results(scenes, demos, cache_dir, json_path, out):
+    """(results, settings) of the soundness benchmark: run now, or read from `json_path` after checking
+    that it is for the same scenes (content hashes) and demonstration count."""
+    import json
+
+    from glfd_drake.experiments import soundness
+    from glfd_drake.experiments.map_cache import cached_map
+    from glfd_drake.scenario import load_scenario
+
+    scenarios = [load_scenario(path) for path in scenes]
+    if json_path is not None:
+        data = json.loads(Path(json_path).read_text())
+        hashes = [scene["scenario_hash"] for scene in data["scenes"]]
+        if hashes != [s.content_hash for s in scenarios] or data["settings"]["demos"] != demos:
+            raise GlfdInputError(
+                f"{json_path}: its scenes or demonstration count are not those asked for (run bench_soundness "
+                "again, or drop --soundness-json)"
+            )
+        return data["scenes"], data["settings"]
+    results = []
+    for scenario in scenarios:
+        gha_map = cached_map(scenario, cache_dir, progress=False).gha_map
+        print(f"soundness: {scenario.path}", file=out, flush=True)
+        results.append(soundness.evaluate_scene(gha_map, demos, judges=soundness.JUDGES))
+    settings = dict(demos=demos, seed=0, judges=list(soundness.JUDGES), directions=2000)
+    return results, settings

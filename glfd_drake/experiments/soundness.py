@@ -359,3 +359,96 @@ def to_json(results, settings: dict) -> str:
             )
         )
     return json.dumps(dict(settings=settings, scenes=scenes), indent=1, allow_nan=True, default=str)
+
+
+JUDGE_TITLES = {
+    "gui": "the GUI's verdict (exact tool status + live reproduction preview)",
+    "voxels": "the voxel of the tool's orientation layer alone (the GUI before issue 12)",
+}
+
+
+def _scene_name(result) -> str:
+    return str(result["scene"]).replace("\\", "/").split("/")[-1] or "default"
+
+
+def results_markdown(results, settings: dict) -> str:
+    """The README's soundness tables: per judge and scene the confusion matrix and the four rates."""
+    lines = [
+        f"{settings['demos']} random demonstrations per scene (seed {settings['seed']}), "
+        f"{settings['directions']} tool axes for the blind directions; "
+        "`python benchmarks/bench_soundness.py` prints the same numbers.",
+        "",
+    ]
+    for judge in settings["judges"]:
+        lines += [
+            f"Judged by {JUDGE_TITLES.get(judge, judge)}:",
+            "",
+            "| scene | green: reproduces / other method only / none | flagged: reproduces / other only / none "
+            "| false green | recall | false alarms | blind directions |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for result in results:
+            m = result["metrics"][judge]
+            g, f = m["confusion"]["green"], m["confusion"]["flagged"]
+            lines.append(
+                f"| {_scene_name(result)} | {g['reproduces']} / {g['other_method_only']} / {g['no_method']} "
+                f"| {f['reproduces']} / {f['other_method_only']} / {f['no_method']} "
+                f"| {_percent(m['false_green']).strip()} | {_percent(m['recall']).strip()} "
+                f"| {_percent(m['false_alarms']).strip()} | {_percent(result['blind_directions'][judge]).strip()} |"
+            )
+        lines.append("")
+    lines.append(
+        f"Goals: false green <= {100 * GOALS['false_green']:.0f} %, recall >= {100 * GOALS['recall']:.0f} %, "
+        f"false alarms <= {100 * GOALS['false_alarms']:.0f} %, no blind direction, on every scene."
+    )
+    return "\n".join(lines)
+
+
+def plot_soundness(results, settings: dict, path):
+    """Bar charts of the four rates per scene, one colour per judge; returns the path written."""
+    # matplotlib loads only when the figure is drawn (start-up time; the backend must be chosen first).
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from glfd_drake.atomic_files import save_figure_atomically
+
+    rates = (
+        ("false_green", "false green", GOALS["false_green"]),
+        ("recall", "recall", GOALS["recall"]),
+        ("false_alarms", "false alarms", GOALS["false_alarms"]),
+        ("blind_directions", "blind directions", GOALS["blind_directions"]),
+    )
+    judges = list(settings["judges"])
+    colours = {"gui": "#2e86c1", "voxels": "#c0392b"}
+    figure, axes = plt.subplots(1, len(rates), figsize=(12, 3.4), sharey=False)
+    names = [_scene_name(r).replace(".yaml", "") for r in results]
+    width = 0.8 / max(len(judges), 1)
+    for axis, (key, title, goal) in zip(axes, rates):
+        for j, judge in enumerate(judges):
+            values = [
+                100 * (r["blind_directions"][judge] if key == "blind_directions" else r["metrics"][judge][key])
+                for r in results
+            ]
+            axis.bar(
+                np.arange(len(results)) + (j - 0.5 * (len(judges) - 1)) * width,
+                values,
+                width,
+                color=colours.get(judge, None),
+                label=judge,
+            )
+        axis.axhline(100 * goal, color="k", linestyle="--", linewidth=1)
+        axis.set_title(f"{title} (goal {'>=' if key == 'recall' else '<='} {100 * goal:.0f} %)", fontsize=10)
+        axis.set_xticks(np.arange(len(results)), names, rotation=20, fontsize=7, ha="right")
+        axis.set_ylabel("%")
+    axes[0].legend(fontsize=8)
+    figure.suptitle(
+        f"Guidance soundness: {settings['demos']} random demonstrations per scene (gui: the GUI's verdict, "
+        "voxels: the voxel layer alone)",
+        fontsize=10,
+    )
+    figure.tight_layout()
+    written = save_figure_atomically(figure, path, dpi=110)
+    plt.close(figure)
+    return written

@@ -19,16 +19,19 @@ the same in any study size):
 * `habits`: who the participants are -- placement style, tool habits, hand and eye (`draw_participant`).
 * `hand_motion`: the weld motion a person means to make and what the 100 Hz tracker records of it.
 * `placed_object_maps`: the map updated for the object at each placement, once per placement.
-* `attempt`: the study's setting and one attempt (fit, reproduce, verdict and reason).
-* `unguided`, `guided` (with `guided_screen`, what the GUI shows): the two behaviours, attempt by attempt.
-* `records`, `report`: what is recorded per attempt and condition; study.json, the table and the plots.
+* `attempt`: the study's setting, one attempt (fit, reproduce, verdict and reason) and one rehearsal (what
+  the GUI's verdict shows along a tracked motion, `guidance_verdict.judge_demonstration`).
+* `search`: the one search procedure both conditions follow (try a plan, read what you see, change the grip
+  or move the box by one rule, up to the person's patience).
+* `unguided`, `guided` (with `guided_screen`, the voxels the GUI shows): what each condition sees -- the
+  only difference between them.
+* `records`, `report`: what is recorded per attempt and condition; study.json, the table, the plots, and
+  the summary over several seeds.
 * `run`: `run_user_study`, the participants one by one, unguided then guided.
 
-What the model shows beyond the paper: guided failures come from (a) running out of patience with red
-still on the path, and (b) a clear screen that is wrong for the tool actually held -- a pitch adjusted
-until the voxels clear can stop near the edge of the GUI's 25-degree orientation cone, where the class of
-the nearest grid orientation does not hold for the tool (the paper's remark that poses must stay close
-to the nominal orientations for the guidance to be unambiguous).
+Both conditions start from the same placement draw and the same grip; a guided person's information is
+exactly what the GUI shows (the voxels, the tool's exact status, the live reproduction preview), read with
+their perception error; the unguided person only learns the reproduction's failure reason after welding.
 """
 
 from glfd_drake.experiments.user_study.attempt import _Study as _Study

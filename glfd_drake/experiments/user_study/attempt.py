@@ -11,10 +11,16 @@ fit, as `glfd learn --smooth 5` would do. The verdict is the reproduction's
 would do (joint jumps, unreachable poses, collisions with the scene and the object, speed), not the map's
 membership test, so both conditions are judged alike; samples outside R* are still counted per attempt.
 An attempt's reason is the first of the failing samples' reasons in `reproduction.STATUS_PRIORITY`.
+
+A guided person also watches the GUI while welding (and while rehearsing, `_Study.rehearse`): its verdict
+along the tracked motion is `guidance_verdict.judge_demonstration` on the samples the GUI's preview sees (the
+100 Hz tracker stream at the preview's 50 Hz), with the object in the reproduction's collision checker.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 
 import numpy as np
@@ -24,10 +30,37 @@ from glfd_drake.errors import GlfdInputError
 from glfd_drake.experiments.placement import Workbench, seam_tool_axis_O
 from glfd_drake.experiments.user_study.guided_screen import _GuidedScreen
 from glfd_drake.experiments.user_study.habits import _snap
-from glfd_drake.experiments.user_study.hand_motion import _demonstrate, _planned_motion
+from glfd_drake.experiments.user_study.hand_motion import TRACKER_RATE_HZ, _demonstrate, _planned_motion
 from glfd_drake.experiments.user_study.placed_object_maps import _OBJECT_NAME, _PlacedObjectMaps
+from glfd_drake.guidance_verdict import judge_demonstration
 from glfd_drake.reproduction import ReproductionRobot, ReproductionThresholds, primary_status, reproduce
 from glfd_drake.scenario import make_collision_checker
+from glfd_drake.tool_status import task_space_bounds
+
+#: The GUI's preview runs at this period (s): what it sees of the 100 Hz tracker stream.
+GUI_PREVIEW_PERIOD = 0.02
+
+
+@dataclasses.dataclass(frozen=True)
+class AttemptResult:
+    """One attempt's outcome.
+
+    Attributes:
+        reproducible: the UR5 reproduction's verdict.
+        reason: the failure's reason word, None on success.
+        failing: {reason: failing samples}.
+        outside: samples outside R*.
+        detail: the colliding bodies of the first collision, when the reason is a collision.
+        gui: what the GUI showed while the person welded (`guidance_verdict.DemonstrationJudgement`), when
+            watched; None otherwise.
+    """
+
+    reproducible: bool
+    reason: str | None
+    failing: dict
+    outside: int
+    detail: str | None
+    gui: object = None
 
 
 class _Study:
@@ -69,6 +102,35 @@ class _Study:
         self.thresholds = ReproductionThresholds(require_inside_region=require_inside_region)
         self.voxel = gha_map.grid_resolution
         self.screen = _GuidedScreen(gha_map, self.size, seam, self.tool_axis_O, self.workbench.surface_z)
+        self.bounds = task_space_bounds(gha_map)
+
+    @contextlib.contextmanager
+    def _object_in_checker(self, X_WC):
+        """The reproduction robot's checker holds the weld object while inside the block."""
+        self.checker.AddCollisionShapeToFrame(_OBJECT_NAME, self.checker.plant().world_frame(), self.shape, X_WC)
+        try:
+            yield
+        finally:
+            self.checker.RemoveAllAddedCollisionShapes(_OBJECT_NAME)
+
+    def _tracked(self, rng, participant, placement, technique):
+        """A tracked weld motion (100 Hz) of the plan: the intended motion plus the hand and the tracker."""
+        t, p, R = _planned_motion(
+            placement, technique, participant, self.seam, self.tool_axis_O, self.workbench.surface_z, rng
+        )
+        return _demonstrate(rng, t, p, R, participant)
+
+    def gui_verdict(self, view, X_WC, demo):
+        """What the GUI shows along a tracked motion: `judge_demonstration` on the samples its preview sees."""
+        step = max(1, int(round(GUI_PREVIEW_PERIOD * TRACKER_RATE_HZ)))
+        t, X = demo.t[::step], demo.poses()[::step]
+        with self._object_in_checker(X_WC):
+            return judge_demonstration(t - t[0], X, self.robot, view, bounds=self.bounds, until_first_flag=True)
+
+    def rehearse(self, rng, participant, placement, technique):
+        """The person rehearses the weld with the tracked tool, watching the GUI; returns its judgement."""
+        view, X_WC, _ = self.maps.view(placement)
+        return self.gui_verdict(view, X_WC, self._tracked(rng, participant, placement, technique))
 
     # -- placements
     def valid(self, placement) -> bool:
@@ -95,34 +157,30 @@ class _Study:
         )
 
     # -- an attempt
-    def attempt(self, rng, participant, placement, technique):
-        """Welds once: returns (reproducible, reason, {reason: failing samples}, samples outside R*, detail)."""
+    def attempt(self, rng, participant, placement, technique, watch: bool = False) -> AttemptResult:
+        """Welds once (tracked, fitted, reproduced on the UR5); with `watch`, also what the GUI showed."""
         view, X_WC, _ = self.maps.view(placement)
-        t, p, R = _planned_motion(
-            placement, technique, participant, self.seam, self.tool_axis_O, self.workbench.surface_z, rng
-        )
-        demo = _demonstrate(rng, t, p, R, participant)
+        demo = self._tracked(rng, participant, placement, technique)
+        gui = self.gui_verdict(view, X_WC, demo) if watch else None
         # Zero-phase low-pass of the tracker data first (what `glfd learn --smooth` does): fitted raw,
         # the DMP takes its start velocity from the first, noisy samples and swerves by centimetres.
         model = CartesianDmp(self.kernels).fit(demo.smoothed(cutoff_hz=self.smoothing_hz))
         rollout = model.rollout(dt=self.reproduction_dt)
-        self.checker.AddCollisionShapeToFrame(_OBJECT_NAME, self.checker.plant().world_frame(), self.shape, X_WC)
-        try:
+        with self._object_in_checker(X_WC):
             _, report = reproduce(view, rollout, robot=self.robot, thresholds=self.thresholds)
-        finally:
-            self.checker.RemoveAllAddedCollisionShapes(_OBJECT_NAME)
         failing = {}
         for failure in report.failures:
             failing.setdefault(failure.reason, set()).add(failure.index)
         counting = {r for r in failing if self.thresholds.require_inside_region or r != "outside_region"}
         reason = None if report.reproducible else primary_status(counting).reason
         detail = next((f.detail for f in report.failures if f.reason == reason and f.detail), None)
-        return (
+        return AttemptResult(
             report.reproducible,
             reason,
             {k: len(v) for k, v in sorted(failing.items())},
             len(failing.get("outside_region", ())),
             detail,
+            gui,
         )
 
     # -- what a guided person sees (the screen is the study's: its shown voxels are cached per study)

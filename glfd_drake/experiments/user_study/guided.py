@@ -1,107 +1,132 @@
-"""The guided behaviour: look at the screen, change the tool's pitch or move the object until it is clear.
+"""What a guided person sees: the GUI -- the red voxels, the tool's status and the live reproduction preview.
 
-If anything along the planned motion looks red (`guided_screen`), the person first adjusts the tool pitch
-(work angle in 15-degree steps, travel angle to zero, closest to their habit first) and keeps the first
-orientation that clears the path; if none does, they scan the bench (a grid of the larger of a voxel and
-10 cm, the object as it is or turned by a quarter or half turn, holding the tool as now, as their habit,
-most upright, or one pitch step from the habit) for the spot whose path crosses the fewest red voxels on
-screen, nearest first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm), put the object there
-(R* updates for it) and look again, up to their patience (3-6 moves); then they weld with the least red
-they saw. They start from their own placement habit; if they succeeded without guidance they must find
-another place (the paper's protocol: at least 15 cm away). After a failure they keep the orientation
-they used, add a quarter voxel of caution and search again from where the object is.
+The search itself is the one both conditions follow (`search`); this module is the guided person's eyes:
+
+- *before welding* (`GuidedEyes.evaluate`): a glance at the red voxels on screen along the planned motion
+  (`guided_screen`: the GUI's voxels, with the person's perception error and caution; free), and when the
+  path looks clear, a rehearsal of the weld with the tracked tool while watching the GUI's verdict
+  (`attempt._Study.rehearse`: the exact tool status and the live reproduction preview along the motion, as
+  `glfd guide` shows it); one rehearsal costs one unit of patience. What they take from a red verdict is
+  its reason and how far along the motion it turned red;
+- *while welding*: the same live verdict (`after_attempt`: where and why it turned red, or, when it stayed
+  green and the UR5 still failed, the reproduction's verdict);
+- *moving the box* (`GuidedEyes.move`): they scan the bench on a grid (the larger of a voxel and 10 cm), the
+  box as it is or turned by a quarter or half turn, holding the torch as now, as their habit, most upright, or
+  one pitch step from the habit, ranking the spots by the red voxels their path crosses on screen, nearest
+  first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm); then they sweep the torch along the
+  weld they plan at the 20 least red spots, in that order, reading the arrow (the tool's exact status), and
+  put the box at the first spot where it stays green (else where it was red least; R* updates for it).
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from glfd_drake.experiments.user_study.guided_screen import _path_look_points, _touches_shown
-from glfd_drake.experiments.user_study.habits import _snap, _Technique
+from glfd_drake.experiments.user_study.habits import _snap
 from glfd_drake.experiments.user_study.hand_motion import _planned_motion
-from glfd_drake.experiments.user_study.records import AttemptRecord
+from glfd_drake.experiments.user_study.search import Seen, pitch_variants
 
 
-def _run_guided(study, participant, unguided_success_placement) -> list:
-    """The participant's guided attempts (`AttemptRecord`s), up to the first success.
+class GuidedEyes:
+    """What a guided participant sees (module docstring)."""
 
-    Args:
-        study: the `attempt._Study` (scene, map views, the screen, the attempt itself).
-        participant: whose habits (`habits.Participant`); their random stream is (seed, index, 1).
-        unguided_success_placement: (x, y) where they succeeded unguided, or None; the paper's protocol
-            has them start at least 15 cm away from it.
-    """
-    rng = np.random.default_rng([study.seed, participant.index, 1])
-    placement = study.draw_placement(rng, participant, avoid=unguided_success_placement)
-    habit = _Technique(participant.work_angle_deg, participant.travel_angle_deg, participant.roll_deg)
-    caution = participant.caution_voxels * study.voxel
-    records = []
-    for attempt in range(1, study.attempts + 1):
-        placement, technique, moves, adjusted, red = _guided_search(study, rng, participant, placement, habit, caution)
-        ok, reason, failing, outside, detail = study.attempt(rng, participant, placement, technique)
-        records.append(
-            AttemptRecord(
-                "guided",
-                participant.index,
-                attempt,
-                *placement,
-                technique.work_angle_deg,
-                technique.travel_angle_deg,
-                ok,
-                reason,
-                failing,
-                outside,
-                moves,
-                adjusted,
-                red,
-                detail,
-            )
-        )
-        if ok:
-            break
-        caution += 0.25 * study.voxel
-        habit = technique
-    return records
+    name = "guided"
+    stream = 1  # their own random stream (seed, index, 1): perception, rehearsal and welding noise
+    watches_while_welding = True
 
+    def evaluate(self, study, rng, participant, plan, caution, other_grips):
+        """(Seen or None when the plan looks fine, effort spent) for a plan, before welding.
 
-def _guided_search(study, rng, participant, placement, habit, caution):
-    """Adjusts the pitch, then moves the object, until the voxels along the motion look clear.
+        A glance first: red voxels on the path while another untried grip's path looks clear sets the plan
+        aside at no cost (the rule then takes that grip). Otherwise they rehearse and read the GUI's verdict.
+        """
+        view, _, _ = study.maps.view(plan.placement)
+        red = study.screen.red_mask(rng, participant, view, plan.placement, plan.technique, caution)
+        if red.any() and self.rank_grips(
+            study, rng, participant, plan.placement, other_grips, caution, clear_only=True
+        ):
+            return Seen("red_voxels", float(np.argmax(red)) / max(len(red) - 1, 1)), 0
+        judgement = study.rehearse(rng, participant, plan.placement, plan.technique)
+        return _seen(judgement), 1
 
-    Returns:
-        (placement, technique, object moves, whether the technique differs from the habit, red looks
-        left on the chosen motion: 0 when the person saw a clear path).
-    """
-    moves = 0
-    technique = habit
-    best = None
-    while True:
+    def rank_grips(self, study, rng, participant, placement, grips, caution, clear_only=False):
+        """The grips in the rule's order, those whose path looks clear on screen first (only those with
+        `clear_only`)."""
         view, _, _ = study.maps.view(placement)
-        tried = [technique] + [t for t in _pitch_variants(habit) if t != technique]
-        for candidate in tried:
-            red = study.screen.red_looks(rng, participant, view, placement, candidate, caution)
-            if red == 0:
-                return placement, candidate, moves, candidate != habit, 0
-            if best is None or red < best[0]:
-                best = (red, placement, candidate)
-        if moves >= participant.patience:
-            red, placement, technique = best
-            return placement, technique, moves, technique != habit, red
-        variants = _pitch_variants(habit)
+        clear = [study.screen.red_looks(rng, participant, view, placement, g, caution) == 0 for g in grips]
+        first = [g for g, c in zip(grips, clear) if c]
+        return first if clear_only else first + [g for g, c in zip(grips, clear) if not c]
+
+    def after_attempt(self, result) -> Seen:
+        """What they saw of a failed attempt: the live verdict while welding, else the reproduction's."""
+        seen = _seen(result.gui) if result.gui is not None else None
+        return seen if seen is not None else Seen(result.reason)
+
+    def move(self, study, rng, participant, plan, seen, habit, caution):
+        """Where they put the box next, and how they will hold the torch (module docstring)."""
+        view, _, _ = study.maps.view(plan.placement)
+        variants = pitch_variants(habit)
         upright = min(variants, key=lambda t: (t.work_angle_deg, abs(t.travel_angle_deg)))
-        options = list(dict.fromkeys([technique, habit, upright] + variants[:2]))
-        placement, technique = _move_toward_clear(study, rng, participant, view, placement, options, caution)
-        moves += 1
+        options = list(dict.fromkeys([plan.technique, habit, upright] + variants[:2]))
+        ranked = _spots_by_screen(study, rng, participant, view, plan.placement, options, caution)
+        if not ranked:
+            return plan.placement, plan.technique
+        return _probe_with_the_torch(study, participant, plan.placement, ranked[:PROBED_SPOTS])
 
 
-def _move_toward_clear(study, rng, participant, view, placement, techniques, caution):
-    """Where the person puts the object next: the nearest spot where the screen shows a clear path.
+def _seen(judgement):
+    """What a person reads off the GUI's verdict along a motion: None when it stayed green."""
+    first = judgement.first_flag
+    if first is None:
+        return None
+    index, reason = first
+    return Seen(reason, index / max(len(judgement.tool_code) - 1, 1))
+
+
+def _probe_with_the_torch(study, participant, placement, candidates):
+    """The first candidate spot where the torch, swept along the planned weld, keeps a green arrow.
+
+    At each of the few spots that looked least red on screen the person sweeps the torch along the motion
+    they plan there (approach, seam, retreat; read every half voxel, as `guided_screen` looks) and reads the
+    arrow: the tool's exact status (`tool_status`, what the GUI's filter computes, with the box where it stands
+    now). They take the first spot, in screen order, where it stays green, else the one where it was red
+    least often.
+    """
+    from glfd_drake.tool_status import tool_status  # the GUI's arrow
+
+    view, X_WC, _ = study.maps.view(placement)
+    poses, owner = [], []
+    surface_z = study.workbench.surface_z
+    for number, (_, _, spot, technique) in enumerate(candidates):
+        _, p, R = _planned_motion(spot, technique, participant, study.seam, study.tool_axis_O, surface_z)
+        for point in _path_look_points(p, 0.5 * study.voxel):
+            X = np.eye(4)
+            X[:3, :3], X[:3, 3] = R, point
+            poses.append(X)
+            owner.append(number)
+    with study._object_in_checker(X_WC):
+        codes = tool_status(np.array(poses), study.robot, view, bounds=study.bounds).code
+    red = np.bincount(np.asarray(owner), weights=(codes != 0).astype(float), minlength=len(candidates))
+    best = int(np.argmin(red))  # the first with the fewest red readings (all green when 0)
+    return candidates[best][2], candidates[best][3]
+
+
+#: How many of the least red spots on screen a person probes with the torch before moving the box: sweeping
+#: the torch along a spot's weld and reading the arrow takes a few seconds, so about a minute.
+PROBED_SPOTS = 20
+
+
+def _spots_by_screen(study, rng, participant, view, placement, techniques, caution):
+    """The spots a person could put the object next, least red on screen first.
 
     They scan the workbench on a grid (the larger of a voxel and 10 cm) for the object as it is and
     turned by a quarter or half turn, judge each spot by the red voxels on screen for that
-    orientation (with their perception error and caution), and pick the fewest red looks, nearest
+    orientation (with their perception error and caution), and rank by the fewest red looks, nearest
     first (a turn counts as 5 cm of effort, a 15-degree pitch change as 5 cm).
+
+    Returns:
+        [(red looks, effort, placement, technique)], best first, one entry per distinct placement.
     """
     x, y, yaw = placement
     lower, upper = study.workbench.support_extent()
@@ -109,7 +134,7 @@ def _move_toward_clear(study, rng, participant, view, placement, techniques, cau
     grid_x = np.arange(lower[0] + 0.5 * step, upper[0], step)
     grid_y = np.arange(lower[1] + 0.5 * step, upper[1], step)
     spots = np.array([(gx, gy) for gx in grid_x for gy in grid_y] + [(x, y)])
-    best = None
+    ranked = {}
     for technique, turn in ((t, turn) for t in techniques for turn in (0.0, 90.0, -90.0, 180.0)):
         pitch_change = abs(technique.work_angle_deg - techniques[0].work_angle_deg) / 300.0
         here = _snap(x, y, yaw + turn)
@@ -137,30 +162,8 @@ def _move_toward_clear(study, rng, participant, view, placement, techniques, cau
         )
         for k, count, cost in zip(keep, red_counts, effort):
             key = (int(count), float(cost), options[k], technique)
-            if best is None or key[:3] < best[:3]:
-                best = key
-    if best is None:
-        return placement, techniques[0]
+            if options[k] not in ranked or key[:3] < ranked[options[k]][:3]:
+                ranked[options[k]] = key
     # They put the object on the spot they picked (to the study's 1 cm / 5 degree resolution), so
     # spots on the scan grid recur across people and their R* updates are computed once.
-    return best[2], best[3]
-
-
-def _pitch_variants(habit: _Technique) -> list:
-    """The techniques a person tries instead of their habit, closest to it first."""
-    return [dataclasses.replace(habit, work_angle_deg=w, travel_angle_deg=t) for w, t in _pitch_candidates(habit)]
-
-
-def _pitch_candidates(habit: _Technique):
-    """(work angle, travel angle) pairs a person tries, closest to their habit first."""
-    options = set()
-    for k in range(-4, 5):
-        work = habit.work_angle_deg + 15.0 * k
-        if 0.0 <= work <= 60.0:
-            options.add((round(work, 6), round(habit.travel_angle_deg, 6)))
-            options.add((round(work, 6), 0.0))
-    options.discard((round(habit.work_angle_deg, 6), round(habit.travel_angle_deg, 6)))
-    return sorted(
-        options,
-        key=lambda wt: (abs(wt[0] - habit.work_angle_deg) + 0.5 * abs(wt[1] - habit.travel_angle_deg), wt[0], wt[1]),
-    )
+    return sorted(ranked.values(), key=lambda key: key[:3])

@@ -1,13 +1,13 @@
 """What a guided person sees on the GUI's screen, and how they read it along the motion they plan.
 
 The person sees exactly what the GUI shows (`glfd_drake.guidance.visible_voxels` on the map updated for
-the object where it stands). The screen shows the red voxels of the tool's orientation (the union of what
-the GUI shows with the tool at the approach start and along the seam); red "collision" voxels that the
-box itself fills (centre inside it or within half a voxel of it) they read as the box, not as a warning
-about the seam, which the torch meets from outside. Before welding they look along the planned motion,
-every half voxel, with a perception error of 3-10 mm: a look is "red" when it falls on a shown voxel
-(within half a voxel plus their caution of 0-1/4 voxel) or off the mapped task space (the GUI's status
-line). What they do about red is the guided behaviour (`guided`).
+the object where it stands, with the GUI's cone for the map's orientation set). The screen shows the red
+voxels of the tool's orientation (the union of what the GUI shows with the tool at the approach start and
+along the seam); red "collision" voxels that the box itself fills (centre inside it or within half a voxel
+of it) they read as the box, not as a warning about the seam, which the torch meets from outside. Before
+welding they look along the planned motion, every half voxel, with a perception error of 3-10 mm: a look
+is "red" when it falls on a shown voxel (within half a voxel plus their caution of 0-1/4 voxel) or off the
+mapped task space (the GUI's status line). What they do about red is the search (`search`, `guided`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 from glfd_drake.experiments.placement import inside_box
 from glfd_drake.experiments.user_study.hand_motion import _planned_motion
 from glfd_drake.gha.pose_class import PoseClass
-from glfd_drake.guidance import NO_VOXEL, position_ids, visible_voxels
+from glfd_drake.guidance import NO_VOXEL, position_ids, similarity_threshold_for_map, visible_voxels
 
 
 class _GuidedScreen:
@@ -40,6 +40,7 @@ class _GuidedScreen:
         self.surface_z = surface_z
         self.voxel = gha_map.grid_resolution
         self.position_ids = position_ids(gha_map.positions, self.voxel)
+        self.threshold = similarity_threshold_for_map(gha_map)  # the GUI's cone (`GuidanceVoxelFilter`)
         self.bounds = (
             gha_map.positions.min(axis=0) - 0.5 * self.voxel,
             gha_map.positions.max(axis=0) + 0.5 * self.voxel,
@@ -63,7 +64,12 @@ class _GuidedScreen:
             for point in p[[0, len(p) // 4, len(p) // 2, (3 * len(p)) // 4, -1]]:
                 X[:3, 3] = point
                 voxels = visible_voxels(
-                    X, view.poses, view.pose_class, voxel_size=self.voxel, pose_position_ids=self.position_ids
+                    X,
+                    view.poses,
+                    view.pose_class,
+                    voxel_size=self.voxel,
+                    pose_position_ids=self.position_ids,
+                    axis_similarity_threshold=self.threshold,
                 )
                 # Collision voxels the box itself fills (centre inside it or within half a voxel) are
                 # the box, not the seam: the torch meets the seam from outside. People read them so.
@@ -78,16 +84,20 @@ class _GuidedScreen:
 
     def red_looks(self, rng, participant, view, placement, technique, caution, shown=None) -> int:
         """How many of the person's looks along the planned motion land on red (or off the map)."""
+        return int(self.red_mask(rng, participant, view, placement, technique, caution, shown).sum())
+
+    def red_mask(self, rng, participant, view, placement, technique, caution, shown=None) -> np.ndarray:
+        """(looks,) which of the person's looks along the planned motion land on red (or off the map)."""
         _, p, _ = _planned_motion(placement, technique, participant, self.seam, self.tool_axis_O, self.surface_z)
         looks = _path_look_points(p, 0.5 * self.voxel)
         looks = looks + rng.normal(0.0, participant.perception_sigma, size=looks.shape)
         shown, off_map = self.shown_voxels(view, placement, technique, participant) if shown is None else shown
         if off_map:
-            return len(looks)
+            return np.ones(len(looks), dtype=bool)
         # The status line says "outside the mapped task space" beyond the outer voxels.
         red = np.any((looks < self.bounds[0]) | (looks > self.bounds[1]), axis=1)
         red |= _touches_shown(looks, shown, 0.5 * self.voxel + caution)
-        return int(red.sum())
+        return red
 
 
 def _touches_shown(points, shown, reach):

@@ -16,10 +16,11 @@ class AttemptRecord:
         reproducible: the reproduction's verdict; reason: the failure's reason word, None on success.
         failing_samples: {reason: number of rollout samples failing for it} (outside_region included).
         outside_region_samples: rollout samples outside R* (not a failure by default).
-        object_moves: guided only, how often the person moved the object before welding.
-        orientation_adjusted: guided only, whether they held the tool differently from their habit.
-        seam_red_looks: guided only, red looks left on the motion they went ahead with (0 = clear).
+        object_moves: how often the person moved the object before welding (after seeing red; guided).
+        orientation_adjusted: whether they held the tool differently from their habit.
+        seam_red_looks: 1 when they welded a plan they had seen turn red (out of patience), else 0.
         detail: the colliding bodies of the first collision, when the reason is a collision.
+        evaluations: rehearsals and object moves spent before welding (guided; `search`).
     """
 
     condition: str
@@ -38,6 +39,7 @@ class AttemptRecord:
     orientation_adjusted: bool = False
     seam_red_looks: int = 0
     detail: str | None = None
+    evaluations: int = 0
 
     def to_dict(self) -> dict:
         data = dataclasses.asdict(self)

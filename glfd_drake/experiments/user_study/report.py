@@ -133,3 +133,30 @@ def _write_plots(study: StudyResult, out_dir: Path) -> dict:
     files["failures_plot"] = save_figure_atomically(figure, out_dir / "study_failures.png", dpi=120)
     plt.close(figure)
     return files
+
+
+def seeds_markdown(results) -> str:
+    """The README's study results over several seeds: mean and range per condition, then each seed's table.
+
+    Args:
+        results: `StudyResult`s of the same study settings, one per seed.
+    """
+    participants = sorted({r.participants for r in results})
+    seeds = [r.seed for r in results]
+    lines = [
+        f"Seeds {', '.join(str(s) for s in seeds)}, {', '.join(str(p) for p in participants)} participants each "
+        f"(`glfd study --participants {participants[0]} --seed N`):",
+        "",
+        "| condition | mean success | range over seeds | per seed |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name in ("unguided", "guided"):
+        rates = np.array([r.conditions[name].success_rate for r in results])
+        lines.append(
+            f"| {name} | {100 * rates.mean():.0f} % | {100 * rates.min():.0f}-{100 * rates.max():.0f} % | "
+            + ", ".join(f"{100 * rate:.0f} %" for rate in rates)
+            + " |"
+        )
+    for result in results:
+        lines += ["", f"Seed {result.seed}:", "", "```", result.summary_table(), "```"]
+    return "\n".join(lines)

@@ -15,12 +15,13 @@ from pydrake.geometry import Box
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.experiments.placement import Seam
 from glfd_drake.experiments.user_study.attempt import _Study
-from glfd_drake.experiments.user_study.guided import _run_guided
+from glfd_drake.experiments.user_study.guided import GuidedEyes
 from glfd_drake.experiments.user_study.habits import draw_participant
 from glfd_drake.experiments.user_study.hand_motion import TRACKER_RATE_HZ
 from glfd_drake.experiments.user_study.records import _summarise
 from glfd_drake.experiments.user_study.report import StudyResult
-from glfd_drake.experiments.user_study.unguided import _run_unguided
+from glfd_drake.experiments.user_study.search import run_condition
+from glfd_drake.experiments.user_study.unguided import UnguidedEyes
 from glfd_drake.gha.region import GhaMap
 
 DEFAULT_OBJECT_SIZE = (0.3, 0.15, 0.1)
@@ -90,9 +91,11 @@ def run_user_study(
             np.random.default_rng([int(seed), index]), index, study.workbench, study.tool_axis_O
         )
         people.append(participant)
-        unguided_records = _run_unguided(study, participant)
+        unguided_records = run_condition(study, participant, UnguidedEyes())
         success = next((r for r in unguided_records if r.reproducible), None)
-        guided_records = _run_guided(study, participant, None if success is None else (success.x, success.y))
+        guided_records = run_condition(
+            study, participant, GuidedEyes(), avoid=None if success is None else (success.x, success.y)
+        )
         unguided.append(unguided_records)
         guided.append(guided_records)
         if progress:

@@ -1,61 +1,43 @@
-"""The unguided behaviour: weld from habit, and after a failure change something at random.
+"""What an unguided person sees: nothing before welding, and after an attempt only its verdict.
 
-After a failure the person moves the object at random (p 0.7: a step of N(0, 12 cm) per axis, and a
-quarter turn with p 0.3; after an "unreachable" verdict, with p 0.8, 10-25 cm toward the robot instead,
-having seen it fall short) and/or picks a new work angle (p 0.5). Nothing on screen tells them where the
-robot can weld, which is what the guided condition (`guided`) changes.
+The search itself is the one both conditions follow (`search`); this module is the unguided person's eyes.
+With nothing on screen they weld their plan at once (`evaluate` sees nothing), learn after an attempt only
+the reproduction's failure reason (`after_attempt`), and, when the rule says to move the box, guess where
+from that reason (`move`): after "unreachable", with p 0.8, 10-25 cm toward the robot (having seen it fall
+short), else a random step of N(0, 12 cm) per axis, with a quarter turn with p 0.3.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
-from glfd_drake.experiments.user_study.habits import _snap, _Technique
-from glfd_drake.experiments.user_study.records import AttemptRecord
+from glfd_drake.experiments.user_study.habits import _snap
+from glfd_drake.experiments.user_study.search import Seen
 
 
-def _run_unguided(study, participant) -> list:
-    """The participant's unguided attempts (`AttemptRecord`s), up to the first success.
+class UnguidedEyes:
+    """What an unguided participant sees (module docstring)."""
 
-    Args:
-        study: the `attempt._Study` (scene, map views, the attempt itself).
-        participant: whose habits (`habits.Participant`); their random stream is (seed, index, 0).
-    """
-    rng = np.random.default_rng([study.seed, participant.index, 0])
-    placement = study.draw_placement(rng, participant)
-    technique = _Technique(participant.work_angle_deg, participant.travel_angle_deg, participant.roll_deg)
-    records = []
-    for attempt in range(1, study.attempts + 1):
-        ok, reason, failing, outside, detail = study.attempt(rng, participant, placement, technique)
-        records.append(
-            AttemptRecord(
-                "unguided",
-                participant.index,
-                attempt,
-                *placement,
-                technique.work_angle_deg,
-                technique.travel_angle_deg,
-                ok,
-                reason,
-                failing,
-                outside,
-                detail=detail,
-            )
-        )
-        if ok:
-            break
-        move = rng.random() < 0.7
-        turn = rng.random() < 0.5
-        if not move and not turn:
-            move = True
-        if move:
-            placement = _perturb_placement(study, rng, placement, reason)
-        if turn:
-            technique = dataclasses.replace(technique, work_angle_deg=float(rng.uniform(0.0, 50.0)))
-    return records
+    name = "unguided"
+    stream = 0  # their own random stream (seed, index, 0): welding noise and guesses
+    watches_while_welding = False
+
+    def evaluate(self, study, rng, participant, plan, caution, other_grips):
+        """Nothing to see before welding: the plan is welded as it is (no effort)."""
+        return None, 0
+
+    def rank_grips(self, study, rng, participant, placement, grips, caution):
+        """Nothing on screen to rank by: the rule's order."""
+        return list(grips)
+
+    def after_attempt(self, result) -> Seen:
+        return Seen(result.reason)
+
+    def move(self, study, rng, participant, plan, seen, habit, caution):
+        """A guess from the failure's reason; the grip stays."""
+        return _perturb_placement(study, rng, plan.placement, seen.reason), plan.technique
 
 
 def _perturb_placement(study, rng, placement, reason):
