@@ -114,6 +114,7 @@ def judge_demonstration(
     thresholds: ReproductionThresholds = GUI_PREVIEW_THRESHOLDS,
     bounds=None,
     until_first_flag: bool = False,
+    until_preview_failure: bool = False,
 ) -> DemonstrationJudgement:
     """The GUI's verdict on a demonstration: `tool_status` of every sample and `preview_step` along them.
 
@@ -128,6 +129,8 @@ def judge_demonstration(
         bounds: the mapped space (`tool_status.task_space_bounds`), computed when None.
         until_first_flag: stop the preview at the first sample the GUI does not show green (enough to
             know whether and where a demonstration is flagged).
+        until_preview_failure: stop the preview at its first failure (enough to know how long before it
+            the tool status turned red).
 
     Returns:
         The `DemonstrationJudgement`.
@@ -156,8 +159,18 @@ def judge_demonstration(
             thresholds=thresholds,
         )
         preview_ok[index] = state.verdict.ok
-        if until_first_flag and not state.verdict.ok:
+        if (until_first_flag or until_preview_failure) and not state.verdict.ok:
             judged = index + 1
             break
     preview_ok[judged:] = state.verdict.ok
     return DemonstrationJudgement(tool_code=codes, preview_ok=preview_ok, preview=state.verdict, samples_judged=judged)
+
+
+def warning_lead(judgement: DemonstrationJudgement, t) -> float | None:
+    """How long (s) before the preview's first failure the GUI turned red (0 when at the same sample);
+    None when the preview did not fail among the judged samples."""
+    failed = np.flatnonzero(~judgement.preview_ok[: judgement.samples_judged])
+    if failed.size == 0:
+        return None
+    first = judgement.first_flag
+    return float(np.asarray(t)[failed[0]] - np.asarray(t)[first[0]])

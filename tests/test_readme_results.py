@@ -59,7 +59,7 @@ def test_soundness_markdown_and_figure_show_every_scene(tmp_path):
     settings = dict(demos=10, seed=0, judges=["gui"], directions=100)
     results = [_result("/a/workbench_wall.yaml", 0.25, 0.0), _result("/b/turned.yaml", 0.0, 0.1)]
     text = soundness.results_markdown(results, settings)
-    assert "| workbench_wall.yaml | 3 / 1 / 0 | 1 / 0 / 5 | 25.0% | 100.0% | 16.7% | 0.0% |" in text
+    assert "| workbench_wall.yaml | 3 / 1 / 0 | 1 / 0 / 5 | 25.0% | 100.0% | 16.7% | 0.0% | - |" in text
     assert "| turned.yaml |" in text and "10 random demonstrations per scene" in text
     path = soundness.plot_soundness(results, settings, tmp_path / "soundness.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

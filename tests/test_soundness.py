@@ -116,6 +116,7 @@ def _outcome(flagged, reproduces, other):
         length_m=0.2,
         flagged={"j": flagged},
         first_flag={"j": None},
+        warning_lead_s={"j": None},
         gha_report_ok=reproduces,
         gha_verified_ok=reproduces,
         gha_reasons=[],

@@ -60,6 +60,8 @@ class DemonstrationOutcome:
         index, family, tilt_deg, nearest_mapped_deg, length_m: the drawn demonstration.
         flagged: {judge: whether the GUI showed anything but green at some sample}.
         first_flag: {judge: (sample index, reason word)} of the first such sample, or None.
+        warning_lead_s: {judge: how long (s) before the live preview failed the GUI turned red; None when
+            the preview did not fail (or the judge has no preview)}.
         gha_report_ok: `reproduce`'s report says reproducible.
         gha_verified_ok: Drake agrees (independent verification of reproduce's joints).
         gha_reasons: the report's failure reasons and the independent check's failures (prefixed "drake:").
@@ -73,6 +75,7 @@ class DemonstrationOutcome:
     length_m: float
     flagged: dict
     first_flag: dict
+    warning_lead_s: dict
     gha_report_ok: bool
     gha_verified_ok: bool
     gha_reasons: list
@@ -100,6 +103,8 @@ def metrics(outcomes, judge: str) -> dict:
     reproduces = np.array([o.reproduces for o in outcomes], dtype=bool)
     some = np.array([o.reproducible_by_some_method for o in outcomes], dtype=bool)
     green = ~flagged
+    leads = [o.warning_lead_s.get(judge) for o in outcomes]
+    leads = [v for v in leads if v is not None]
 
     def ratio(numerator, denominator):
         return float(numerator) / float(denominator) if denominator else float("nan")
@@ -120,6 +125,8 @@ def metrics(outcomes, judge: str) -> dict:
         false_green=ratio((green & ~reproduces).sum(), green.sum()),
         recall=ratio((flagged & ~some).sum(), (~some).sum()),
         false_alarms=ratio((flagged & reproduces).sum(), flagged.sum()),
+        warned_ahead=ratio(sum(1 for v in leads if v > 0), len(leads)),
+        median_warning_lead_s=float(np.median(leads)) if leads else float("nan"),
         false_green_count=int((green & ~reproduces).sum()),
         false_alarm_count=int((flagged & reproduces).sum()),
         missed_count=int((green & ~some).sum()),
@@ -148,15 +155,15 @@ class VoxelJudge:
         return int(self._filter.EvalVoxels(self._context).tool_class)
 
     def judge(self, t, X_WT):
-        """(flagged, (index, reason) of the first flagged sample or None)."""
+        """(flagged, (index, reason) of the first flagged sample or None, warning lead: None)."""
         from glfd_drake.gha.pose_class import PoseClass
 
         for index, X in enumerate(X_WT):
             code = self.tool_class(X)
             if code != 0:
                 reason = "outside_mapped_orientations" if code == NO_VOXEL else PoseClass(code).reason
-                return True, (index, reason)
-        return False, None
+                return True, (index, reason), None
+        return False, None, None
 
     def blind(self, X_WT) -> bool:
         return self.tool_class(X_WT) == NO_VOXEL
@@ -175,10 +182,12 @@ class GuiJudge:
         self._bounds = task_space_bounds(gha_map)
 
     def judge(self, t, X_WT):
-        from glfd_drake.guidance_verdict import judge_demonstration
+        from glfd_drake.guidance_verdict import judge_demonstration, warning_lead
 
-        judgement = judge_demonstration(t, X_WT, self._robot, self._map, bounds=self._bounds, until_first_flag=True)
-        return judgement.flagged, judgement.first_flag
+        judgement = judge_demonstration(
+            t, X_WT, self._robot, self._map, bounds=self._bounds, until_preview_failure=True
+        )
+        return judgement.flagged, judgement.first_flag, warning_lead(judgement, t)
 
     def blind(self, X_WT) -> bool:
         from glfd_drake.tool_status import tool_status
@@ -236,10 +245,10 @@ def evaluate_scene(
     seconds = {"judge": 0.0, "reproduce": 0.0, "verify": 0.0, "oracle": 0.0}
     outcomes = []
     for demo in demonstrations:
-        flagged, first = {}, {}
+        flagged, first, lead = {}, {}, {}
         for name, judge in judge_systems.items():
             start = time.perf_counter()
-            flagged[name], first[name] = judge.judge(demo.t, demo.X_WT)
+            flagged[name], first[name], lead[name] = judge.judge(demo.t, demo.X_WT)
             seconds["judge"] += time.perf_counter() - start
         start = time.perf_counter()
         joints, report = reproduce(gha_map, (demo.t, demo.X_WT), robot=robot, thresholds=thresholds)
@@ -267,6 +276,7 @@ def evaluate_scene(
                 length_m=demo.length_m,
                 flagged=flagged,
                 first_flag=first,
+                warning_lead_s=lead,
                 gha_report_ok=report_ok,
                 gha_verified_ok=drake_ok,
                 gha_reasons=reasons,
@@ -311,6 +321,10 @@ def blind_directions(gha_map, judge_systems, count: int, seed: int = 0) -> dict:
 # ---- reports ------------------------------------------------------------------------------------------
 
 
+def _seconds(value) -> str:
+    return "  n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:5.2f}s"
+
+
 def _percent(value) -> str:
     return "  n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{100 * value:5.1f}%"
 
@@ -320,6 +334,7 @@ def scene_table(results, judge: str) -> str:
     header = (
         f"{'scene':<28} {'demos':>5} {'green':>5} {'flag':>5} | {'G:ok':>5} {'G:oth':>5} {'G:none':>6} | "
         f"{'F:ok':>5} {'F:oth':>5} {'F:none':>6} | {'false green':>11} {'recall':>7} {'false alarm':>11} {'blind':>7}"
+        f" | {'ahead':>6} {'lead':>6}"
     )
     lines = [header, "-" * len(header)]
     for result in results:
@@ -332,6 +347,7 @@ def scene_table(results, judge: str) -> str:
             f"{c['flagged']['reproduces']:>5} {c['flagged']['other_method_only']:>5} {c['flagged']['no_method']:>6} | "
             f"{_percent(m['false_green']):>11} {_percent(m['recall']):>7} {_percent(m['false_alarms']):>11} "
             f"{_percent(result['blind_directions'][judge]):>7}"
+            f" | {_percent(m.get('warned_ahead')):>6} {_seconds(m.get('median_warning_lead_s')):>6}"
         )
     lines.append(
         f"goals: false green <= {100 * GOALS['false_green']:.0f}%, recall >= {100 * GOALS['recall']:.0f}%, "
@@ -339,7 +355,8 @@ def scene_table(results, judge: str) -> str:
     )
     lines.append(
         "G = green, F = flagged; ok = reproduce() reproduces it (report and Drake), oth = only naive or the "
-        "ladder-graph optimum does, none = no method does."
+        "ladder-graph optimum does, none = no method does; ahead = of the demonstrations whose live preview "
+        "failed, those the GUI flagged before it failed, lead = the median time between."
     )
     return "\n".join(lines)
 
@@ -384,8 +401,9 @@ def results_markdown(results, settings: dict) -> str:
             f"Judged by {JUDGE_TITLES.get(judge, judge)}:",
             "",
             "| scene | green: reproduces / other method only / none | flagged: reproduces / other only / none "
-            "| false green | recall | false alarms | blind directions |",
-            "| --- | --- | --- | --- | --- | --- | --- |",
+            "| false green | recall | false alarms | blind directions | flagged before the preview failed "
+            "(median lead) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for result in results:
             m = result["metrics"][judge]
@@ -394,7 +412,8 @@ def results_markdown(results, settings: dict) -> str:
                 f"| {_scene_name(result)} | {g['reproduces']} / {g['other_method_only']} / {g['no_method']} "
                 f"| {f['reproduces']} / {f['other_method_only']} / {f['no_method']} "
                 f"| {_percent(m['false_green']).strip()} | {_percent(m['recall']).strip()} "
-                f"| {_percent(m['false_alarms']).strip()} | {_percent(result['blind_directions'][judge]).strip()} |"
+                f"| {_percent(m['false_alarms']).strip()} | {_percent(result['blind_directions'][judge]).strip()} "
+                f"| {_lead_cell(m)} |"
             )
         lines.append("")
     lines.append(
@@ -402,6 +421,13 @@ def results_markdown(results, settings: dict) -> str:
         f"false alarms <= {100 * GOALS['false_alarms']:.0f} %, no blind direction, on every scene."
     )
     return "\n".join(lines)
+
+
+def _lead_cell(m) -> str:
+    ahead = m.get("warned_ahead")
+    if ahead is None or (isinstance(ahead, float) and math.isnan(ahead)):
+        return "-"
+    return f"{_percent(ahead).strip()} ({_seconds(m.get('median_warning_lead_s')).strip()})"
 
 
 def plot_soundness(results, settings: dict, path):

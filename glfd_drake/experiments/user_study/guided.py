@@ -13,9 +13,10 @@ The search itself is the one both conditions follow (`search`); this module is t
 - *moving the box* (`GuidedEyes.move`): they scan the bench on a grid (the larger of a voxel and 10 cm), the
   box as it is or turned by a quarter or half turn, holding the torch as now, as their habit, most upright, or
   one pitch step from the habit, ranking the spots by the red voxels their path crosses on screen, nearest
-  first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm); then they sweep the torch along the
-  weld they plan at the 20 least red spots, in that order, reading the arrow (the tool's exact status), and
-  put the box at the first spot where it stays green (else where it was red least; R* updates for it).
+  first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm); then, in that order, they sweep the
+  torch along the weld they plan at each spot they have not tried yet, reading the arrow (the tool's exact
+  status), and put the box at the first spot where it stays green (else where it was red least; R* updates
+  for it).
 """
 
 from __future__ import annotations
@@ -63,16 +64,18 @@ class GuidedEyes:
         seen = _seen(result.gui) if result.gui is not None else None
         return seen if seen is not None else Seen(result.reason)
 
-    def move(self, study, rng, participant, plan, seen, habit, caution):
-        """Where they put the box next, and how they will hold the torch (module docstring)."""
+    def move(self, study, rng, participant, plan, seen, habit, caution, visited):
+        """Where they put the box next, and how they will hold the torch (module docstring); a spot they
+        have already tried (`visited`) is not probed again."""
         view, _, _ = study.maps.view(plan.placement)
         variants = pitch_variants(habit)
         upright = min(variants, key=lambda t: (t.work_angle_deg, abs(t.travel_angle_deg)))
         options = list(dict.fromkeys([plan.technique, habit, upright] + variants[:2]))
         ranked = _spots_by_screen(study, rng, participant, view, plan.placement, options, caution)
+        ranked = [entry for entry in ranked if entry[2] not in visited]
         if not ranked:
             return plan.placement, plan.technique
-        return _probe_with_the_torch(study, participant, plan.placement, ranked[:PROBED_SPOTS])
+        return _probe_with_the_torch(study, participant, plan.placement, ranked)
 
 
 def _seen(judgement):
@@ -87,11 +90,12 @@ def _seen(judgement):
 def _probe_with_the_torch(study, participant, placement, candidates):
     """The first candidate spot where the torch, swept along the planned weld, keeps a green arrow.
 
-    At each of the few spots that looked least red on screen the person sweeps the torch along the motion
-    they plan there (approach, seam, retreat; read every half voxel, as `guided_screen` looks) and reads the
+    At the spots of their scan, least red on screen first, the person sweeps the torch along the motion they
+    plan there (approach, seam, retreat; read every half voxel, as `guided_screen` looks) and reads the
     arrow: the tool's exact status (`tool_status`, what the GUI's filter computes, with the box where it stands
-    now). They take the first spot, in screen order, where it stays green, else the one where it was red
-    least often.
+    now, so not yet the R* update of the spot they probe). They take the first spot, in screen order, where
+    it stays green, else the one where it was red least often. (The time a person needs to sweep every spot
+    is not modelled: a few seconds each.)
     """
     from glfd_drake.tool_status import tool_status  # the GUI's arrow
 
@@ -110,11 +114,6 @@ def _probe_with_the_torch(study, participant, placement, candidates):
     red = np.bincount(np.asarray(owner), weights=(codes != 0).astype(float), minlength=len(candidates))
     best = int(np.argmin(red))  # the first with the fewest red readings (all green when 0)
     return candidates[best][2], candidates[best][3]
-
-
-#: How many of the least red spots on screen a person probes with the torch before moving the box: sweeping
-#: the torch along a spot's weld and reading the arrow takes a few seconds, so about a minute.
-PROBED_SPOTS = 20
 
 
 def _spots_by_screen(study, rng, participant, view, placement, techniques, caution):

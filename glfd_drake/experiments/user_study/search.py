@@ -95,7 +95,7 @@ def next_plan(study, eyes, rng, participant, plan: Plan, seen: Seen, habit: _Tec
         grips = eyes.rank_grips(study, rng, participant, plan.placement, untried_grips(plan, habit, tried), caution)
         if grips:
             return Plan(plan.placement, grips[0]), False
-    placement, technique = eyes.move(study, rng, participant, plan, seen, habit, caution)
+    placement, technique = eyes.move(study, rng, participant, plan, seen, habit, caution, set(tried))
     return Plan(placement, technique), placement != plan.placement
 
 

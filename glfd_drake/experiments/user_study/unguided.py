@@ -35,7 +35,7 @@ class UnguidedEyes:
     def after_attempt(self, result) -> Seen:
         return Seen(result.reason)
 
-    def move(self, study, rng, participant, plan, seen, habit, caution):
+    def move(self, study, rng, participant, plan, seen, habit, caution, visited):
         """A guess from the failure's reason; the grip stays."""
         return _perturb_placement(study, rng, plan.placement, seen.reason), plan.technique
 
