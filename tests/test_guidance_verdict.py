@@ -105,4 +105,8 @@ def test_the_live_gui_shows_the_verdict_judge_demonstration_computes(demos):
         else:
             np.testing.assert_allclose(gui.preview_marker, expected.preview.p_WT, atol=1e-12)
         shown.add(verdict.ok)
+        # A new demonstration starts the preview again: nothing previewed, nothing failed.
+        diagram.GetSubsystemByName("reproduction_preview").ResetPreview(context)
+        restarted = diagram.GetOutputPort("preview_verdict").Eval(context)
+        assert (restarted.samples, restarted.status, restarted.failed_samples) == (0, 0, 0)
     assert shown == {True, False}

@@ -180,6 +180,7 @@ def _run_session(
     try:
         simulator.Initialize()
         controls = ObjectPlacementControls(meshcat, gha_map.positions.min(axis=0), gha_map.positions.max(axis=0))
+        restart = PreviewRestartButton(meshcat, diagram.GetSubsystemByName("reproduction_preview"))
         if live:
             say("running until Ctrl-C")
         # Advance in short steps so the object-placement buttons are answered between steps.
@@ -187,6 +188,8 @@ def _run_session(
             step_end = root_context.get_time() + 0.1
             simulator.AdvanceTo(step_end if live else min(step_end, end_time))
             for message in controls.Poll(gha_map, guidance_filter, root_context):
+                say(message)
+            for message in restart.Poll(root_context):
                 say(message)
             if learning is not None:
                 for message in learning.Poll():
@@ -205,6 +208,32 @@ def _run_session(
     return learning.ExitCode() if learning is not None else 0
 
 
+class PreviewRestartButton:
+    """A Meshcat button that starts the live reproduction preview again (a new demonstration begins).
+
+    The preview keeps the verdict of everything demonstrated since the session started; a demonstrator who
+    begins again clicks *Restart reproduction preview*. Read with `Poll` between simulation steps (it writes
+    the controller's state in the context).
+    """
+
+    LABEL = "Restart reproduction preview"
+
+    def __init__(self, meshcat, preview_controller):
+        self._meshcat = meshcat
+        self._controller = preview_controller
+        meshcat.AddButton(self.LABEL)
+        self._clicks = meshcat.GetButtonClicks(self.LABEL)
+
+    def Poll(self, root_context) -> list[str]:
+        """Restarts the preview when the button was clicked since the last poll; returns what it did."""
+        clicks = self._meshcat.GetButtonClicks(self.LABEL)
+        if clicks == self._clicks:
+            return []
+        self._clicks = clicks
+        self._controller.ResetPreview(root_context)
+        return [f"reproduction preview restarted at t = {root_context.get_time():.2f} s"]
+
+
 def _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, record_path, html_path) -> list:
     """Writes the recording and the replay page (each on its own: one failing never costs the other), prints
     the final status and the UDP packet counters; returns what could not be saved."""
@@ -212,8 +241,9 @@ def _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, 
 
     problems = []
     diagram.ForcedPublish(root_context)
-    voxels = diagram.GetOutputPort("voxels").Eval(root_context)
-    say(f"t = {root_context.get_time():.3f} s, status: {voxels.status_text}")
+    tool = diagram.GetOutputPort("tool_status").Eval(root_context)
+    preview = diagram.GetOutputPort("preview_verdict").Eval(root_context)
+    say(f"t = {root_context.get_time():.3f} s, status: {tool.words()}; {preview.words()}")
     if hasattr(source, "GetPacketCounters"):
         counters = source.GetPacketCounters(source.GetMyContextFromRoot(root_context))
         say(f"udp datagrams: {counters.describe()}")

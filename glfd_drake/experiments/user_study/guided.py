@@ -15,8 +15,9 @@ The search itself is the one both conditions follow (`search`); this module is t
   one pitch step from the habit, ranking the spots by the red voxels their path crosses on screen, nearest
   first (a turn counts as 5 cm, a pitch change of 15 degrees as 5 cm); then, in that order, they sweep the
   torch along the weld they plan at each spot they have not tried yet, reading the arrow (the tool's exact
-  status), and put the box at the first spot where it stays green (else where it was red least; R* updates
-  for it).
+  status), and their caution off it; the spots that stay green they try with the GUI's box controls (the box
+  placed virtually, R* updated for it) and put the box at the first that stays green there (else the first
+  green one, else where it was red least).
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ class GuidedEyes:
         ranked = [entry for entry in ranked if entry[2] not in visited]
         if not ranked:
             return plan.placement, plan.technique
-        return _probe_with_the_torch(study, participant, plan.placement, ranked)
+        return _probe_with_the_torch(study, participant, plan.placement, ranked, caution)
 
 
 def _seen(judgement):
@@ -87,33 +88,62 @@ def _seen(judgement):
     return Seen(reason, index / max(len(judgement.tool_code) - 1, 1))
 
 
-def _probe_with_the_torch(study, participant, placement, candidates):
+def _probe_with_the_torch(study, participant, placement, candidates, caution):
     """The first candidate spot where the torch, swept along the planned weld, keeps a green arrow.
 
     At the spots of their scan, least red on screen first, the person sweeps the torch along the motion they
     plan there (approach, seam, retreat; read every half voxel, as `guided_screen` looks) and reads the
     arrow: the tool's exact status (`tool_status`, what the GUI's filter computes, with the box where it stands
-    now, so not yet the R* update of the spot they probe). They take the first spot, in screen order, where
-    it stays green, else the one where it was red least often. (The time a person needs to sweep every spot
-    is not modelled: a few seconds each.)
+    now, so not yet the R* update of the spot they probe). Where it stays green they sweep again their
+    caution off the path (up, down and to both sides, the margin they want). The spots green with that
+    margin, then the other green ones, in screen order, they place virtually with the GUI's box controls
+    (R* updated for the box there, as the paper's users did; up to `VIRTUAL_PLACEMENTS`) and sweep again;
+    they take the first that stays green, else the first green one, else the one where it was red least.
+    (The time a person needs to sweep every spot is not modelled: a few seconds each.)
     """
+    view, X_WC, _ = study.maps.view(placement)
+    surface_z = study.workbench.surface_z
+    paths = []
+    for _, _, spot, technique in candidates:
+        _, p, R = _planned_motion(spot, technique, participant, study.seam, study.tool_axis_O, surface_z)
+        paths.append((_path_look_points(p, 0.5 * study.voxel), R))
+    with study._object_in_checker(X_WC):
+        red = _red_readings(study, view, paths)
+        green = np.flatnonzero(red == 0)
+        with_margin = np.zeros(0, dtype=int)
+        if green.size and caution > 0.0:
+            offsets = caution * np.array([[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
+            shifted = [(points[:, None, :] + offsets[None]).reshape(-1, 3) for points, _ in (paths[k] for k in green)]
+            margin = _red_readings(study, view, [(points, paths[k][1]) for points, k in zip(shifted, green)])
+            with_margin = green[margin == 0]
+    # The GUI places a box virtually and updates R* for it (*Place box (update R*)*): the spots that look
+    # good are tried that way, in order, before the box is carried there.
+    ordered = list(dict.fromkeys([*with_margin.tolist(), *green.tolist()]))
+    for k in ordered[:VIRTUAL_PLACEMENTS]:
+        spot_view, spot_X_WC, _ = study.maps.view(candidates[k][2])
+        with study._object_in_checker(spot_X_WC):
+            if _red_readings(study, spot_view, [paths[k]])[0] == 0:
+                return candidates[k][2], candidates[k][3]
+    best = ordered[0] if ordered else int(np.argmin(red))  # else the first with the fewest red readings
+    return candidates[best][2], candidates[best][3]
+
+
+#: How many spots a person places virtually (the GUI's box controls, R* updated) before carrying the box.
+VIRTUAL_PLACEMENTS = 5
+
+
+def _red_readings(study, view, paths) -> np.ndarray:
+    """How often the arrow is not green along each (points (n, 3), R_WT) path (one batched `tool_status`)."""
     from glfd_drake.tool_status import tool_status  # the GUI's arrow
 
-    view, X_WC, _ = study.maps.view(placement)
     poses, owner = [], []
-    surface_z = study.workbench.surface_z
-    for number, (_, _, spot, technique) in enumerate(candidates):
-        _, p, R = _planned_motion(spot, technique, participant, study.seam, study.tool_axis_O, surface_z)
-        for point in _path_look_points(p, 0.5 * study.voxel):
-            X = np.eye(4)
-            X[:3, :3], X[:3, 3] = R, point
-            poses.append(X)
-            owner.append(number)
-    with study._object_in_checker(X_WC):
-        codes = tool_status(np.array(poses), study.robot, view, bounds=study.bounds).code
-    red = np.bincount(np.asarray(owner), weights=(codes != 0).astype(float), minlength=len(candidates))
-    best = int(np.argmin(red))  # the first with the fewest red readings (all green when 0)
-    return candidates[best][2], candidates[best][3]
+    for number, (points, R) in enumerate(paths):
+        X = np.tile(np.eye(4), (len(points), 1, 1))
+        X[:, :3, :3], X[:, :3, 3] = R, points
+        poses.append(X)
+        owner.append(np.full(len(points), number))
+    codes = tool_status(np.concatenate(poses), study.robot, view, bounds=study.bounds).code
+    return np.bincount(np.concatenate(owner), weights=(codes != 0).astype(float), minlength=len(paths))
 
 
 def _spots_by_screen(study, rng, participant, view, placement, techniques, caution):
