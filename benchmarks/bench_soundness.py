@@ -13,7 +13,7 @@ machine's load.
 
 Usage:
 
-    python benchmarks/bench_soundness.py [--demos 200] [--seed 0] [--judges gui,voxels] [--json OUT.json]
+    python benchmarks/bench_soundness.py [--demos 200] [--seed 0] [--judges gui,layers,voxels] [--json OUT.json]
         [--scene SCENE.yaml ...] [--quick]
 
 Maps are built once per scene into benchmarks/out/maps/ (keyed by the scenario's hash). `--quick` runs 6
@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--demos", type=int, default=None, help="demonstrations per scene (default 200)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--judges", default="gui,voxels", help="comma-separated: gui, voxels")
+    parser.add_argument("--judges", default="gui,layers,voxels", help="comma-separated: gui, layers, voxels")
     parser.add_argument("--directions", type=int, default=None, help="tool axes for blind directions (2000)")
     parser.add_argument("--scene", action="append", default=None, help="scene YAML (repeatable)")
     parser.add_argument("--cache-dir", default=str(HERE / "out" / "maps"), help="map cache directory")
@@ -92,10 +92,7 @@ def main(argv=None) -> int:
         )
         results.append(result)
     for judge in judges:
-        title = {
-            "gui": "GUI verdict (exact tool status + live reproduction preview)",
-            "voxels": "voxel of the tool's orientation layer only (the GUI before issue 12)",
-        }.get(judge, judge)
+        title = soundness.JUDGE_TITLES.get(judge, judge)
         print(f"\n== judge: {judge} -- {title}")
         print(soundness.scene_table(results, judge))
     print(f"\ntotal {time.perf_counter() - started:.0f} s; {load_average()}")

@@ -3,7 +3,7 @@
 screenshot, the validation figures, the voxel classes, the user study over seeds 0-4 and the soundness benchmark.
 
     python scripts/make_figures.py [--out docs/figures] [--participants 9] [--seeds 0,1,2,3,4] [--no-screenshot]
-        [--soundness-json benchmarks/out/soundness.json | --no-soundness] [--no-readme]
+        [--soundness-json benchmarks/out/soundness.json | --no-soundness] [--no-study] [--no-readme]
 
 The maps come from the user cache (built on first use, 20-35 s each on two cores). The study takes about
 1 min per seed and the soundness benchmark about 10 min (3 scenes x 200 demonstrations) on this 2-core
@@ -34,6 +34,7 @@ def main(argv=None) -> int:
     parser.add_argument("--soundness-json", default=None, help="reuse bench_soundness.py --json results")
     parser.add_argument("--soundness-demos", type=int, default=200, help="demonstrations per scene (200)")
     parser.add_argument("--no-soundness", action="store_true", help="skip the soundness benchmark")
+    parser.add_argument("--no-study", action="store_true", help="skip the user study (and its README block)")
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README.md's generated blocks")
     args = parser.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
@@ -42,7 +43,7 @@ def main(argv=None) -> int:
         cache_dir=args.cache_dir,
         participants=args.participants,
         seed=seeds[0],
-        study_seeds=seeds,
+        study_seeds=[] if args.no_study else seeds,
         screenshot=not args.no_screenshot,
         soundness_scenes=None if args.no_soundness else default_scenes(),
         soundness_demos=args.soundness_demos,

@@ -143,7 +143,7 @@ def make_readme_figures(
         screenshot: take the GUI screenshot (needs Chromium).
         progress: progress bars.
         out: text stream for progress lines (default stdout).
-        study_seeds: the seeds of the study table in the README (default just `seed`).
+        study_seeds: the seeds of the study table in the README (default just `seed`; empty: no study).
         soundness_scenes: scene YAMLs of the soundness benchmark (None: skip it).
         soundness_demos: demonstrations per scene.
         soundness_json: reuse the results `bench_soundness.py --json` wrote instead of running it (it must
@@ -180,7 +180,7 @@ def make_readme_figures(
     files["voxel_classes"] = plot_voxel_classes(gha_map, out_dir / "voxel_classes.png", wall=result.wall)
     if screenshot:
         files["gui"] = guidance_screenshot(gha_map.scenario, gha_map, result.cases["a"], out_dir / "gui.png")
-    seeds = list(study_seeds) if study_seeds else [seed]
+    seeds = [seed] if study_seeds is None else list(study_seeds)
     studies = []
     for study_seed in seeds:
         with tempfile.TemporaryDirectory() as scratch:
@@ -195,13 +195,14 @@ def make_readme_figures(
                         files[f"study_{key}"] = target
         studies.append(study)
         print(f"study seed {study_seed}:\n{study.summary_table()}", file=out, flush=True)
-    table = studies[0].summary_table()
-    from glfd_drake.atomic_files import write_text_atomically
+    if studies:
+        from glfd_drake.atomic_files import write_text_atomically
 
-    files["study_table"] = write_text_atomically(
-        out_dir / "study_table.txt", f"# glfd study --participants {participants} --seed {seeds[0]}\n{table}\n"
-    )
-    blocks["study"] = seeds_markdown(studies)
+        files["study_table"] = write_text_atomically(
+            out_dir / "study_table.txt",
+            f"# glfd study --participants {participants} --seed {seeds[0]}\n{studies[0].summary_table()}\n",
+        )
+        blocks["study"] = seeds_markdown(studies)
     if soundness_scenes:
         results, settings = _soundness_results(soundness_scenes, soundness_demos, cache_dir, soundness_json, out)
         files["soundness"] = soundness.plot_soundness(results, settings, out_dir / "soundness.png")
@@ -233,7 +234,7 @@ def _soundness_results(scenes, demos, cache_dir, json_path, out):
                 f"{json_path}: its scenes or demonstration count are not those asked for (run bench_soundness "
                 "again, or drop --soundness-json)"
             )
-        return data["scenes"], data["settings"]
+        return soundness.results_from_json(data), data["settings"]
     results = []
     for scenario in scenarios:
         gha_map = cached_map(scenario, cache_dir, progress=False).gha_map

@@ -47,7 +47,7 @@ from glfd_drake.reproduction import (
     reproduce_optimal,
 )
 
-JUDGES = ("gui", "voxels")
+JUDGES = ("gui", "layers", "voxels")
 #: Goals of issue 12 (printed next to the numbers).
 GOALS = dict(false_green=0.01, recall=0.98, false_alarms=0.10, blind_directions=0.0)
 
@@ -105,6 +105,7 @@ def metrics(outcomes, judge: str) -> dict:
     green = ~flagged
     leads = [o.warning_lead_s.get(judge) for o in outcomes]
     leads = [v for v in leads if v is not None]
+    ahead = [v for v in leads if v > 0]
 
     def ratio(numerator, denominator):
         return float(numerator) / float(denominator) if denominator else float("nan")
@@ -125,8 +126,8 @@ def metrics(outcomes, judge: str) -> dict:
         false_green=ratio((green & ~reproduces).sum(), green.sum()),
         recall=ratio((flagged & ~some).sum(), (~some).sum()),
         false_alarms=ratio((flagged & reproduces).sum(), flagged.sum()),
-        warned_ahead=ratio(sum(1 for v in leads if v > 0), len(leads)),
-        median_warning_lead_s=float(np.median(leads)) if leads else float("nan"),
+        warned_ahead=ratio(len(ahead), len(leads)),
+        median_warning_lead_s=float(np.median(ahead)) if ahead else float("nan"),
         false_green_count=int((green & ~reproduces).sum()),
         false_alarm_count=int((flagged & reproduces).sum()),
         missed_count=int((green & ~some).sum()),
@@ -134,20 +135,23 @@ def metrics(outcomes, judge: str) -> dict:
 
 
 class VoxelJudge:
-    """The GUI before issue 12: flagged when the tool is in a shown voxel or outside every orientation cone.
+    """Flagged when the tool is in a shown voxel or outside every orientation cone (the tool's voxel alone).
 
-    Evaluates the `GuidanceVoxelFilter` system itself (the GUI's filter, default options) on each sample.
+    Evaluates the `GuidanceVoxelFilter` system itself on each sample: with its default cone (derived from the
+    map's orientation set: judge ``layers``) or with the 25-degree cone of the GUI before issue 12 (judge
+    ``voxels``).
     """
 
-    name = "voxels"
-
-    def __init__(self, gha_map):
+    def __init__(self, gha_map, name: str = "layers"):
         from pydrake.math import RigidTransform
 
+        from glfd_drake.guidance import DEFAULT_AXIS_SIMILARITY_THRESHOLD
         from glfd_drake.systems.guidance_voxel_filter import GuidanceVoxelFilter
 
+        self.name = name
         self._RigidTransform = RigidTransform
-        self._filter = GuidanceVoxelFilter(gha_map)
+        threshold = DEFAULT_AXIS_SIMILARITY_THRESHOLD if name == "voxels" else None
+        self._filter = GuidanceVoxelFilter(gha_map, axis_similarity_threshold=threshold)
         self._context = self._filter.CreateDefaultContext()
 
     def tool_class(self, X_WT) -> int:
@@ -198,8 +202,8 @@ class GuiJudge:
 def _judges(gha_map, scenario, robot, names):
     judges = {}
     for name in names:
-        if name == "voxels":
-            judges[name] = VoxelJudge(gha_map)
+        if name in ("voxels", "layers"):
+            judges[name] = VoxelJudge(gha_map, name)
         elif name == "gui":
             judges[name] = GuiJudge(gha_map, robot)
         else:
@@ -356,9 +360,20 @@ def scene_table(results, judge: str) -> str:
     lines.append(
         "G = green, F = flagged; ok = reproduce() reproduces it (report and Drake), oth = only naive or the "
         "ladder-graph optimum does, none = no method does; ahead = of the demonstrations whose live preview "
-        "failed, those the GUI flagged before it failed, lead = the median time between."
+        "failed, those the GUI flagged before it failed, lead = their median time between."
     )
     return "\n".join(lines)
+
+
+def results_from_json(data: dict) -> list:
+    """The per-scene results of a `to_json` document, with the metrics recomputed from its outcomes (so a
+    report always uses this module's definitions)."""
+    results = []
+    for scene in data["scenes"]:
+        outcomes = [DemonstrationOutcome(**outcome) for outcome in scene["outcomes"]]
+        judges = list(scene["metrics"])
+        results.append(dict(scene, outcomes=outcomes, metrics={judge: metrics(outcomes, judge) for judge in judges}))
+    return results
 
 
 def to_json(results, settings: dict) -> str:
@@ -380,7 +395,8 @@ def to_json(results, settings: dict) -> str:
 
 JUDGE_TITLES = {
     "gui": "the GUI's verdict (exact tool status + live reproduction preview)",
-    "voxels": "the voxel of the tool's orientation layer alone (the GUI before issue 12)",
+    "layers": "the tool's voxel alone, with the cone derived from the orientation set (what the filter shows now)",
+    "voxels": "the tool's voxel alone with the 25-degree cone (the GUI before issue 12)",
 }
 
 
@@ -402,7 +418,7 @@ def results_markdown(results, settings: dict) -> str:
             "",
             "| scene | green: reproduces / other method only / none | flagged: reproduces / other only / none "
             "| false green | recall | false alarms | blind directions | flagged before the preview failed "
-            "(median lead) |",
+            "(their median lead) |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for result in results:
@@ -447,7 +463,7 @@ def plot_soundness(results, settings: dict, path):
         ("blind_directions", "blind directions", GOALS["blind_directions"]),
     )
     judges = list(settings["judges"])
-    colours = {"gui": "#2e86c1", "voxels": "#c0392b"}
+    colours = {"gui": "#2e86c1", "layers": "#e67e22", "voxels": "#c0392b"}
     figure, axes = plt.subplots(1, len(rates), figsize=(12, 3.4), sharey=False)
     names = [_scene_name(r).replace(".yaml", "") for r in results]
     width = 0.8 / max(len(judges), 1)
@@ -470,8 +486,8 @@ def plot_soundness(results, settings: dict, path):
         axis.set_ylabel("%")
     axes[0].legend(fontsize=8)
     figure.suptitle(
-        f"Guidance soundness: {settings['demos']} random demonstrations per scene (gui: the GUI's verdict, "
-        "voxels: the voxel layer alone)",
+        f"Guidance soundness: {settings['demos']} random demonstrations per scene (gui: the GUI's verdict; "
+        "layers / voxels: the tool's voxel alone, derived / 25-degree cone)",
         fontsize=10,
     )
     figure.tight_layout()

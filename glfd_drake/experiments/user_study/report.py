@@ -144,8 +144,8 @@ def seeds_markdown(results) -> str:
     participants = sorted({r.participants for r in results})
     seeds = [r.seed for r in results]
     lines = [
-        f"Seeds {', '.join(str(s) for s in seeds)}, {', '.join(str(p) for p in participants)} participants each "
-        f"(`glfd study --participants {participants[0]} --seed N`):",
+        f"Seeds {', '.join(str(s) for s in seeds)}; {' or '.join(str(p) for p in participants)} participants per "
+        f"seed (`glfd study --participants {participants[0]} --seed N`):",
         "",
         "| condition | mean success | range over seeds | per seed |",
         "| --- | --- | --- | --- |",
