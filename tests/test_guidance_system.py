@@ -215,6 +215,7 @@ def test_object_spec_places_a_box_standing_on_its_position():
     np.testing.assert_allclose(placed.X_WO.rotation().matrix() @ [1, 0, 0], [0, 1, 0], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_placing_an_object_updates_r_star_and_refreshes_the_drawn_voxels(request, meshcat):
     from glfd_drake.visualization.guidance_meshcat import place_object
 

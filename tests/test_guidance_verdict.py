@@ -34,6 +34,7 @@ def _first_failure(report):
     return index, next(s.reason for s in STATUS_PRIORITY if s.reason in reasons)
 
 
+@pytest.mark.slow
 def test_the_preview_fails_where_the_reproduction_first_fails(demos):
     gha_map, robot = reproduction_map(), reproduction_robot()
     failed = passed = 0

@@ -177,6 +177,7 @@ def _reproduce_seam(gha_map, robot, X_WO, poses):
     return report
 
 
+@pytest.mark.slow
 def test_suggested_seams_reproduce_with_the_object_in_place_and_a_bad_place_does_not(gha_map, suggestions):
     from glfd_drake.reproduction import ReproductionRobot
     from glfd_drake.scenario import make_collision_checker

@@ -83,6 +83,7 @@ def test_a_turned_wall_blocks_its_own_footprint_not_its_world_aligned_bounds(tur
     assert not workbench.placement_valid(small, [x_in], [y_in], [yaw])[0]
 
 
+@pytest.mark.slow
 def test_a_box_under_the_clamps_thin_arm_is_refused_and_the_overlap_test_agrees_with_drake(turned):
     clamp = [box for box in fixed_boxes(turned) if box.model == "clamp"]
     arm = min(clamp, key=lambda box: box.half.min())  # the 1.5 cm plate

@@ -190,6 +190,7 @@ def test_a_map_built_with_package_path_finds_its_package_again(tmp_path, capsys)
     assert gha_map.scenario is not None and gha_map.scenario.extra_package_paths == (package,)
 
 
+@pytest.mark.slow
 def test_a_map_build_worker_rebuilds_a_scene_with_relative_models_and_packages(tmp_path):
     from glfd_drake.gha.map_chunks import ScenarioSpec, worker_context
 

@@ -262,6 +262,7 @@ def test_optimal_ladder_graph_equals_explicit_shortest_path(gha_map, robot, edge
 # Outside R*: the reasons
 
 
+@pytest.mark.slow
 def test_crossing_a_class_3_region_is_reported_as_large_configuration_change_there(gha_map, robot):
     checked = 0
     for indices, classes in grid_lines(gha_map, r"0+3+0+"):

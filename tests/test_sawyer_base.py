@@ -25,6 +25,7 @@ SCENES = models_directory() / "scenes"
 SMALL_SCENE = Path(__file__).parent / "data" / "small_scene.yaml"
 
 
+@pytest.mark.slow
 def test_the_default_base_stands_beside_the_bench_of_each_scene():
     default = default_sawyer_base_pose(load_scenario())
     np.testing.assert_allclose(default.GetAsMatrix4(), SAWYER_BASE_BESIDE_WORKBENCH.GetAsMatrix4(), atol=1e-12)
@@ -33,6 +34,7 @@ def test_the_default_base_stands_beside_the_bench_of_each_scene():
     np.testing.assert_allclose(lowered.translation(), [0.38, -0.55, 0.76], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_scene_sets_the_sawyer_base_and_a_base_inside_the_wall_is_refused(tmp_path):
     text = (SCENES / "workbench_wall.yaml").read_text()
     moved = text.replace(

@@ -104,6 +104,7 @@ def test_demonstration_carries_tracker_noise_and_tremor_at_the_participants_freq
     assert frequency[band][np.argmax(spectrum[band])] == pytest.approx(participant.tremor_hz, abs=0.3)
 
 
+@pytest.mark.slow
 def test_a_guided_person_sees_exactly_the_voxels_of_the_guidance_filter(gha_map):
     """The red voxels a guided participant judges are the union of what the GUI's filter shows along the motion."""
     from glfd_drake.experiments.user_study import DEFAULT_SEAM, _planned_motion, _Study, _Technique
@@ -215,6 +216,7 @@ class _Watching:
         return getattr(self._eyes, name)
 
 
+@pytest.mark.slow
 def test_both_conditions_start_from_the_same_habits_and_follow_the_same_rule(gha_map):
     from glfd_drake.experiments.user_study import DEFAULT_SEAM, _Study, _Technique
     from glfd_drake.experiments.user_study.guided import GuidedEyes
@@ -253,6 +255,7 @@ _GUI_REASONS = {
 }
 
 
+@pytest.mark.slow
 def test_a_rehearsal_reads_exactly_the_guis_verdict(gha_map):
     """What a guided person reads off a rehearsal is judge_demonstration on the samples the GUI's preview sees."""
     from glfd_drake.experiments.user_study import DEFAULT_SEAM, _Study, _Technique
