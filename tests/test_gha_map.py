@@ -244,32 +244,13 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
 
     # A full certified re-check: a fresh checker with the box checks every mapped configuration, and
     # certifies every stored edge from scratch.
-    queries = fresh_queries(scenario, padded=True)
-    queries.checker.AddCollisionShapeToFrame("box", queries.checker.plant().world_frame(), shape, X_WO)
-    certified = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
-    mapped = np.flatnonzero(before["subspace"] >= 0)
-    colliding = mapped[~queries.configs_free(before["configs"][mapped])]
+    recheck = full_certified_recheck(scenario, before, [("box", shape, X_WO)])
+    queries, certified, colliding, ok = recheck["queries"], recheck["certified"], recheck["colliding"], recheck["ok"]
     assert len(colliding) > 10 and len(colliding) < int(before["region"].sum())  # part of R*, not all
     np.testing.assert_array_equal(np.sort(update.removed_colliding), colliding)
     edges = before["edges"]
-    ok = ~np.isin(edges, colliding).any(axis=1)
-    ok[ok] = certified.segments_free(
-        before["configs"][edges[ok, 0]], before["configs"][edges[ok, 1]], endpoints_known_free=True
-    ).free
     assert 0 < (~ok & ~np.isin(edges, colliding).any(axis=1)).sum()  # the box blocks some motions of free poses
-    subspace = before["subspace"].copy()
-    subspace[colliding] = -1
-    N = len(subspace)
-    graph = scipy.sparse.coo_matrix((np.ones(ok.sum()), tuple(edges[ok].T)), shape=(N, N))
-    _, component = connected_components(graph, directed=False)
-    for subspace_id in np.unique(subspace[subspace >= 0]):
-        members = np.flatnonzero(subspace == subspace_id)
-        labels, counts = np.unique(component[members], return_counts=True)
-        subspace[members[component[members] != labels[np.argmax(counts)]]] = -1
-    sizes = np.bincount(subspace[subspace >= 0])
-    old_region_id = np.unique(before["subspace"][before["region"]])[0]
-    region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
-    np.testing.assert_array_equal(gha_map.region, subspace == region_id)
+    np.testing.assert_array_equal(gha_map.region, recheck["region"])
     np.testing.assert_array_equal(np.sort(update.removed), np.flatnonzero(before["region"] & ~gha_map.region))
     # What is left is collision-free with the box (certified, and at 0.001 rad by a fresh unpadded checker),
     # every stored edge keeps certified pieces, and classes follow the documented rule.
@@ -289,7 +270,7 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
         gha_map.classes[colliding] == PoseClass.COLLISION,
         ~any_solution_free(scenario, queries, gha_map.poses[colliding]),
     )
-    assert update.num_near_configs < len(mapped)  # the pre-filter spared most exact checks
+    assert update.num_near_configs < int((before["subspace"] >= 0).sum())  # the pre-filter spared most exact checks
 
     gha_map.remove_object(update)
     for name in ARRAYS:
@@ -387,3 +368,92 @@ def test_the_fast_update_is_conservative_and_close_to_the_exact_one(scenario):
     edges = gha_map.edges
     assert not fine_collisions(queries, gha_map.configs[edges[:, 0]], gha_map.configs[edges[:, 1]], step=2e-3).any()
     gha_map.remove_object(fast)
+
+
+def full_certified_recheck(scenario, before, objects):
+    """{colliding poses, ok: edges free, region, queries, certified checker} of a full certified re-check of the object-free map state `before` (its
+    arrays) with `objects` [(name, shape, X_WO)] placed: a fresh padded checker with the objects checks
+    every mapped configuration and certifies every stored edge from scratch; each subspace keeps its
+    largest component and R* is the largest subspace (the old R*'s id on ties)."""
+    queries = fresh_queries(scenario, padded=True)
+    for name, shape, X_WO in objects:
+        queries.checker.AddCollisionShapeToFrame(name, queries.checker.plant().world_frame(), shape, X_WO)
+    certified = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    mapped = np.flatnonzero(before["subspace"] >= 0)
+    colliding = mapped[~queries.configs_free(before["configs"][mapped])]
+    edges = before["edges"]
+    ok = ~np.isin(edges, colliding).any(axis=1)
+    ok[ok] = certified.segments_free(
+        before["configs"][edges[ok, 0]], before["configs"][edges[ok, 1]], endpoints_known_free=True
+    ).free
+    subspace = before["subspace"].copy()
+    subspace[colliding] = -1
+    N = len(subspace)
+    graph = scipy.sparse.coo_matrix((np.ones(ok.sum()), tuple(edges[ok].T)), shape=(N, N))
+    _, component = connected_components(graph, directed=False)
+    for subspace_id in np.unique(subspace[subspace >= 0]):
+        members = np.flatnonzero(subspace == subspace_id)
+        labels, counts = np.unique(component[members], return_counts=True)
+        subspace[members[component[members] != labels[np.argmax(counts)]]] = -1
+    sizes = np.bincount(subspace[subspace >= 0])
+    old_region_id = np.unique(before["subspace"][before["region"]])[0]
+    region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
+    return dict(
+        colliding=colliding, ok=ok, region=subspace == region_id, queries=queries, certified=certified
+    )
+
+
+@pytest.mark.slow
+def test_a_moving_box_gives_after_every_move_what_a_full_recheck_gives_at_its_new_place(scenario):
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+
+    gha_map = GhaMap.build(scenario, progress=False)  # its own map: the moves mutate it
+    before = {name: getattr(gha_map, name).copy() for name in ARRAYS}
+    shape = Box(0.2, 0.2, 0.2)
+    # Off-grid places (no exact contacts) stepping across R* (the box swallows part of it in the middle)
+    # and back, with turns about z; the first place is beside the task space (nothing removed).
+    places = [(0.437, -0.913, 0.113, 0.0), (0.437, -0.313, 0.113, 0.0), (0.447, -0.213, 0.113, 10.0),
+              (0.457, -0.013, 0.123, 25.0), (0.447, 0.187, 0.113, 40.0), (0.437, -0.113, 0.113, 20.0),
+              (0.437, -0.913, 0.113, 0.0)]
+    X_of = [RigidTransform(RotationMatrixZ(yaw), [x, y, z]) for x, y, z, yaw in places]
+    update = gha_map.update_for_object(shape, X_of[0], name="box")
+    assert len(update.removed) == 0
+    removed_counts = []
+    for X_WO in X_of[1:]:
+        update = gha_map.move_object("box", X_WO)
+        assert [u.name for u in gha_map.objects] == ["box"]
+        recheck = full_certified_recheck(scenario, before, [("box", shape, X_WO)])
+        colliding, region, certified = recheck["colliding"], recheck["region"], recheck["certified"]
+        np.testing.assert_array_equal(np.sort(update.removed_colliding), colliding)
+        np.testing.assert_array_equal(gha_map.region, region)
+        np.testing.assert_array_equal(np.sort(update.removed), np.flatnonzero(before["region"] & ~region))
+        # Every stored edge left is certified with the box where it is now, with the pieces the map keeps.
+        left = certified.segments_free(
+            gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]],
+            endpoints_known_free=True, keep_leaves=True,
+        )
+        assert left.free.all()
+        np.testing.assert_array_equal(left.leaf_offsets, gha_map.edge_pieces[0])
+        np.testing.assert_array_equal(left.leaf_breaks, gha_map.edge_pieces[1])
+        removed_counts.append(len(update.removed))
+    assert max(removed_counts) > 10 and removed_counts[-1] == 0  # it crossed R* and left it again
+    # Back where it started: the map is the one the first placement gave, and removing it restores the map.
+    gha_map.remove_object("box")
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
+
+
+def test_moving_an_object_that_is_not_in_the_map_is_refused(gha_map):
+    from pydrake.math import RigidTransform
+
+    from glfd_drake.errors import GlfdInputError
+
+    with pytest.raises(GlfdInputError, match="no object named 'ghost'"):
+        gha_map.move_object("ghost", RigidTransform([0.4, 0.0, 0.2]))
+
+
+def RotationMatrixZ(yaw_deg):
+    from pydrake.math import RotationMatrix
+
+    return RotationMatrix.MakeZRotation(np.radians(yaw_deg))

@@ -360,6 +360,56 @@ def remove_object(gha_map, update_or_name) -> None:
         )
 
 
+def move_object(gha_map, name, X_WO) -> ObjectUpdate:
+    """The work of `GhaMap.move_object`: the object `name` at its new place X_WO, reusing its last update.
+
+    The object's update kept the map state before it (`ObjectUpdate._previous`, the object-free state of
+    the map when it is the newest object) and that state's caches (capsules of the mapped configurations,
+    boxes over the edges' pieces). A move restores that state -- so what only the old place touched comes
+    back as it was without the object -- and applies the object at its new place from it: what the new
+    place touches is decided as in `update_for_object` (bounds first, certified checks where they cannot
+    tell), with the caches of the restored state, which the move does not rebuild. The result is the
+    update of the object-free state at the new place, i.e. exactly a full certified re-check with the
+    object there. An object that is not the newest is removed and re-added (`remove_object`: the later
+    objects are re-applied), so it becomes the newest.
+
+    Returns:
+        The object's new `ObjectUpdate` (it replaces the old one on the map's object stack).
+    """
+    position = next((i for i, update in enumerate(gha_map._objects) if update.name == name), None)
+    if position is None:
+        raise GlfdInputError(
+            f"no object named '{name}' in the map to move (objects: {[update.name for update in gha_map._objects]})"
+        )
+    old = gha_map._objects[position]
+    if position < len(gha_map._objects) - 1:
+        remove_object(gha_map, name)
+        return update_for_object(gha_map, old.shape, X_WO, name=name, edge_policy=old.edge_policy, exact=old.exact)
+    collision, _, _ = ensure_collision(gha_map)
+    placed = gha_map._state()
+    collision.checker.RemoveAllAddedCollisionShapes(name)
+    gha_map._restore(old._previous)
+    gha_map._objects.pop()
+    try:
+        return update_for_object(gha_map, old.shape, X_WO, name=name, edge_policy=old.edge_policy, exact=old.exact)
+    except BaseException:
+        # The object stays where it was (its shape again in the checker, the map as it was with it).
+        from pydrake.math import RigidTransform
+
+        motion = collision.motion_checker
+        collision.checker.RemoveAllAddedCollisionShapes(name)
+        motion.sync()
+        before = {int(gid.get_value()) for gid in motion.model.environment.geometry_id}
+        collision.checker.AddCollisionShapeToFrame(
+            name, collision.checker.plant().world_frame(), old.shape, RigidTransform(old.X_WO)
+        )
+        motion.sync()
+        old.geometry_ids = [gid for gid in motion.model.environment.geometry_id if int(gid.get_value()) not in before]
+        gha_map._restore(placed)
+        gha_map._objects.append(old)
+        raise
+
+
 def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges) -> np.ndarray:
     """Checks uncertain edges until none joins two components of the kept edges (updates keep/drop).
 

@@ -412,6 +412,25 @@ class GhaMap:
         """
         return object_updates.update_for_object(self, shape, X_WO, name=name, edge_policy=edge_policy, exact=exact)
 
+    def move_object(self, name, X_WO) -> ObjectUpdate:
+        """Moves an object added by `update_for_object` to a new place X_WO (same shape and options).
+
+        The map becomes exactly what a full certified re-check with the object at its new place gives (the
+        same as `remove_object` followed by `update_for_object` there), at the cost of one update: the
+        object-free state its last update kept is restored (what only the old place touched comes back
+        unchanged) and the object is applied at the new place with that state's caches
+        (`object_updates.move_object`). Meant for objects that move while the demonstrator works (a
+        tracked object, `glfd guide --object-source udp:PORT`).
+
+        Args:
+            name: the object's name (its `ObjectUpdate.name`).
+            X_WO: the new pose of the object's frame in the world (RigidTransform or (4,4)).
+
+        Returns:
+            The object's new ObjectUpdate.
+        """
+        return object_updates.move_object(self, name, X_WO)
+
     def remove_object(self, update_or_name) -> None:
         """Removes an object added by `update_for_object` and restores the map as it was without it.
 
