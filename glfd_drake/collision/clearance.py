@@ -74,6 +74,10 @@ class ConfigurationPoses:
         """(M,G,2,3) world ends of every robot geometry's enclosing capsule."""
         return self._per_frame(self._bounds.model.robot.capsule_F)
 
+    def inscribed(self) -> np.ndarray:
+        """(M,G,2,3) world ends of every robot geometry's inscribed capsule (zeros where it has none)."""
+        return self._per_frame(self._bounds.model.robot.inscribed_F)
+
     def at(self, rows, geometries) -> np.ndarray:
         """(K,4,4) world poses of geometries `geometries` (K,) at configuration rows (K,)."""
         robot = self._bounds.model.robot
@@ -307,18 +311,9 @@ class ClearanceBounds:
         environment = pairs < Pe
         if environment.any():
             e = pairs[environment]
-            k = rows[environment]
-            g = self._env_robot[e]
-            radius = robot.inscribed_radius[g]
-            halfspace = self._env_halfspace[e]
-            usable = np.isfinite(radius) & (np.isfinite(self._env_inner_half[e]).all(axis=1) | halfspace)
-            X = poses.at(k, g)
-            ends = self._inscribed_G[g] @ _transpose(X[:, :3, :3]) + X[:, None, :3, 3]
-            local = (ends - self._env_p[e][:, None]) @ self._env_R[e]
-            inner = np.where(np.isfinite(self._env_inner_half[e]), self._env_inner_half[e], 0.0)
-            box_overlap = segment_box_distance(local[:, 0], local[:, 1], inner) < radius - CERTIFICATE_MARGIN
-            halfspace_overlap = local[:, :, 2].min(axis=1) - radius < -CERTIFICATE_MARGIN
-            result[environment] = usable & np.where(halfspace, halfspace_overlap, box_overlap)
+            X = poses.at(rows[environment], self._env_robot[e])
+            ends = self._inscribed_G[self._env_robot[e]] @ _transpose(X[:, :3, :3]) + X[:, None, :3, 3]
+            result[environment] = self.certainly_colliding_environment(ends, e)
         if (~environment).any():
             s = pairs[~environment] - Pe
             k = rows[~environment]
@@ -331,6 +326,20 @@ class ClearanceBounds:
             overlap = distance < robot.inscribed_radius[low] + robot.inscribed_radius[high] - CERTIFICATE_MARGIN
             result[~environment] = usable & overlap
         return result
+
+
+    def certainly_colliding_environment(self, inscribed_ends, pairs) -> np.ndarray:
+        """(K,) `certainly_colliding` of environment pairs `pairs` (K,) from the world ends (K,2,3) of their
+        robot geometry's inscribed capsule (`ConfigurationPoses.inscribed`, which callers may keep)."""
+        e = np.asarray(pairs, dtype=np.int64)
+        radius = self.model.robot.inscribed_radius[self._env_robot[e]]
+        halfspace = self._env_halfspace[e]
+        usable = np.isfinite(radius) & (np.isfinite(self._env_inner_half[e]).all(axis=1) | halfspace)
+        local = (inscribed_ends - self._env_p[e][:, None]) @ self._env_R[e]
+        inner = np.where(np.isfinite(self._env_inner_half[e]), self._env_inner_half[e], 0.0)
+        box_overlap = segment_box_distance(local[:, 0], local[:, 1], inner) < radius - CERTIFICATE_MARGIN
+        halfspace_overlap = local[:, :, 2].min(axis=1) - radius < -CERTIFICATE_MARGIN
+        return usable & np.where(halfspace, halfspace_overlap, box_overlap)
 
 
 class DrakePairDistances:

@@ -182,20 +182,31 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         # 1. Mapped configurations: only the new object's pairs can make them collide. Where the capsules'
         #    boxes keep clear of the object's box by more than the margin they cannot; the others are
         #    decided as every certified check decides a configuration.
-        near_poses = cache.mapped[bounds.near_poses()]
+        near_rows = np.flatnonzero(bounds.near_poses())
+        near_poses = cache.mapped[near_rows]
         tool_overlap = np.zeros(gha_map.num_poses, dtype=bool)
         colliding = np.zeros(0, dtype=np.int64)
+        # A geometry fixed to the flange sits where the TCP pose puts it, whatever the IK solution: if it
+        # collides with the object, every solution of the pose does (class 2).
+        flange_column = motion.model.robot.frame[bounds.robot_of] == _FLANGE_FRAME
         if len(near_poses):
-            hits = motion.colliding_pairs(gha_map.configs[near_poses], new_pairs, use_drake=exact)
-            hit_rows = np.flatnonzero(hits.any(axis=1))
-            colliding = np.sort(near_poses[hit_rows])
-            # A geometry fixed to the flange sits where the TCP pose puts it, whatever the IK solution: if
-            # it collides with the object, every solution of the pose does (class 2).
-            robot_of_pair = motion.model.environment_pairs[:, 0]
-            Pe = len(robot_of_pair)
+            # Entries whose inscribed capsule (cached, no kinematics) overlaps the object collide for certain
+            # -- as every certified check would find; the other near poses are decided by the checker.
+            rows, columns = np.nonzero(bounds.pose_clearance[near_rows] <= CERTIFICATE_MARGIN)
+            certain = motion.bounds.certainly_colliding_environment(
+                cache.inscribed_ends[near_rows[rows], bounds.robot_of[columns]], bounds.columns[columns]
+            )
+            certain_row = np.zeros(len(near_rows), dtype=bool)
+            certain_row[rows[certain]] = True
+            tool_overlap[near_poses[rows[certain & flange_column[columns]]]] = True
+            ask = np.flatnonzero(~certain_row)
+            hits = motion.colliding_pairs(gha_map.configs[near_poses[ask]], new_pairs, use_drake=exact)
+            hit_rows = ask[hits.any(axis=1)]
+            colliding = np.sort(near_poses[np.concatenate([np.flatnonzero(certain_row), hit_rows])])
+            Pe = len(motion.model.environment_pairs)
             flange_pair = np.zeros(motion.num_pairs, dtype=bool)
-            flange_pair[:Pe] = motion.model.robot.frame[robot_of_pair] == _FLANGE_FRAME
-            tool_overlap[near_poses[hit_rows[hits[hit_rows][:, flange_pair].any(axis=1)]]] = True
+            flange_pair[:Pe] = motion.model.robot.frame[motion.model.environment_pairs[:, 0]] == _FLANGE_FRAME
+            tool_overlap[near_poses[ask[hits[:, flange_pair].any(axis=1)]]] = True
         is_colliding = np.zeros(gha_map.num_poses, dtype=bool)
         is_colliding[colliding] = True
         stage("configurations")
@@ -213,7 +224,8 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         offsets = gha_map.edge_pieces[0]
         failing = (~passing_pieces).astype(np.int64)
         failing[offsets[1:] - 1] = 0  # the last break of an edge starts no piece
-        near_edge = np.add.reduceat(failing, offsets[:-1]) > 0 if len(edges) else np.zeros(0, dtype=bool)
+        failing_pieces = np.add.reduceat(failing, offsets[:-1]) if len(edges) else np.zeros(0, dtype=np.int64)
+        near_edge = failing_pieces > 0
         cleared = ~near_edge & ~drop & ~cache.uncertified
         uncertain = np.flatnonzero(~drop & ~cleared)
         keep = cleared.copy()
@@ -231,7 +243,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         stage("edges cleared")
         bridging = np.zeros(0, dtype=np.int64)
         if edge_policy == "bridging":
-            bridging = _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges)
+            bridging = _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges)
         unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
         removed_edges = edges[~keep]
         kept_index = np.flatnonzero(keep)
@@ -410,7 +422,7 @@ def move_object(gha_map, name, X_WO) -> ObjectUpdate:
         raise
 
 
-def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, check_edges) -> np.ndarray:
+def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges) -> np.ndarray:
     """Checks uncertain edges until none joins two components of the kept edges (updates keep/drop).
 
     Each round checks, in one batch, a spanning forest of the graph whose nodes are the current
@@ -418,7 +430,12 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
     free edges join their components, colliding ones are dropped. When no uncertain edge joins two
     components, the kept edges connect exactly what all free edges would connect.
 
+    Any forest gives the same connectivity; the cheapest to check is chosen: per component pair the edge
+    with fewest pieces the bounds could not pass (`failing_pieces`), which the check starts from, then the
+    shortest motion.
+
     Args:
+        failing_pieces: (E,) per edge, its stored pieces the bounds could not pass for the object.
         check_edges: callable(edge indices (B,)) -> (B,) bool, True where the edge's motion is free.
 
     Returns:
@@ -436,9 +453,10 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, collision, chec
             break
         low = np.minimum(ca[ca != cb], cb[ca != cb])
         high = np.maximum(ca[ca != cb], cb[ca != cb])
-        # The cheapest spanning forest: per component pair its edge with fewest samples, then a
-        # minimum spanning tree over the components weighted by those sample counts.
-        cost = collision.num_edge_samples(gha_map.configs[edges[remaining, 0]], gha_map.configs[edges[remaining, 1]])
+        # The cheapest spanning forest: per component pair its edge with fewest failing pieces (then the
+        # shortest), then a minimum spanning tree over the components weighted by those costs.
+        length = np.abs(gha_map.configs[edges[remaining, 1]] - gha_map.configs[edges[remaining, 0]]).sum(axis=1)
+        cost = failing_pieces[remaining] + length / (1.0 + length.max(initial=0.0))  # pieces first, then length
         key = low * N + high
         order = np.lexsort((cost, key))
         first = order[np.r_[True, key[order[1:]] != key[order[:-1]]]]
@@ -467,6 +485,7 @@ class _UpdateCache:
         row_of_pose: (N,) row of each pose in `mapped`, -1 for the others.
         capsule_ends: (n,G,2,3) world ends of every robot geometry's enclosing capsule at those poses.
         capsule_lo, capsule_hi: (n,G,3) the capsules' axis-aligned boxes; whole_lo, whole_hi (n,3) their union.
+        inscribed_ends: (n,G,2,3) world ends of every robot geometry's inscribed capsule (certain collisions).
         edge_boxes: callable returning the `_EdgeBoxes` of the current edges (built or derived on first use).
         uncertified: (E,) bool, current edges whose pieces are not a certificate (a map built with sampled
             edge checks): never cleared without a check from scratch.
@@ -480,6 +499,7 @@ class _UpdateCache:
     capsule_hi: np.ndarray
     whole_lo: np.ndarray
     whole_hi: np.ndarray
+    inscribed_ends: np.ndarray
     edge_boxes: object
     uncertified: np.ndarray
 
@@ -517,6 +537,7 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
             capsule_hi=ends.max(axis=2) + radius,
         )
         entry["whole_lo"], entry["whole_hi"] = entry["capsule_lo"].min(axis=1), entry["capsule_hi"].max(axis=1)
+        entry["inscribed_ends"] = motion.bounds.poses(gha_map.configs[mapped]).inscribed()  # (n,G,2,3)
         caches.insert(0, entry)
         del caches[2:]
     edges = gha_map.edges
@@ -546,6 +567,7 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
         entry["capsule_hi"],
         entry["whole_lo"],
         entry["whole_hi"],
+        entry["inscribed_ends"],
         edge_boxes,
         uncertified,
     )
