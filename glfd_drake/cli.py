@@ -316,6 +316,13 @@ def _add_guide_parser(subparsers):
         "repeatable",
     )
     parser.add_argument(
+        "--object-source",
+        metavar="udp:PORT",
+        default=None,
+        help="move the --object objects live from UDP datagrams 'ID;t,x,y,z,qw,qx,qy,qz' (the tool tracker's "
+        "format prefixed by the object's id: box_0, cylinder_1, ... in --object order); R* and the voxels follow",
+    )
+    parser.add_argument(
         "--html", metavar="OUT.html", default=None, help="write a self-contained replay page (opens with no server)"
     )
     parser.add_argument(
@@ -370,6 +377,7 @@ def _run_guide(args) -> int:
         ghost=args.ghost,
         package_paths=args.package_path,
         reproduce=args.reproduce,
+        object_source_spec=args.object_source,
     )
 
 

@@ -226,6 +226,8 @@ def build_guidance_diagram(
     reproduce: bool = False,
     reproduce_options: dict | None = None,
     robot=None,
+    object_source=None,
+    placed_objects=(),
 ):
     """The guided-demonstration diagram: DemoPoseSource -> GuidanceVoxelFilter -> GuidanceMeshcat, with
     the live reproduction preview (a `GhaIkController` on the demonstrated pose) and the scene (UR5, tool,
@@ -268,6 +270,12 @@ def build_guidance_diagram(
         reproduce_options: keyword arguments of `AddLearnAndReproduce`.
         robot: a prebuilt `reproduction.ReproductionRobot` (else built from the scenario); the filter's
             tool status, the preview and the reproduction share it.
+        object_source: a live object-pose source (`UdpObjectPoseSource`, not yet in any diagram) moving the
+            `placed_objects` (already in the map, `update_for_object` under their names): an
+            ``object_map_updater`` (`ObjectMapUpdater`) moves them in the map and feeds the filter's
+            ``map_arrays`` input, and with a Meshcat ``moving_objects_meshcat`` moves their drawings.
+            Exported: the outputs ``object_poses`` (where the map has them) and ``object_packet_counters``.
+        placed_objects: the `guidance_meshcat.PlacedObject` the object source may move.
 
     Returns:
         The built Diagram (named ``guidance``).
@@ -283,8 +291,11 @@ def build_guidance_diagram(
     robot = robot if robot is not None else ReproductionRobot.from_scenario(scenario)
     builder = DiagramBuilder()
     builder.AddSystem(source)
-    guidance_filter = builder.AddSystem(GuidanceVoxelFilter(gha_map, robot=robot, **(filter_options or {})))
+    guidance_filter = builder.AddSystem(
+        GuidanceVoxelFilter(gha_map, robot=robot, map_input=object_source is not None, **(filter_options or {}))
+    )
     builder.Connect(source.get_X_WT_output_port(), guidance_filter.get_X_WT_input_port())
+    object_updater = _AddMovingObjects(builder, gha_map, object_source, placed_objects, guidance_filter, meshcat)
     preview = builder.AddNamedSystem(
         "reproduction_preview",
         GhaIkController(
@@ -332,9 +343,31 @@ def build_guidance_diagram(
     builder.ExportOutput(preview.get_preview_verdict_output_port(), "preview_verdict")
     builder.ExportOutput(preview.get_q_desired_output_port(), "preview_q")
     builder.ExportOutput(preview.get_status_output_port(), "preview_status")
+    if object_updater is not None:
+        builder.ExportOutput(object_updater.get_object_poses_output_port(), "object_poses")
+        builder.ExportOutput(object_source.get_packet_counters_output_port(), "object_packet_counters")
     diagram = builder.Build()
     diagram.set_name("guidance")
     return diagram
+
+
+def _AddMovingObjects(builder, gha_map, object_source, placed_objects, guidance_filter, meshcat):
+    """object source -> ObjectMapUpdater -> the filter's map (and the objects' drawings); None without a source."""
+    if object_source is None:
+        return None
+    from glfd_drake.systems.object_map_updater import ObjectMapUpdater
+
+    offsets = {placed.name: placed.X_WO.inverse() @ placed.X_W_ShapeCentre for placed in placed_objects}
+    builder.AddSystem(object_source)
+    updater = builder.AddSystem(ObjectMapUpdater(gha_map, offsets))
+    builder.Connect(object_source.get_object_poses_output_port(), updater.get_object_poses_input_port())
+    builder.Connect(updater.get_map_arrays_output_port(), guidance_filter.get_map_arrays_input_port())
+    if meshcat is not None:
+        from glfd_drake.visualization.moving_objects_meshcat import MovingObjectsMeshcat
+
+        drawing = builder.AddSystem(MovingObjectsMeshcat(meshcat, placed_objects))
+        builder.Connect(updater.get_object_poses_output_port(), drawing.get_object_poses_input_port())
+    return updater
 
 
 def AddLearnAndReproduce(

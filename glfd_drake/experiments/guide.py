@@ -28,6 +28,7 @@ def run_guide(
     ghost: bool = False,
     package_paths=(),
     reproduce: bool = False,
+    object_source_spec: str | None = None,
 ) -> int:
     """Builds the guidance diagram for a map and a source and runs it.
 
@@ -47,6 +48,9 @@ def run_guide(
         reproduce: learn a CDMP when the demonstration ends (the source's end, or the page's Learn button)
             and show the ghost UR5 reproducing it retimed (`LiveReproduction`); a source that ends runs on
             until the motion has played.
+        object_source_spec: ``udp:PORT``: a live object-pose stream (`UdpObjectPoseSource`, datagrams of
+            `udp_object_datagrams`) moving the `object_specs` objects by their ids (``box_0``, ...): R* and
+            the voxels follow every move (`GhaMap.move_object`).
 
     Returns:
         The exit code: 0 when the source ended (or a live source was stopped with Ctrl-C); with `reproduce`,
@@ -89,7 +93,13 @@ def run_guide(
     source_options = {"start_time": 0.0} if kind in ("replay", "sawyer") else {}
     # Every source but teleop (which draws in the page) is built first: its file or port is checked before
     # the map is loaded.
-    source = None if kind == "teleop" else DemoPoseSource.from_spec(source_spec, **source_options)
+    object_source = _object_source(object_source_spec, placed_objects)
+    try:
+        source = None if kind == "teleop" else DemoPoseSource.from_spec(source_spec, **source_options)
+    except BaseException:
+        if object_source is not None:
+            object_source.close()
+        raise
     try:
         # The map's own scene (or --scenario, checked against the map's hash); never a substitute.
         gha_map = GhaMap.load(map_path, scenario=scenario_path, package_paths=package_paths, require_scenario=True)
@@ -115,10 +125,34 @@ def run_guide(
             duration,
             ghost,
             reproduce=reproduce,
+            object_source=object_source,
         )
     finally:
         if source is not None and hasattr(source, "close"):
             source.close()
+        if object_source is not None:
+            object_source.close()
+
+
+def _object_source(spec, placed_objects):
+    """The `UdpObjectPoseSource` of ``--object-source udp:PORT`` (None without one); the port is bound now,
+    before the map loads, so that a port in use fails first."""
+    if spec is None:
+        return None
+    from glfd_drake.systems.pose_sources.udp_object_source import UdpObjectPoseSource
+
+    kind, _, argument = str(spec).partition(":")
+    if kind.strip().lower() != "udp":
+        raise GlfdInputError(f"--object-source {spec!r}: unknown source {kind!r} (use udp:PORT)")
+    try:
+        port = int(argument) if argument else 0
+    except ValueError:
+        raise GlfdInputError(f"--object-source {spec!r}: port {argument!r} is not an integer") from None
+    if not 0 <= port <= 65535:
+        raise GlfdInputError(f"--object-source {spec!r}: port {port} is outside 0..65535")
+    if not placed_objects:
+        raise GlfdInputError(f"--object-source {spec!r}: place the objects it moves with --object")
+    return UdpObjectPoseSource([placed.name for placed in placed_objects], port=port)
 
 
 def _run_session(
@@ -134,6 +168,7 @@ def _run_session(
     duration,
     ghost,
     reproduce=False,
+    object_source=None,
 ) -> int:
     """Runs the guidance diagram until the source ends, `duration`, or a signal; then saves what was asked.
 
@@ -149,6 +184,9 @@ def _run_session(
     if hasattr(source, "address"):  # the UDP source: say where to send (udp:0 binds an ephemeral port)
         host, port = source.address
         say(f"listening for tracker datagrams on {host}:{port}")
+    if object_source is not None:
+        host, port = object_source.address
+        say(f"listening for object datagrams (ID;t,x,y,z,qw,qx,qy,qz) on {host}:{port}")
     diagram = build_guidance_diagram(
         scenario,
         gha_map,
@@ -157,13 +195,20 @@ def _run_session(
         record=record_path is not None,
         ghost_follows_controller=ghost,
         reproduce=reproduce,
+        object_source=object_source,
+        placed_objects=placed_objects if object_source is not None else (),
     )
     simulator = Simulator(diagram)
     root_context = simulator.get_mutable_context()
     learning = LiveReproduction(diagram, root_context, meshcat) if reproduce else None
-    guidance_filter = diagram.GetSubsystemByName("guidance_voxel_filter")
+    # Who hands the updated map to the filter: the object updater when objects move live, else the filter.
+    map_consumer = (
+        diagram.GetSubsystemByName("object_map_updater")
+        if object_source is not None
+        else diagram.GetSubsystemByName("guidance_voxel_filter")
+    )
     for placed in placed_objects:
-        update = place_object(gha_map, guidance_filter, root_context, meshcat, placed)
+        update = place_object(gha_map, map_consumer, root_context, meshcat, placed)
         say(f"placed {placed.name}: {len(update.removed)} poses left R*")
 
     gui = diagram.GetSubsystemByName("guidance_meshcat")
@@ -187,7 +232,7 @@ def _run_session(
         while live or root_context.get_time() < end_time:
             step_end = root_context.get_time() + 0.1
             simulator.AdvanceTo(step_end if live else min(step_end, end_time))
-            for message in controls.Poll(gha_map, guidance_filter, root_context):
+            for message in controls.Poll(gha_map, map_consumer, root_context):
                 say(message)
             for message in restart.Poll(root_context):
                 say(message)
@@ -201,6 +246,13 @@ def _run_session(
         say(f"interrupted ({caught}): saving what the session produced")
     with signals_deferred():
         problems = _save_session(say, diagram, root_context, source, gui, visualizer, meshcat, record_path, html_path)
+        if object_source is not None:
+            counters = object_source.GetPacketCounters(object_source.GetMyContextFromRoot(root_context))
+            statistics = map_consumer.GetStatistics(root_context)
+            say(
+                f"object datagrams: {counters.describe()}; {statistics.num_updates} map updates "
+                f"({1000 * statistics.seconds / max(statistics.num_updates, 1):.1f} ms each)"
+            )
     if interruption is not None and not (live and signal_number_of(interruption) == signal.SIGINT):
         raise interruption
     if problems:

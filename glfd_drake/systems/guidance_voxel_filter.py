@@ -79,6 +79,18 @@ class GuidanceMapArrays:
         return cls(positions, tool_axes, pose_class, ids, voxel_size, threshold, snapshot, bounds)
 
 
+    def after_update(self, gha_map) -> GuidanceMapArrays:
+        """The arrays of the same map after object updates (`update_for_object`, `move_object`,
+        `remove_object`): they change only the classes and what the tool status reads, so the positions, axes,
+        position ids and cone are kept (no sort, no copy) and only those are read again."""
+        if len(gha_map.pose_class) != len(self.pose_class):
+            return GuidanceMapArrays.from_map(gha_map)
+        pose_class = np.array(gha_map.pose_class, dtype=np.int8)
+        pose_class.setflags(write=False)
+        snapshot = MapSnapshot(gha_map) if self.snapshot is not None else None
+        return dataclasses.replace(self, pose_class=pose_class, snapshot=snapshot)
+
+
 class GuidanceVoxelFilter(LeafSystem):
     """Input ``X_WT`` (abstract RigidTransform, the demonstrated tool pose); outputs:
 
@@ -102,10 +114,14 @@ class GuidanceVoxelFilter(LeafSystem):
         hide_radius: float = 0.10,
         hide_height_margin: float | None = None,
         robot=None,
+        map_input: bool = False,
     ):
         """
         Args:
             gha_map: the `GhaMap` whose R* guides the demonstration (copied into the default parameter).
+            map_input: also declare the input ``map_arrays`` (abstract `GuidanceMapArrays`); when it is
+                connected (an `ObjectMapUpdater` following moving objects) the filter reads the map from it
+                instead of the parameter.
             axis_similarity_threshold: the cone of tool axes shown (a dot product); None derives it from
                 the map's orientation set (`guidance.similarity_threshold_for_map`: no direction of the
                 task space's orientation range without a layer).
@@ -128,6 +144,13 @@ class GuidanceVoxelFilter(LeafSystem):
             AbstractValue.Make(GuidanceMapArrays.from_map(gha_map))
         )
         self._X_WT_port = self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        map_tickets = {self.all_parameters_ticket()}
+        self._map_arrays_port = None
+        if map_input:
+            self._map_arrays_port = self.DeclareAbstractInputPort(
+                "map_arrays", AbstractValue.Make(GuidanceMapArrays.from_map(gha_map))
+            )
+            map_tickets.add(self._map_arrays_port.ticket())
         empty = visible_voxels(
             np.eye(4),
             np.zeros((0, 3)),
@@ -139,7 +162,7 @@ class GuidanceVoxelFilter(LeafSystem):
         self._voxels_cache = self.DeclareCacheEntry(
             "guidance_voxels",
             ValueProducer(allocate=lambda: AbstractValue.Make(empty), calc=self._CalcVoxelsCache),
-            prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()},
+            prerequisites_of_calc={self._X_WT_port.ticket(), *map_tickets},
         )
         voxels_ticket = {self._voxels_cache.ticket()}
         self._voxels_port = self.DeclareAbstractOutputPort(
@@ -158,7 +181,7 @@ class GuidanceVoxelFilter(LeafSystem):
             self._tool_status_cache = self.DeclareCacheEntry(
                 "tool_status",
                 ValueProducer(allocate=lambda: AbstractValue.Make(blank), calc=self._CalcToolStatusCache),
-                prerequisites_of_calc={self._X_WT_port.ticket(), self.all_parameters_ticket()},
+                prerequisites_of_calc={self._X_WT_port.ticket(), *map_tickets},
             )
             status_ticket = {self._tool_status_cache.ticket()}
             self._tool_status_port = self.DeclareAbstractOutputPort(
@@ -175,6 +198,10 @@ class GuidanceVoxelFilter(LeafSystem):
     # ---- ports ---------------------------------------------------------------------------------------
     def get_X_WT_input_port(self):
         return self._X_WT_port
+
+    def get_map_arrays_input_port(self):
+        """The ``map_arrays`` input (only with `map_input`; None otherwise)."""
+        return self._map_arrays_port
 
     def get_voxels_output_port(self):
         return self._voxels_port
@@ -220,7 +247,10 @@ class GuidanceVoxelFilter(LeafSystem):
         )
 
     def GetMapArrays(self, context) -> GuidanceMapArrays:
-        """The map arrays currently used in `context` (this system's context)."""
+        """The map arrays currently used in `context` (this system's context): the ``map_arrays`` input
+        when it is connected, else the parameter."""
+        if self._map_arrays_port is not None and self._map_arrays_port.HasValue(context):
+            return self._map_arrays_port.Eval(context)
         return context.get_abstract_parameter(self._map_parameter_index).get_value()
 
     # ---- calc ----------------------------------------------------------------------------------------
