@@ -18,10 +18,15 @@ cached in benchmarks/out/):
    scene visualiser) at realtime rate 1 follows a 100 Hz UDP tracker stream sent by a thread; for every GUI
    draw, lag = wall-clock time of the draw minus the tracker timestamp of the sample drawn. Reported per
    interval so a growing lag shows. Default 30 s; `--full` runs the 10 minutes of the goal.
+4. a moving object (issue 14): the guidance diagram with ``--object-source``'s `UdpObjectPoseSource`: a 0.2 m
+   box streamed at 100 Hz by a thread, moving 0.5 m/s across R*; map updates per wall second the GUI
+   follows (each a `GhaMap.move_object`, the filter's voxels and the draw), against a full update from
+   scratch in the same run. Goal: >= 30 updates/s. `--only-moving-object` runs it alone.
 
 Usage:
 
-    python benchmarks/bench_guidance.py [--updates 600] [--lag-seconds 30 | --full]
+    python benchmarks/bench_guidance.py [--updates 600] [--lag-seconds 30 | --full] [--object-seconds 10]
+    python benchmarks/bench_guidance.py --only-moving-object
 """
 
 from __future__ import annotations
@@ -396,6 +401,80 @@ def bench_lag(gha_map, meshcat, seconds: float, interval: float):
     )
 
 
+def bench_moving_object(gha_map, meshcat, seconds: float, step: float = 0.005, rate: float = 100.0):
+    """The guidance diagram (`build_guidance_diagram`) with a live object source: a 0.2 m box (``box_0``)
+    streamed at `rate` Hz over UDP by a thread, stepping `step` m per datagram (0.5 m/s) back and forth
+    across the bench through R*; the diagram runs at realtime rate 1 for `seconds`. Returns the map updates per wall
+    second the GUI followed (the `ObjectMapUpdater` moves, each followed by the filter's voxels and the draw)
+    and their mean cost, with the peer in the same run: a full update (remove + `update_for_object`)."""
+    from pydrake.systems.analysis import Simulator
+
+    from glfd_drake.demo import Demonstration
+    from glfd_drake.diagrams import build_guidance_diagram
+    from glfd_drake.systems.pose_sources import DemoPoseSource
+    from glfd_drake.systems.pose_sources.udp_object_sender import UdpObjectPoseSender
+    from glfd_drake.systems.pose_sources.udp_object_source import UdpObjectPoseSource
+    from glfd_drake.visualization.guidance_meshcat import parse_object_spec
+
+    placed = parse_object_spec("box:0.2,0.2,0.2@0.45,-0.35,0.0")
+    gha_map.update_for_object(placed.shape, placed.X_W_ShapeCentre, name=placed.name)  # builds the caches
+    X_WT = gha_map.poses[np.flatnonzero(gha_map.region)[0]]
+    held = np.linspace(0.0, seconds + 10.0, 8)  # the tool held still inside R*
+    tool = DemoPoseSource.replay(Demonstration.from_poses(held, np.repeat(X_WT[None], len(held), axis=0)))
+    object_source = UdpObjectPoseSource([placed.name], port=0)
+    diagram = build_guidance_diagram(
+        gha_map.scenario, gha_map, tool, meshcat, object_source=object_source, placed_objects=[placed]
+    )
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0)
+    context = simulator.get_mutable_context()
+    updater = diagram.GetSubsystemByName("object_map_updater")
+    ys = np.concatenate([np.arange(-0.35, 0.35, step), np.arange(0.35, -0.35, -step)])
+    stop = threading.Event()
+
+    def send():
+        sender = UdpObjectPoseSender(object_source.address)
+        start = time.time()
+        k = 0
+        while not stop.is_set():  # until the diagram has run (it may run slower than real time)
+            k += 1
+            delay = start + k / rate - time.time()
+            if delay > 0:
+                time.sleep(delay)
+            sender.Send(placed.name, float(k), [0.45, ys[k % len(ys)], 0.0])
+        sender.close()
+
+    simulator.Initialize()
+    thread = threading.Thread(target=send, daemon=True)
+    thread.start()
+    simulator.AdvanceTo(0.5)  # the first datagrams
+    before = updater.GetStatistics(context)
+    wall_start, cpu_start = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(0.5 + seconds)
+    wall = time.perf_counter() - wall_start
+    stop.set()
+    thread.join()
+    after = updater.GetStatistics(context)
+    counters = object_source.GetPacketCounters(object_source.GetMyContextFromRoot(context))
+    object_source.close()
+    num_updates = after.num_updates - before.num_updates
+    # The peer, same map and run: the update from scratch at a few of the same places.
+    peer = []
+    for y in ys[:: max(1, len(ys) // 10)]:
+        gha_map.remove_object(placed.name)
+        X = RigidTransform([0.45, y, 0.1])
+        peer.append(gha_map.update_for_object(placed.shape, X, name=placed.name).seconds)
+    gha_map.remove_object(placed.name)
+    return dict(
+        updates_per_second=num_updates / wall,
+        update_ms=1e3 * (after.seconds - before.seconds) / max(num_updates, 1),
+        peer_ms=1e3 * float(np.median(peer)),
+        cpu_fraction=(time.process_time() - cpu_start) / wall,
+        counters=counters,
+        realtime=simulator.get_actual_realtime_rate(),
+    )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=600, help="updates per publish measurement")
@@ -403,6 +482,8 @@ def main():
     parser.add_argument("--lag-seconds", type=float, default=30.0)
     parser.add_argument("--full", action="store_true", help="the goal's 10-minute lag run")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--object-seconds", type=float, default=10.0, help="[4] moving-object run (wall s)")
+    parser.add_argument("--only-moving-object", action="store_true", help="run [4] alone")
     args = parser.parse_args()
     lag_seconds = 600.0 if args.full else args.lag_seconds
 
@@ -412,6 +493,12 @@ def main():
         f"default map: {gha_map.num_poses} poses, grid {gha_map.grid_resolution} m, "
         f"{int(np.sum(gha_map.pose_class != 0))} outside R*"
     )
+    if args.only_moving_object:
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        drain = MeshcatDrain(meshcat.web_url())
+        print_moving_object(gha_map, meshcat, args.object_seconds)
+        drain.close()
+        return 0
     rng = np.random.default_rng(args.seed)
     smooth = smooth_tool_path(gha_map, args.updates)
     jumping = random_tool_poses(gha_map, args.updates, rng)
@@ -474,7 +561,21 @@ def main():
     for start, median, p95, worst, rate in lag["rows"]:
         print(f"    {start:8.0f}       {median:10.1f}   {p95:9.1f}  {worst:9.1f}   {rate:7.1f}")
     print(f"    lag trend (least squares): {lag['slope_ms_per_min']:+.2f} ms per minute")
+    print_moving_object(gha_map, meshcat, args.object_seconds)
     drain.close()
+
+
+def print_moving_object(gha_map, meshcat, seconds):
+    print(f"\n[4] a moving object: a 0.2 m box streamed over UDP at 100 Hz moving 0.5 m/s, {seconds:.0f} s simulated")
+    result = bench_moving_object(gha_map, meshcat, seconds)
+    counters = result["counters"]
+    print(
+        f"    {result['updates_per_second']:.1f} map updates/s followed by the GUI ({result['update_ms']:.1f} ms "
+        f"per move; peer, a full update from scratch in the same run: {result['peer_ms']:.1f} ms); datagrams: "
+        f"{counters.describe()}; realtime rate {result['realtime']:.2f}; {os.getloadavg()[0]:.1f} load, "
+        f"process CPU {100 * result['cpu_fraction']:.0f} % of wall; goal >= 30 updates/s: "
+        f"{'met' if result['updates_per_second'] >= 30 else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -19,7 +19,11 @@ Parts (run all, or pick with --parts):
      fresh certified check does not clear them (what it clears is free at every configuration:
      tests/test_collision.py), or every edge with --recheck-all.
 
-Usage: python benchmarks/bench_map.py [--parts abcde] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
+  f  a moving object (issue 14): a 0.2 m box stepping 3 cm per update across the default map and back,
+     each step `GhaMap.move_object`, against the update from scratch and a configuration re-check in the
+     same run.
+
+Usage: python benchmarks/bench_map.py [--parts abcdef] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
 """
 
 from __future__ import annotations
@@ -278,6 +282,54 @@ def part_d(gha_map=None):
     )
 
 
+def part_f(gha_map=None, step=0.03):
+    """A moving object (issue 14): a 0.2 m box on the default map stepping `step` m per update across the
+    bench and back (through R*), each step a `GhaMap.move_object`; against, in the same run, the full update
+    from scratch at the same places (remove + `update_for_object`) and a full re-check of every mapped
+    configuration. The moves are pinned to a full certified re-check in tests/test_gha_map.py."""
+    print(f"== (f) a moving object: 0.2 m box stepping {100 * step:.0f} cm per update on the default map ==")
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+
+    if gha_map is None:
+        gha_map = GhaMap.build(SCENES / "workbench_wall.yaml", progress=False)
+    shape = Box(0.2, 0.2, 0.2)
+    ys = np.concatenate([np.arange(-0.35, 0.35, step), np.arange(0.35, -0.35, -step)])
+    first = gha_map.update_for_object(shape, RigidTransform([0.45, ys[0], 0.1]), name="moving")  # the caches
+    moves, removed, stages = [], [], {}
+    for y in ys[1:]:
+        update = gha_map.move_object("moving", RigidTransform([0.45, y, 0.1]))
+        moves.append(update.seconds)
+        removed.append(len(update.removed))
+        for stage, seconds in update.stage_seconds.items():
+            stages.setdefault(stage, []).append(seconds)
+    gha_map.remove_object("moving")
+    scratch = []
+    for y in ys[1::4]:
+        update = gha_map.update_for_object(shape, RigidTransform([0.45, y, 0.1]), name="scratch")
+        scratch.append(update.seconds)
+        gha_map.remove_object(update)
+    collision = gha_map._collision
+    mapped = np.flatnonzero(gha_map.subspace >= 0)
+    collision.checker.AddCollisionShapeToFrame("peer", collision.checker.plant().world_frame(), shape, RigidTransform([0.45, 0.0, 0.1]))
+    start = time.perf_counter()
+    collision.configs_free(gha_map.configs[mapped])
+    configs_only = time.perf_counter() - start
+    collision.checker.RemoveAllAddedCollisionShapes("peer")
+    ours = float(np.median(moves))
+    print(
+        f"  ours: {1000 * ours:.1f} ms median per move ({len(moves)} moves, p90 {1000 * np.percentile(moves, 90):.1f} ms; "
+        f"{min(removed)}..{max(removed)} poses out of R*; first placement {first.seconds:.2f} s with the caches); "
+        f"stages (median ms): " + ", ".join(f"{k} {1000 * np.median(v):.1f}" for k, v in stages.items())
+    )
+    print(
+        f"  peers in this run: update from scratch {1000 * np.median(scratch):.1f} ms median -> "
+        f"{np.median(scratch) / ours:.2f}x; full re-check of the {len(mapped)} mapped configurations "
+        f"{1000 * configs_only:.1f} ms -> {configs_only / ours:.2f}x ({load_note()})"
+    )
+    print(f"  goal <= 16 ms median per move: {'met' if ours <= 0.016 else 'NOT met'}")
+
+
 THIN_OBSTACLE_SCENES = ("workbench_wall.yaml", "turned_wall_clamp.yaml", "lowered_notched_table.yaml")
 
 
@@ -351,7 +403,7 @@ def part_e(recheck_all):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--parts", default="abcde")
+    parser.add_argument("--parts", default="abcdef")
     parser.add_argument("--recheck-all", action="store_true", help="part e: re-check every edge of sampled maps too")
     parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
     parser.add_argument("--map", help="part d: a saved map of the default scenario (else it is built)")
@@ -368,6 +420,8 @@ def main():
         part_d(default_map)
     if "e" in args.parts:
         part_e(args.recheck_all)
+    if "f" in args.parts:
+        part_f(default_map)
 
 
 if __name__ == "__main__":

@@ -201,12 +201,16 @@ class MotionBounds:
         self.pair_radii = np.concatenate([environment_rows, self_rows]).reshape(-1, 6)
         self.slab_frame = np.concatenate([np.zeros(len(environment_rows), dtype=np.int64), self_frame])
         alpha = np.asarray(model.params.alpha, dtype=float)
-        parallel = np.zeros((7, 6), dtype=bool)  # parallel[f, j-1]: axis of joint j stays parallel to z of frame f
-        for f in range(7):
-            for j in range(f + 1, 7):  # the axis of joint j is the z axis of frame j - 1
-                if np.all(np.isclose(np.sin(alpha[f : j - 1]), 0.0, atol=1e-12)):
-                    parallel[f, j - 1] = True
-        self.slab_radii = np.where(parallel[np.minimum(self.slab_frame, 6)], 0.0, self.pair_radii)
+        if getattr(self, "_parallel_alpha", None) is None or not np.array_equal(self._parallel_alpha, alpha):
+            # parallel[f, j-1]: axis of joint j stays parallel to z of frame f (once per arm: the pairs of a
+            # moving object are re-read on every move).
+            parallel = np.zeros((7, 6), dtype=bool)
+            for f in range(7):
+                for j in range(f + 1, 7):  # the axis of joint j is the z axis of frame j - 1
+                    if np.all(np.isclose(np.sin(alpha[f : j - 1]), 0.0, atol=1e-12)):
+                        parallel[f, j - 1] = True
+            self._parallel, self._parallel_alpha = parallel, alpha.copy()
+        self.slab_radii = np.where(self._parallel[np.minimum(self.slab_frame, 6)], 0.0, self.pair_radii)
 
     def displacement(self, dq) -> np.ndarray:
         """(M,P) bound on how much each pair's distance can change along the straight motions dq (M,6)."""

@@ -120,6 +120,14 @@ def ensure_collision(gha_map):
     return collision, gha_map._arm, collision.motion_checker
 
 
+def _proximity_geometry_ids(checker) -> set:
+    """The ids (ints) of every proximity geometry in the checker's model."""
+    from pydrake.geometry import Role  # lazy, see update_for_object
+
+    inspector = checker.model_context().GetQueryObject().inspector()
+    return {int(gid.get_value()) for gid in inspector.GetAllGeometryIds(Role.kProximity)}
+
+
 def _drake_queries(motion: CertifiedMotionChecker) -> int:
     statistics = motion.statistics
     return int(statistics["num_drake_pairs"] + statistics["num_drake_config_checks"])
@@ -155,8 +163,9 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         raise GlfdInputError(f"edge_policy must be 'bridging' or 'conservative', got {edge_policy!r}")
     checker = collision.checker
     plant = checker.plant()
-    motion.sync()
-    ids_before = {int(gid.get_value()) for gid in motion.model.environment.geometry_id}
+    # The geometries before the object, read from the checker (the motion checker re-reads its model once,
+    # after the object is added: a move removed the object's old shape just before).
+    ids_before = _proximity_geometry_ids(checker)
     cache = _update_cache(gha_map, motion)  # of the map as it is, without the object
     added = checker.AddCollisionShapeToFrame(name, plant.world_frame(), shape, X)
     if not added:
