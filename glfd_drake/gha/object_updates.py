@@ -250,9 +250,11 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             return free
 
         stage("edges cleared")
-        bridging = np.zeros(0, dtype=np.int64)
+        bridging, component = np.zeros(0, dtype=np.int64), None
         if edge_policy == "bridging":
-            bridging = _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges)
+            bridging, component = _check_bridging_edges(
+                gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges
+            )
         unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
         removed_edges = edges[~keep]
         kept_index = np.flatnonzero(keep)
@@ -262,11 +264,8 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         subspace = gha_map.subspace.copy()
         subspace[colliding] = -1
         kept_edges = edges[kept_index]
-        graph = scipy.sparse.coo_matrix(
-            (np.ones(len(kept_edges)), (kept_edges[:, 0], kept_edges[:, 1])),
-            shape=(gha_map.num_poses, gha_map.num_poses),
-        )
-        _, component = connected_components(graph, directed=False)
+        if component is None:  # else the bridging check's last components are those of the kept edges
+            component = _components(gha_map.num_poses, kept_edges)
         members = np.flatnonzero(subspace >= 0)
         if len(members):
             combined, counts = np.unique(subspace[members] * gha_map.num_poses + component[members], return_counts=True)
@@ -448,14 +447,15 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces,
         check_edges: callable(edge indices (B,)) -> (B,) bool, True where the edge's motion is free.
 
     Returns:
-        The indices of the edges checked.
+        (the indices of the edges checked, the component of every pose under the kept edges at the end, or
+        None when none were computed last).
     """
     N = gha_map.num_poses
     remaining = uncertain
     checked = []
+    component = None
     while len(remaining):
-        graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (edges[keep, 0], edges[keep, 1])), shape=(N, N))
-        _, component = connected_components(graph, directed=False)
+        component = _components(N, edges[keep])
         ca, cb = component[edges[remaining, 0]], component[edges[remaining, 1]]
         remaining = remaining[ca != cb]
         if len(remaining) == 0:
@@ -480,8 +480,15 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces,
         keep[batch[free]] = True
         drop[batch[~free]] = True
         checked.append(batch)
+        component = None  # the kept edges changed
         remaining = np.setdiff1d(remaining, batch, assume_unique=True)
-    return np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)
+    return (np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)), component
+
+
+def _components(num_poses, edges) -> np.ndarray:
+    """(N,) connected-component label of every pose under the undirected edges (E,2)."""
+    graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(num_poses, num_poses))
+    return connected_components(graph, directed=False)[1]
 
 
 @dataclasses.dataclass
@@ -808,9 +815,7 @@ class _ObjectClearance:
         piece_counts = np.diff(offsets)[entry_edges] - 1
         # The longest piece of each entry's edge: L(t) >= (d_a + d_b - Dc) / 2 everywhere, so an entry
         # passes on every piece when that and twice that minus its longest piece's D do.
-        piece_length = np.diff(breaks)
-        piece_length[offsets[1:-1] - 1] = 0.0  # across two edges: no piece
-        longest = np.maximum.reduceat(piece_length, offsets[:-1])[entry_edges]
+        longest = _longest_pieces(gha_map)[entry_edges]
 
         def entries_pass(entries):
             d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]]
@@ -845,6 +850,20 @@ class _ObjectClearance:
         k, first_break, passes = piece_passes(todo)
         passing[first_break[~passes]] = False
         return passing
+
+
+def _longest_pieces(gha_map) -> np.ndarray:
+    """(E,) the longest certified piece (as a fraction) of every stored edge, kept per map state (it does not
+    depend on the object: every update and move of that state reads it)."""
+    cached = gha_map.__dict__.get("_longest_pieces")
+    if cached is not None and cached[0] is gha_map.edge_pieces:
+        return cached[1]
+    offsets, breaks = gha_map.edge_pieces
+    piece_length = np.diff(breaks)
+    piece_length[offsets[1:-1] - 1] = 0.0  # across two edges: no piece
+    longest = np.maximum.reduceat(piece_length, offsets[:-1]) if len(offsets) > 1 else np.zeros(0)
+    gha_map.__dict__["_longest_pieces"] = (gha_map.edge_pieces, longest)
+    return longest
 
 
 def _certified_edges(gha_map, batch, new_pairs, motion: CertifiedMotionChecker, exact, passing_pieces, uncertified):
