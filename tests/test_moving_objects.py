@@ -150,6 +150,7 @@ def test_an_object_source_port_in_use_is_a_user_error_naming_the_address():
         first.close()
 
 
+@pytest.mark.slow
 def test_guide_refuses_an_object_source_without_objects_or_with_a_bad_spec(small_map_path, tmp_path, capsys):
     demo = tmp_path / "demo.csv"
     _line_demo().to_csv(demo)
