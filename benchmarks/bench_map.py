@@ -109,7 +109,7 @@ def naive_peer(scenario, num_runs_total, runs_to_time):
     """
     from scipy.sparse.csgraph import dijkstra
 
-    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
+    task_space = TaskSpace.of_scenario(scenario)
     arm = make_ur_arm(scenario)
     checker = make_collision_checker(scenario)
     _pad(checker)

@@ -61,7 +61,7 @@ def _measure(mode: str, scenario_path: str, pose_chunk_size: int, edge_chunk_siz
     tracemalloc.stop()
     stats = gha_map.metadata["statistics"]
     scenario = gha_map.scenario
-    neighbors = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius).neighbors
+    neighbors = TaskSpace.of_scenario(scenario).neighbors
     return dict(
         mode=mode,
         seconds=seconds,

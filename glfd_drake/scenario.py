@@ -79,6 +79,9 @@ _DEFAULT_SCENARIO_NAME = "workbench_wall.yaml"
 _MAX_TASK_SPACE_POSES = 5_000_000
 #: The values of `MapParams.edge_check`.
 EDGE_CHECKS = ("certified", "sampled")
+#: The values of `MapParams.region_guarantee` and `MapParams.neighbor_orientations`.
+REGION_GUARANTEES = ("neighbours", "tree")
+NEIGHBOR_ORIENTATIONS = ("nearby", "all")
 
 
 @dataclasses.dataclass
@@ -145,6 +148,17 @@ class MapParams:
             at `edge_step`, which can miss obstacles thinner than a step's sweep (kept for comparisons).
         edge_step: Interpolation step (rad, Euclidean) of the "sampled" edge check; unused when certified.
         seed: Seed of the root draws.
+        region_guarantee: What R* promises about neighbouring poses: "neighbours" -- every two poses of a
+            subspace that are neighbours in the task space have mapped configurations within epsilon and a
+            stored certified edge between them (`glfd_drake.gha.region_consistency` removes the poses where
+            wavefront branches meet); "tree" (default, the reference's semantics) -- only the planner's
+            paths: neighbours may sit on different IK branches.
+        neighbor_orientations: Which orientations neighbour each other: "nearby" -- those within
+            `neighbor_rotation_deg` (the SE(3) neighbourhood, meant for dense orientation sets); "all"
+            (default, the reference's rule) -- any two.
+        neighbor_rotation_deg: Largest rotation angle (degrees) between neighbouring orientations with
+            "nearby"; 0 (default) derives it from the orientation set: 10 % over the largest step that
+            connects the set (`glfd_drake.taskspace.neighbor_rotation_rad`).
     """
 
     epsilon: float = 1.0
@@ -156,6 +170,9 @@ class MapParams:
     edge_check: str = "certified"
     edge_step: float = 0.1
     seed: int = 0
+    region_guarantee: str = "tree"
+    neighbor_orientations: str = "all"
+    neighbor_rotation_deg: float = 0.0
 
 
 @dataclasses.dataclass
@@ -474,6 +491,14 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
         _fail(file_name, f"scenario.map.seed must be non-negative, got {parameters.seed}")
     if parameters.edge_check not in EDGE_CHECKS:
         _fail(file_name, f"scenario.map.edge_check must be one of {list(EDGE_CHECKS)}, got {parameters.edge_check!r}")
+    for name, values in (("region_guarantee", REGION_GUARANTEES), ("neighbor_orientations", NEIGHBOR_ORIENTATIONS)):
+        if getattr(parameters, name) not in values:
+            _fail(file_name, f"scenario.map.{name} must be one of {list(values)}, got {getattr(parameters, name)!r}")
+    if not (math.isfinite(parameters.neighbor_rotation_deg) and 0.0 <= parameters.neighbor_rotation_deg <= 180.0):
+        _fail(
+            file_name,
+            f"scenario.map.neighbor_rotation_deg must be in [0, 180] (0: derived), got {parameters.neighbor_rotation_deg}",
+        )
     if parameters.ball_radius < task_space.step:
         _fail(
             file_name,

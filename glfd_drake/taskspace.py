@@ -13,9 +13,13 @@ nominal forward axes plus tilts of each nominal axis:
 
 Poses are ordered position-major: pose index = position_index * num_orientations + orientation_index.
 
-The neighbour graph joins every two poses whose positions are within the ball radius r of each other,
-whatever their orientations (so the orientations at one position are all neighbours of each other). It is a
-symmetric CSR adjacency without self loops, built from cKDTree position pairs by array expansion.
+The neighbour graph joins two poses when their positions are within the ball radius r of each other and,
+with an orientation rule (`max_rotation_rad`), their tool orientations are within that rotation angle of
+each other (the SE(3) neighbourhood: a dense orientation set then does not multiply every pose's degree by
+its size); without one, whatever their orientations (so the orientations at one position are all
+neighbours of each other, as in the reference). `neighbor_rotation_rad` derives the default angle from the
+set: just over the largest step needed to connect it. The graph is a symmetric CSR adjacency without self
+loops, built from cKDTree position pairs by array expansion.
 """
 
 from __future__ import annotations
@@ -117,37 +121,80 @@ def grid_positions(lower, upper, step) -> np.ndarray:
     return grid.reshape(-1, 3)
 
 
-def neighbor_graph(positions, orientations_per_position, ball_radius) -> scipy.sparse.csr_matrix:
+# neighbor_rotation_rad: the derived angle is this factor above the set's connecting step, so that rounding
+# never drops one of the steps it was derived from.
+NEIGHBOR_ROTATION_MARGIN = 1.1
+
+
+def rotation_angles(orientations) -> np.ndarray:
+    """(M,M) rotation angle (rad) between every two orientations R_WT (the geodesic distance on SO(3))."""
+    R = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
+    cosine = (np.einsum("aji,bji->ab", R, R) - 1.0) / 2.0
+    return np.arccos(np.clip(cosine, -1.0, 1.0))
+
+
+def neighbor_rotation_rad(orientations) -> float:
+    """The default orientation rule of a set: `NEIGHBOR_ROTATION_MARGIN` times the largest edge of the
+    minimum spanning tree of its rotation angles -- the smallest angle that still connects every
+    orientation to every other through neighbouring ones (inf for a single orientation)."""
+    angles = rotation_angles(orientations)
+    if len(angles) < 2:
+        return float("inf")
+    # Prim's algorithm on the dense (M,M) angles; M is tens.
+    M = len(angles)
+    in_tree = np.zeros(M, dtype=bool)
+    in_tree[0] = True
+    best = angles[0].copy()
+    largest = 0.0
+    for _ in range(M - 1):
+        candidates = np.where(in_tree, np.inf, best)
+        k = int(np.argmin(candidates))
+        largest = max(largest, float(candidates[k]))
+        in_tree[k] = True
+        best = np.minimum(best, angles[k])
+    return NEIGHBOR_ROTATION_MARGIN * largest
+
+
+def neighbor_graph(
+    positions, orientations_per_position, ball_radius, orientations=None, max_rotation_rad=None
+) -> scipy.sparse.csr_matrix:
     """Returns the symmetric pose neighbour adjacency (N,N) CSR (data = position distance, no diagonal).
 
     Poses are position-major with `orientations_per_position` orientations per position. Two poses are
-    neighbours when their positions are within `ball_radius`; poses at the same position are neighbours
-    too (their stored distance is 0, kept as an explicit entry).
+    neighbours when their positions are within `ball_radius` and (with `max_rotation_rad`) their
+    orientations within that rotation angle; poses at the same position are neighbours too (their stored
+    distance is 0, kept as an explicit entry).
 
     Args:
         positions: (P,3) distinct grid positions.
         orientations_per_position: M, the number of orientations at every position.
         ball_radius: r in metres.
+        orientations: (M,3,3) the orientation set; needed with `max_rotation_rad`.
+        max_rotation_rad: largest rotation angle between neighbouring orientations; None: any two.
     """
     positions = np.asarray(positions, dtype=float)
     num_positions = len(positions)
     M = int(orientations_per_position)
+    allowed = np.ones((M, M), dtype=bool)
+    if max_rotation_rad is not None:
+        allowed = rotation_angles(orientations) <= float(max_rotation_rad)
     tree = cKDTree(positions)
     position_pairs = tree.query_pairs(float(ball_radius), output_type="ndarray")
     # Include each position with itself, so same-position different-orientation poses become neighbours.
     same = np.repeat(np.arange(num_positions)[:, None], 2, axis=1)
     position_pairs = np.concatenate([position_pairs.reshape(-1, 2), same])
     pair_distance = np.linalg.norm(positions[position_pairs[:, 0]] - positions[position_pairs[:, 1]], axis=1)
-    # Expand every position pair into its M x M orientation pairs.
-    orient_a, orient_b = np.meshgrid(np.arange(M), np.arange(M), indexing="ij")
+    # Expand every position pair into its neighbouring orientation pairs (a symmetric set).
+    orient_a, orient_b = np.nonzero(allowed)
+    K = len(orient_a)
     rows = (position_pairs[:, 0, None] * M + orient_a.reshape(1, -1)).reshape(-1)
     cols = (position_pairs[:, 1, None] * M + orient_b.reshape(1, -1)).reshape(-1)
-    data = np.repeat(pair_distance, M * M)
+    data = np.repeat(pair_distance, K)
     keep = rows != cols
     rows, cols, data = rows[keep], cols[keep], data[keep]
     # Symmetrise: off-diagonal position pairs appear once; same-position pairs already appear both ways.
     off = position_pairs[:, 0] != position_pairs[:, 1]
-    off = np.repeat(off, M * M)[keep]
+    off = np.repeat(off, K)[keep]
     all_rows = np.concatenate([rows, cols[off]])
     all_cols = np.concatenate([cols, rows[off]])
     all_data = np.concatenate([data, data[off]])
@@ -189,7 +236,7 @@ class TaskSpace:
         return self.poses[:, :3, 2]
 
     @staticmethod
-    def from_grid(lower, upper, step, orientations, ball_radius) -> TaskSpace:
+    def from_grid(lower, upper, step, orientations, ball_radius, max_rotation_rad=None) -> TaskSpace:
         """Builds the task space from grid bounds and an explicit orientation set.
 
         Args:
@@ -198,6 +245,7 @@ class TaskSpace:
             orientations: (M,3,3) rotations R_WT.
             ball_radius: neighbour radius r (m); should be at least `step` or the graph has no edges
                 between positions.
+            max_rotation_rad: the orientation rule of the neighbour graph (see `neighbor_graph`).
         """
         grid = grid_positions(lower, upper, step)
         orientations = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
@@ -213,22 +261,46 @@ class TaskSpace:
             positions=poses[:, :3, 3],
             orientation_index=np.tile(np.arange(M), len(grid)),
             orientations=orientations,
-            neighbors=neighbor_graph(grid, M, ball_radius),
+            neighbors=neighbor_graph(grid, M, ball_radius, orientations, max_rotation_rad),
             grid_resolution=float(step),
             ball_radius=float(ball_radius),
         )
 
     @staticmethod
-    def from_params(task_space_params, ball_radius) -> TaskSpace:
+    def from_params(task_space_params, ball_radius, map_params=None) -> TaskSpace:
         """Builds the task space from a scenario's `TaskSpaceParams` (or any object with its fields).
 
         Args:
             task_space_params: has `lower`, `upper`, `step`, `nominal_axes`, `tilt_angles_deg`,
                 `tilt_azimuths_deg`, `include_nominal`.
             ball_radius: neighbour radius r (m), the scenario's `map.ball_radius`.
+            map_params: the scenario's `MapParams` (or a dict of them) for the orientation rule of the
+                neighbour graph (`neighbor_orientations`, `neighbor_rotation_deg`); None: any orientations.
         """
         params = task_space_params
         orientations = orientation_set(
             params.nominal_axes, params.tilt_angles_deg, params.tilt_azimuths_deg, params.include_nominal
         )
-        return TaskSpace.from_grid(params.lower, params.upper, params.step, orientations, ball_radius)
+        max_rotation_rad = neighbor_rotation_of(map_params, orientations)
+        return TaskSpace.from_grid(params.lower, params.upper, params.step, orientations, ball_radius, max_rotation_rad)
+
+    @staticmethod
+    def of_scenario(scenario) -> TaskSpace:
+        """The task space of a scenario with its map's neighbour rule (what its map is built on)."""
+        return TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius, scenario.map)
+
+
+def neighbor_rotation_of(map_params, orientations) -> float | None:
+    """The neighbour graph's `max_rotation_rad` for map parameters (a MapParams, a dict or None).
+
+    `neighbor_orientations: all` (and maps older than the rule, without the field) give None (any two
+    orientations); "nearby" gives `neighbor_rotation_deg`, or when that is 0 the set's derived angle
+    (`neighbor_rotation_rad`).
+    """
+    if map_params is None:
+        return None
+    get = map_params.get if isinstance(map_params, dict) else lambda name, default: getattr(map_params, name, default)
+    if get("neighbor_orientations", "all") == "all":
+        return None
+    degrees = float(get("neighbor_rotation_deg", 0.0))
+    return np.deg2rad(degrees) if degrees > 0.0 else neighbor_rotation_rad(orientations)

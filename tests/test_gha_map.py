@@ -17,6 +17,7 @@ from glfd_drake import cli
 from glfd_drake.gha.candidates import RobotCollisionQueries
 from glfd_drake.gha.map_collision import map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.gha.region_consistency import remove_seams, seam_cover
 from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION, GhaMap, StaleMapError
 from glfd_drake.scenario import load_scenario, make_collision_checker, make_plant, make_ur_arm, tcp_frame
 
@@ -107,6 +108,89 @@ def fine_collisions(queries, q_a, q_b, step):
         configs = q_a[motion_of] + fraction[:, None] * (q_b[motion_of] - q_a[motion_of])
         colliding[np.unique(motion_of[~queries.configs_free(configs)])] = True
     return colliding
+
+
+def brute_force_neighbour_pairs(gha_map, members):
+    """(K,2) pairs i < j of `members` that are neighbours by the map's rule, computed pose by pose: positions
+    within the ball radius and (neighbor_orientations: nearby) tool rotations within the derived angle."""
+    return brute_force_pairs_of(gha_map.poses, gha_map.metadata["map_params"], members)
+
+
+def brute_force_pairs_of(poses, params, members):
+    """`brute_force_neighbour_pairs` for the poses (N,4,4) and map parameters (a dict) of a map."""
+    from glfd_drake.taskspace import neighbor_rotation_rad
+
+    radius = params["ball_radius"]
+    rotations = poses[members, :3, :3]
+    max_angle = np.inf
+    if params["neighbor_orientations"] == "nearby":
+        unique = np.unique(np.round(rotations.reshape(-1, 9), 9), axis=0).reshape(-1, 3, 3)
+        max_angle = neighbor_rotation_rad(unique) if params["neighbor_rotation_deg"] == 0 else np.deg2rad(
+            params["neighbor_rotation_deg"]
+        )
+    pairs = []
+    positions = poses[members, :3, 3]
+    for row in range(len(members)):
+        gap = np.linalg.norm(positions[row + 1 :] - positions[row], axis=1)
+        trace = np.einsum("ij,kij->k", rotations[row], rotations[row + 1 :])
+        angle = np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+        for other in np.flatnonzero((gap <= radius) & (angle <= max_angle + 1e-9)):
+            pairs.append((members[row], members[row + 1 + other]))
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def assert_neighbour_guarantee(gha_map, scenario, queries, unpadded, fine_sample=150):
+    """Every neighbouring pair of R* (brute force): configurations within epsilon, certified free by a fresh
+    checker, a stored edge, and -- on a sample -- collision-free at 2e-3 rad for a fresh unpadded checker."""
+    pairs = brute_force_neighbour_pairs(gha_map, np.flatnonzero(gha_map.region))
+    assert len(pairs) > 100
+    q_a, q_b = gha_map.configs[pairs[:, 0]], gha_map.configs[pairs[:, 1]]
+    np.testing.assert_array_less(np.abs(q_a - q_b).max(axis=1), scenario.map.epsilon)
+    motion = map_motion_checker(queries.checker, make_ur_arm(scenario), scenario.robot_model_instance)
+    assert motion.segments_free(q_a, q_b, endpoints_known_free=False).free.all()
+    stored = set(map(tuple, gha_map.edges.tolist()))
+    assert all(tuple(pair) in stored for pair in pairs.tolist())
+    sample = np.random.default_rng(1).choice(len(pairs), min(fine_sample, len(pairs)), replace=False)
+    assert not fine_collisions(unpadded, q_a[sample], q_b[sample], step=2e-3).any()
+
+
+def test_every_neighbouring_pair_of_r_star_is_within_epsilon_and_joined_by_a_certified_motion(
+    gha_map, scenario, unpadded_checker
+):
+    assert gha_map.metadata["map_params"]["region_guarantee"] == "neighbours"
+    assert_neighbour_guarantee(gha_map, scenario, fresh_queries(scenario, padded=True), unpadded_checker)
+    # Every removed pose is class 3 and unmapped; the build reports its seams.
+    report = gha_map.metadata["statistics"]["region_guarantee"]
+    assert report["num_seams"] > 0 and report["num_poses_removed"] > 0
+
+
+@pytest.mark.slow
+def test_the_tree_semantics_keeps_the_planners_r_star_with_neighbours_far_apart(scenario):
+    import dataclasses
+
+    tree = dataclasses.replace(scenario, map=dataclasses.replace(scenario.map, region_guarantee="tree"))
+    tree_map = GhaMap.build(tree, progress=False)
+    pairs = brute_force_neighbour_pairs(tree_map, np.flatnonzero(tree_map.region))
+    length = np.abs(tree_map.configs[pairs[:, 0]] - tree_map.configs[pairs[:, 1]]).max(axis=1)
+    assert (length >= scenario.map.epsilon).sum() > 10  # the seams the neighbour guarantee removes
+    assert "region_guarantee" not in tree_map.metadata["statistics"]
+
+
+def test_the_seam_cover_takes_an_end_of_every_seam_greedily_and_deterministically():
+    # A star (pose 4 on four seams) plus a separate seam: the centre and the lower end of the lone seam.
+    seams = np.array([[0, 4], [1, 4], [2, 4], [3, 4], [5, 6]])
+    np.testing.assert_array_equal(seam_cover(seams, 8), [4, 5])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        random_seams = np.sort(rng.integers(0, 30, size=(40, 2)), axis=1)
+        random_seams = random_seams[random_seams[:, 0] != random_seams[:, 1]]
+        cover = seam_cover(random_seams, 30)
+        assert np.isin(random_seams, cover).any(axis=1).all()
+        np.testing.assert_array_equal(cover, seam_cover(random_seams[::-1], 30))
+    # What is left keeps its largest component: the path 0-1-2-3-4 without the cover {2} splits into
+    # {0, 1} and {3, 4}; the tie goes to the lower component label, {0, 1}.
+    subspace = remove_seams(np.zeros(5, dtype=np.int64), np.array([[0, 1], [1, 2], [2, 3], [3, 4]]), [[1, 2], [2, 3]])
+    np.testing.assert_array_equal(subspace, [0, 0, -1, -1, -1])
 
 
 def test_each_subspace_is_connected_by_its_edges_and_r_star_is_the_largest(gha_map):
@@ -271,6 +355,7 @@ def test_a_box_on_part_of_r_star_removes_exactly_the_poses_that_a_full_recheck_r
         ~any_solution_free(scenario, queries, gha_map.poses[colliding]),
     )
     assert update.num_near_configs < int((before["subspace"] >= 0).sum())  # the pre-filter spared most exact checks
+    assert_neighbour_guarantee(gha_map, scenario, queries, fresh)
 
     gha_map.remove_object(update)
     for name in ARRAYS:
@@ -374,7 +459,8 @@ def full_certified_recheck(scenario, before, objects):
     """{colliding poses, ok: edges free, region, queries, certified checker} of a full certified re-check of the object-free map state `before` (its
     arrays) with `objects` [(name, shape, X_WO)] placed: a fresh padded checker with the objects checks
     every mapped configuration and certifies every stored edge from scratch; each subspace keeps its
-    largest component and R* is the largest subspace (the old R*'s id on ties)."""
+    largest component, the seams of the neighbour guarantee (when the scene asks for it) go as the map's
+    cover rule says, and R* is the largest subspace (the old R*'s id on ties)."""
     queries = fresh_queries(scenario, padded=True)
     for name, shape, X_WO in objects:
         queries.checker.AddCollisionShapeToFrame(name, queries.checker.plant().world_frame(), shape, X_WO)
@@ -395,6 +481,16 @@ def full_certified_recheck(scenario, before, objects):
         members = np.flatnonzero(subspace == subspace_id)
         labels, counts = np.unique(component[members], return_counts=True)
         subspace[members[component[members] != labels[np.argmax(counts)]]] = -1
+    if scenario.map.region_guarantee == "neighbours":
+        # The neighbour guarantee: the neighbouring pairs inside a subspace whose motion the objects block
+        # are seams (every such pair was a stored edge); the map's cover rule removes them.
+        pairs = brute_force_pairs_of(before["poses"], dataclasses.asdict(scenario.map), np.flatnonzero(subspace >= 0))
+        pairs = pairs[subspace[pairs[:, 0]] == subspace[pairs[:, 1]]]
+        assert set(map(tuple, pairs.tolist())) <= set(map(tuple, edges.tolist()))
+        pair_free = certified.segments_free(
+            before["configs"][pairs[:, 0]], before["configs"][pairs[:, 1]], endpoints_known_free=True
+        ).free
+        subspace = remove_seams(subspace, edges[ok], pairs[~pair_free])
     sizes = np.bincount(subspace[subspace >= 0])
     old_region_id = np.unique(before["subspace"][before["region"]])[0]
     region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
@@ -437,6 +533,10 @@ def test_a_moving_box_gives_after_every_move_what_a_full_recheck_gives_at_its_ne
         np.testing.assert_array_equal(left.leaf_offsets, gha_map.edge_pieces[0])
         np.testing.assert_array_equal(left.leaf_breaks, gha_map.edge_pieces[1])
         removed_counts.append(len(update.removed))
+        if len(removed_counts) == 3:  # the box in the middle of R*: the neighbour guarantee still holds
+            fresh = fresh_queries(scenario, padded=False)
+            fresh.checker.AddCollisionShapeToFrame("box", fresh.checker.plant().world_frame(), shape, X_WO)
+            assert_neighbour_guarantee(gha_map, scenario, recheck["queries"], fresh)
     assert max(removed_counts) > 10 and removed_counts[-1] == 0  # it crossed R* and left it again
     # Back where it started: the map is the one the first placement gave, and removing it restores the map.
     gha_map.remove_object("box")

@@ -56,8 +56,10 @@ def test_default_scenario_loads_with_a_task_space_of_at_least_10k_poses(default_
     parameters = default_scenario.map
     assert (parameters.epsilon, parameters.max_subspaces, parameters.num_roots) == (1.0, 5, 5)
     assert (parameters.c_max, parameters.zeta, parameters.edge_step, parameters.seed) == (5.0, 6.0, 0.1, 0)
-    # The ball joins face and edge neighbours of the grid (step * sqrt(2)) but not corners (sqrt(3)).
+    # The ball joins face and edge neighbours of the grid (step * sqrt(2)) but not corners (sqrt(3)), in
+    # every orientation; R* has the planner's (the reference's) semantics.
     assert task_space.step * math.sqrt(2) < parameters.ball_radius < task_space.step * math.sqrt(3)
+    assert (parameters.neighbor_orientations, parameters.region_guarantee) == ("all", "tree")
 
 
 @pytest.mark.parametrize("name, wall", [("hap_reference.yaml", False), ("hap_reference_wall.yaml", True)])
@@ -246,6 +248,9 @@ def _write_variant(tmp_path, old, new):
         ("    step: 0.05\n", "    step: 0.0001\n", "poses"),
         ("    ball_radius: 0.08\n", "    ball_radius: 0.01\n", "scenario.map.ball_radius"),
         ("    epsilon: 1.0\n", "    epsilon: 0.0\n", "scenario.map.epsilon"),
+        ("    seed: 0\n", "    seed: 0\n    region_guarantee: always\n", "scenario.map.region_guarantee must be one of"),
+        ("    seed: 0\n", "    seed: 0\n    neighbor_orientations: some\n", "scenario.map.neighbor_orientations"),
+        ("    seed: 0\n", "    seed: 0\n    neighbor_rotation_deg: -5.0\n", "scenario.map.neighbor_rotation_deg"),
         ("    nominal_axes: [[0.0, 0.0, -1.0]]\n", "    nominal_axes: [[0.0, 0.0, 0.0]]\n", "nominal_axes[0]"),
         (
             "file: package://glfd_drake/objects/wall.sdf",

@@ -68,3 +68,31 @@ def test_bad_task_space_fields_name_the_field():
         orientation_set([[0, 0, 0]], [45], [0])
     with pytest.raises(GlfdInputError, match="ball_radius"):
         TaskSpace.from_grid([0, 0, 0], [0.1, 0.1, 0.1], 0.1, orientation_set(DOWN, [], []), 0.0)
+
+
+def test_the_se3_neighbour_rule_equals_brute_force_and_connects_a_dense_set():
+    from glfd_drake.taskspace import neighbor_rotation_rad
+
+    R = orientation_set(DOWN, [15.0, 30.0, 45.0], [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0])
+    assert R.shape == (25, 3, 3)
+    # The derived angle: 10 % over the largest step that connects the set -- here the 15-degree tilt step
+    # (adjacent azimuths at 15 degrees of tilt are 11.5 degrees apart, at 30 degrees 22 degrees).
+    max_rotation = neighbor_rotation_rad(R)
+    np.testing.assert_allclose(np.degrees(max_rotation), 16.5, atol=1e-9)
+    ts = TaskSpace.from_grid([0.3, -0.1, 0.2], [0.5, 0.1, 0.3], 0.05, R, 0.08, max_rotation_rad=max_rotation)
+    distance = np.linalg.norm(ts.positions[:, None, :] - ts.positions[None, :, :], axis=2)
+    relative = np.einsum("aji,bjk->abik", ts.poses[:, :3, :3], ts.poses[:, :3, :3])
+    angle = np.arccos(np.clip((np.trace(relative, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0))
+    expected = (distance <= 0.08 + 1e-12) & (angle <= max_rotation) & ~np.eye(ts.num_poses, dtype=bool)
+    actual = np.zeros_like(expected)
+    coo = ts.neighbors.tocoo()
+    actual[coo.row, coo.col] = True
+    np.testing.assert_array_equal(actual, expected)
+    # Every orientation still reaches every other at one position through neighbouring ones.
+    from scipy.sparse.csgraph import connected_components
+
+    one_position = ts.neighbors[:25, :25]
+    assert connected_components(one_position, directed=False)[0] == 1
+    # Far sparser than any-orientation neighbours (the reference rule), which is what keeps a dense set cheap.
+    any_orientation = TaskSpace.from_grid([0.3, -0.1, 0.2], [0.5, 0.1, 0.3], 0.05, R, 0.08)
+    assert ts.neighbors.nnz * 5 < any_orientation.neighbors.nnz

@@ -96,7 +96,7 @@ def print_scenario_summary(scenario, emit) -> None:
     )
 
     params = scenario.task_space
-    task_space = TaskSpace.from_params(params, scenario.map.ball_radius)
+    task_space = TaskSpace.of_scenario(scenario)
     axes = params.grid_axes()
     emit()
     emit(
@@ -109,7 +109,8 @@ def print_scenario_summary(scenario, emit) -> None:
         emit(f"  orientation {index}: tool z = {_format_vector(R[:, 2], 3)}")
     degree = np.diff(task_space.neighbors.indptr)
     emit(
-        f"  neighbours within r = {scenario.map.ball_radius} m: {task_space.neighbors.nnz // 2:,} pairs, "
+        f"  neighbours within r = {scenario.map.ball_radius} m ({scenario.map.neighbor_orientations} "
+        f"orientations): {task_space.neighbors.nnz // 2:,} pairs, "
         f"{degree.min()}..{degree.max()} per pose"
     )
 

@@ -23,6 +23,7 @@ from glfd_drake.gha.map_collision import MAP_COLLISION_PADDING, make_map_collisi
 from glfd_drake.gha.map_file import MAP_FORMAT_VERSION, load_scenario_argument, scenario_hash_of
 from glfd_drake.gha.planner import PlannerParams, plan_subspaces
 from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.gha.region_consistency import enforce_region_guarantee
 from glfd_drake.taskspace import TaskSpace
 
 
@@ -75,7 +76,7 @@ def build_map(
     disable = not progress
     bar = tqdm(total=5, desc="map", unit="stage", disable=disable, leave=False)
     bar.set_postfix_str("task space")
-    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius)
+    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius, map_params)
     arm = make_ur_arm(scenario)
     collision = make_map_collision_queries(scenario, parallelize=True, arm=arm)
     chunked = None
@@ -120,15 +121,17 @@ def build_map(
 
     pieces = EdgePieces()
 
-    def check_edges(q_a, q_b):
+    def certify_motions(q_a, q_b):
         # Both ends are candidates, already checked collision-free.
         if chunked is not None:
-            free, offsets, breaks = chunked.edge_certificates(q_a, q_b)
-        elif collision.motion_checker is not None:
+            return chunked.edge_certificates(q_a, q_b)
+        if collision.motion_checker is not None:
             certificates = collision.motion_checker.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True)
-            free, offsets, breaks = certificates.free, certificates.leaf_offsets, certificates.leaf_breaks
-        else:
-            free, offsets, breaks = collision.edges_free(q_a, q_b, endpoints_known_free=True), None, None
+            return certificates.free, certificates.leaf_offsets, certificates.leaf_breaks
+        return collision.edges_free(q_a, q_b, endpoints_known_free=True), None, None
+
+    def check_edges(q_a, q_b):
+        free, offsets, breaks = certify_motions(q_a, q_b)
         if offsets is not None:
             pieces.record(q_a, q_b, free, offsets, breaks)
         edge_bar.update(len(q_a))
@@ -160,17 +163,33 @@ def build_map(
     bar.update(2)
     bar.close()
 
-    num_edge_sample_checks = edge_work() - edge_work_before
-    region, pose_class = _region_and_classes(candidates, result, task_space.num_poses)
     edge_pieces = None
     stored_edges = result.edges
     if collision.motion_checker is not None:
         offsets, breaks, certified = pieces.of_edges(result.configs, result.edges, collision.motion_checker)
         edge_pieces = (offsets, breaks)
         stored_edges = result.edges[certified]
+    configs, subspace, region_id = result.configs, result.subspace, result.region_id
+    guarantee = None
+    if map_params["region_guarantee"] == "neighbours":
+        # The neighbour guarantee (region_consistency): a post-pass on the planned subspaces.
+        guarantee = enforce_region_guarantee(
+            configs, subspace, stored_edges, edge_pieces, task_space.neighbors, params.epsilon, certify_motions
+        )
+        configs, subspace, stored_edges, edge_pieces = (
+            guarantee.configs,
+            guarantee.subspace,
+            guarantee.edges,
+            guarantee.edge_pieces,
+        )
+        region_id = _largest_subspace(subspace, region_id)
+    num_edge_sample_checks = edge_work() - edge_work_before
+    region, pose_class = _region_and_classes(candidates, subspace, region_id, task_space.num_poses)
     statistics = _build_statistics(
         candidates, result, time.perf_counter() - start, setup_seconds, num_edge_sample_checks
     )
+    if guarantee is not None:
+        statistics["region_guarantee"] = guarantee.statistics
     if collision.motion_checker is not None:
         statistics["num_edges_certified_again"] = int(pieces.num_recertified)
         statistics["num_edges_dropped_when_certified_again"] = int(len(result.edges) - len(stored_edges))
@@ -190,7 +209,7 @@ def build_map(
         tcp_frame=scenario.tcp_frame,
         map_params=map_params,
         task_space=dataclasses.asdict(scenario.task_space),
-        region_subspace=int(result.region_id),
+        region_subspace=int(region_id),
         collision_padding=MAP_COLLISION_PADDING,
         edge_check=edge_check_description(collision),
         roadmap=roadmap,
@@ -198,8 +217,8 @@ def build_map(
     )
     return BuiltMap(
         task_space.poses,
-        result.configs,
-        result.subspace,
+        configs,
+        subspace,
         region,
         pose_class,
         stored_edges,
@@ -285,10 +304,21 @@ def _lattice_pair_filter(task_space):
     return lattice_pairs
 
 
-def _region_and_classes(candidates, result, num_poses):
-    """(region (N,) bool R*, pose_class (N,) int8): R* is the planner's region subspace; a pose with a
+def _largest_subspace(subspace, region_id) -> int:
+    """R* once subspaces lost poses: the planner's R* while it is still the largest, else the largest
+    (ties: the lowest id); -1 when nothing is mapped."""
+    sizes = np.bincount(subspace[subspace >= 0])
+    if len(sizes) == 0 or sizes.max() == 0:
+        return -1
+    if region_id >= 0 and region_id < len(sizes) and sizes[region_id] == sizes.max():
+        return int(region_id)
+    return int(np.argmax(sizes))
+
+
+def _region_and_classes(candidates, subspace, region_id, num_poses):
+    """(region (N,) bool R*, pose_class (N,) int8): R* is the subspace `region_id`; a pose with a
     candidate outside R* is class 3 (large configuration change), the others keep their candidate class."""
-    region = result.subspace == result.region_id if result.region_id >= 0 else np.zeros(num_poses, dtype=bool)
+    region = subspace == region_id if region_id >= 0 else np.zeros(num_poses, dtype=bool)
     pose_class = candidates.candidate_classes()
     pose_class[candidates.has_candidate & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
     pose_class[region] = PoseClass.REPRODUCIBLE

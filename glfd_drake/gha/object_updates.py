@@ -42,6 +42,7 @@ from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.edge_pieces import as_certificates, kept_pieces, select_pieces
 from glfd_drake.gha.map_collision import make_map_collision_queries, map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
+from glfd_drake.gha.region_consistency import decides_every_edge, keep_guarantee_after_update
 from glfd_drake.kinematics.ur import nearest_equivalent, wrap_to_pi
 
 #: DH frame of the flange: a geometry fixed there sits where the TCP pose puts it, in every IK solution.
@@ -256,6 +257,11 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
                 gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges
             )
         unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
+        if decides_every_edge(gha_map, edge_policy) and len(unverified):
+            # The neighbour guarantee (region_consistency): every pair inside a subspace is decided.
+            free = check_edges(unverified)
+            keep[unverified[free]], drop[unverified[~free]] = True, True
+            bridging, unverified = np.concatenate([bridging, unverified]), unverified[:0]
         removed_edges = edges[~keep]
         kept_index = np.flatnonzero(keep)
 
@@ -279,6 +285,7 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
             keep_component[keys[first, 0]] = keys[first, 1]
             cut_off = members[component[members] != keep_component[subspace[members]]]
             subspace[cut_off] = -1
+        subspace = keep_guarantee_after_update(gha_map, subspace, kept_edges)
         in_subspace = subspace >= 0
         kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
         kept_edges = edges[kept_index]

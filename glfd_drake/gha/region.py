@@ -155,6 +155,12 @@ class GhaMap:
                     else "samples)"
                 )
             )
+        guarantee = stats.get("region_guarantee")
+        if guarantee:
+            lines.append(
+                f"R* guarantee: neighbours within epsilon and certified ({guarantee['num_neighbour_pairs']} pairs in "
+                f"subspaces; {guarantee['num_seams']} seams removed with {guarantee['num_poses_removed']} poses)"
+            )
         if self._objects:
             lines.append("objects: " + ", ".join(update.name for update in self._objects))
         return "\n".join(lines)

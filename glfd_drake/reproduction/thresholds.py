@@ -19,8 +19,10 @@ class ReproductionThresholds:
     Attributes:
         max_joint_step: bound (rad, L-infinity over the joints) on the configuration change between
             consecutive samples. None = the map's epsilon (1.0 rad by default): the epsilon-GHA map joins
-            R* poses within the ball radius r of each other by configurations within epsilon, so a motion
-            that follows the map never needs a larger step between samples that close. A step above it
+            every two neighbouring R* poses (positions within the ball radius r, orientations within the
+            map's neighbour angle) by configurations within epsilon and a certified collision-free motion
+            (`map.region_guarantee: neighbours`, the default; `glfd_drake.gha.region_consistency`), so a
+            motion that follows the map never needs a larger step between samples that close. A step above it
             is a `large_configuration_change` (a wrist flip, an elbow switch, a 2pi wrap forced by a joint
             limit). The bound never grows with the samples' spacing: samples farther apart than
             `densify_spacing_m` (or turned by more than `densify_angle_rad`) are checked along poses

@@ -50,3 +50,6 @@ scenario:
     zeta: 6.0
     edge_step: 0.1
     seed: 0
+    # R*'s neighbour guarantee and the SE(3) neighbour rule (tests/test_gha_map.py pins them).
+    region_guarantee: neighbours
+    neighbor_orientations: nearby
