@@ -5,6 +5,7 @@ frame for forward kinematics, brute-force re-checks of every configuration and e
 nearest-neighbour search.
 """
 
+import dataclasses
 import json
 from pathlib import Path
 
