@@ -159,8 +159,9 @@ def test_every_neighbouring_pair_of_r_star_is_within_epsilon_and_joined_by_a_cer
     gha_map, scenario, unpadded_checker
 ):
     assert gha_map.metadata["map_params"]["region_guarantee"] == "neighbours"
-    assert_neighbour_guarantee(gha_map, scenario, fresh_queries(scenario, padded=True), unpadded_checker)
-    # Every removed pose is class 3 and unmapped; the build reports its seams.
+    # Fine sampling on 60 pairs here (every pair is certified by the fresh checker); 150 in the slow tests.
+    assert_neighbour_guarantee(gha_map, scenario, fresh_queries(scenario, padded=True), unpadded_checker, 60)
+    # The build reports the seams it found and the poses it removed (class 3, unmapped).
     report = gha_map.metadata["statistics"]["region_guarantee"]
     assert report["num_seams"] > 0 and report["num_poses_removed"] > 0
 

@@ -81,8 +81,10 @@ def test_the_se3_neighbour_rule_equals_brute_force_and_connects_a_dense_set():
     np.testing.assert_allclose(np.degrees(max_rotation), 16.5, atol=1e-9)
     ts = TaskSpace.from_grid([0.3, -0.1, 0.2], [0.5, 0.1, 0.3], 0.05, R, 0.08, max_rotation_rad=max_rotation)
     distance = np.linalg.norm(ts.positions[:, None, :] - ts.positions[None, :, :], axis=2)
-    relative = np.einsum("aji,bjk->abik", ts.poses[:, :3, :3], ts.poses[:, :3, :3])
-    angle = np.arccos(np.clip((np.trace(relative, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0))
+    # Rotation angle of every orientation pair from its relative rotation (trace), then per pose pair.
+    relative = np.einsum("aji,bjk->abik", R, R)
+    orientation_angle = np.arccos(np.clip((np.trace(relative, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0))
+    angle = orientation_angle[ts.orientation_index[:, None], ts.orientation_index[None, :]]
     expected = (distance <= 0.08 + 1e-12) & (angle <= max_rotation) & ~np.eye(ts.num_poses, dtype=bool)
     actual = np.zeros_like(expected)
     coo = ts.neighbors.tocoo()
