@@ -36,6 +36,8 @@ def variant(base, name):
     task_space, map_params = base.task_space, base.map
     if name == "5tree":
         map_params = dataclasses.replace(map_params, region_guarantee="tree", neighbor_orientations="all")
+    else:
+        map_params = dataclasses.replace(map_params, region_guarantee="neighbours", neighbor_orientations="nearby")
     if name.startswith("25"):
         task_space = dataclasses.replace(task_space, tilt_angles_deg=DENSE_TILTS, tilt_azimuths_deg=DENSE_AZIMUTHS)
     if name == "25r06":
