@@ -173,6 +173,12 @@ def _add_map_parser(subparsers):
         metavar="K",
         help="edges per edge-check chunk (default 4096; part of the --resume key)",
     )
+    parser.add_argument(
+        "--multires",
+        action="store_true",
+        help="multi-resolution map: a coarse map first, refined to the scene's grid only where it matters "
+        "(the scene's map.multires, else the defaults; a scene naming map.multires is always built so)",
+    )
     _add_package_path_option(parser)
     return declare_checks(
         parser,
@@ -235,6 +241,8 @@ def _build_map(args):
         executor = as_map_executor(workers=args.workers, scheduler=args.scheduler, dask_timeout=args.scheduler_timeout)
     elif chunk_options is not None and args.resume is None:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
+    if args.multires and (executor is not None or args.resume is not None):
+        raise GlfdInputError("--multires builds serially: it takes no --workers, --scheduler or --resume")
     try:
         return GhaMap.build(
             load_scenario(args.scenario, package_paths=args.package_path),
@@ -243,6 +251,7 @@ def _build_map(args):
             executor=executor,
             resume_dir=args.resume,
             chunk_options=chunk_options,
+            multires=True if args.multires else None,
         )
     finally:
         if executor is not None:

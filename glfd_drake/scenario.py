@@ -131,6 +131,34 @@ class TaskSpaceParams:
 
 
 @dataclasses.dataclass
+class MultiresParams:
+    """How a multi-resolution map (`glfd_drake.gha.multires`) coarsens the scene's task space first.
+
+    The scene's own task space is the fine one; the coarse map has `coarse_step_factor` times its step
+    and the subset of its orientations named here, and is refined to the fine resolution only where it
+    matters (R*'s boundary, near obstacles, inside `refine_boxes`).
+
+    Attributes:
+        coarse_step_factor: Integer ratio of the coarse grid step to the fine one (>= 1).
+        coarse_tilt_angles_deg: The coarse set's tilt angles, a subset of the task space's (None: all).
+        coarse_tilt_azimuths_deg: The coarse set's tilt azimuths, a subset of the task space's (None: all).
+        refine_boxes: World boxes [[x, y, z lower], [x, y, z upper]] whose fine poses are always refined.
+        clearance: Coarse poses whose mapped configurations come closer than this (m) to the environment
+            are refined (None: none for clearance alone -- every inherited fine pose is checked, and a coarse
+            pose with one that collides, or whose motion to its neighbour does, is refined anyway).
+        margin_cells: How many coarse cells around every coarse pose refined for R*'s boundary or clearance
+            are refined too (in the same orientation).
+    """
+
+    coarse_step_factor: int = 2
+    coarse_tilt_angles_deg: list[float] | None = None
+    coarse_tilt_azimuths_deg: list[float] | None = None
+    refine_boxes: list[list[list[float]]] = dataclasses.field(default_factory=list)
+    clearance: float | None = None
+    margin_cells: int = 0
+
+
+@dataclasses.dataclass
 class MapParams:
     """Parameters of the epsilon-GHA map (HAP planner), see the map issue for their meaning.
 
@@ -159,6 +187,8 @@ class MapParams:
         neighbor_rotation_deg: Largest rotation angle (degrees) between neighbouring orientations with
             "nearby"; 0 (default) derives it from the orientation set: 10 % over the largest step that
             connects the set (`glfd_drake.taskspace.neighbor_rotation_rad`).
+        multires: Optional: build a multi-resolution map (`MultiresParams`; `glfd map --multires` uses
+            the defaults when the scene names none).
     """
 
     epsilon: float = 1.0
@@ -173,6 +203,7 @@ class MapParams:
     region_guarantee: str = "tree"
     neighbor_orientations: str = "all"
     neighbor_rotation_deg: float = 0.0
+    multires: MultiresParams | None = None
 
 
 @dataclasses.dataclass
@@ -433,6 +464,30 @@ def _fail(file_name: str, message: str):
     raise GlfdInputError(f"{file_name}: {message}")
 
 
+def _validate_multires(multires: MultiresParams, task_space: TaskSpaceParams, file_name: str) -> None:
+    """Checks `map.multires`: a positive integer factor, coarse orientations that are fine ones, boxes."""
+    where = "scenario.map.multires"
+    if multires.coarse_step_factor < 1:
+        _fail(file_name, f"{where}.coarse_step_factor must be at least 1, got {multires.coarse_step_factor}")
+    if multires.margin_cells < 0:
+        _fail(file_name, f"{where}.margin_cells must be non-negative, got {multires.margin_cells}")
+    if multires.clearance is not None and not (math.isfinite(multires.clearance) and multires.clearance > 0):
+        _fail(file_name, f"{where}.clearance must be positive, got {multires.clearance}")
+    for name, fine in (
+        ("tilt_angles_deg", task_space.tilt_angles_deg),
+        ("tilt_azimuths_deg", task_space.tilt_azimuths_deg),
+    ):
+        coarse = getattr(multires, f"coarse_{name}")
+        extra = [v for v in (coarse or []) if not any(abs(v - f) < 1e-9 for f in fine)]
+        if extra:
+            _fail(file_name, f"{where}.coarse_{name} {extra} are not in scenario.task_space.{name} {list(fine)}")
+    for index, box in enumerate(multires.refine_boxes):
+        if len(box) != 2 or any(len(corner) != 3 or not all(math.isfinite(v) for v in corner) for corner in box):
+            _fail(file_name, f"{where}.refine_boxes[{index}] must be [[x, y, z], [x, y, z]], got {box}")
+        if any(low > high for low, high in zip(*box)):
+            _fail(file_name, f"{where}.refine_boxes[{index}]: lower {box[0]} exceeds upper {box[1]}")
+
+
 def _validate_fields(scenario: Scenario, file_name: str) -> None:
     """Checks the values that need no plant: shapes, signs and a sane task-space size."""
     task_space = scenario.task_space
@@ -505,6 +560,9 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
             f"scenario.map.ball_radius {parameters.ball_radius} is smaller than the grid step "
             f"{task_space.step}: no pose would have a neighbour at another position",
         )
+
+    if parameters.multires is not None:
+        _validate_multires(parameters.multires, task_space, file_name)
 
     if len(scenario.home_configuration) != 6 or not all(math.isfinite(v) for v in scenario.home_configuration):
         _fail(

@@ -26,10 +26,12 @@ from glfd_drake.gha.map_file import (
     MAP_ARRAY_NAMES,
     MAP_FORMAT_VERSION,
     StaleMapError,
+    load_scenario_argument,
     missing_scenario_message,
     read_map_file,
     write_map_file,
 )
+from glfd_drake.gha.multires import build_multires_map, multires_params_for
 from glfd_drake.gha.object_updates import ObjectUpdate
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.size_limits import MAX_NEAREST_RESULTS, check_size
@@ -170,7 +172,14 @@ class GhaMap:
 
     @staticmethod
     def build(
-        scenario=None, progress=True, seed=None, roadmap="lattice", executor=None, resume_dir=None, chunk_options=None
+        scenario=None,
+        progress=True,
+        seed=None,
+        roadmap="lattice",
+        executor=None,
+        resume_dir=None,
+        chunk_options=None,
+        multires=None,
     ) -> GhaMap:
         """Builds the map of a scenario: task space, IK candidates, collision checks, wavefronts, R*.
 
@@ -189,19 +198,29 @@ class GhaMap:
             resume_dir: directory keeping finished chunks (`ChunkStore`); a build interrupted and started
                 again with the same directory recomputes only the missing chunks. Same map either way.
             chunk_options: `glfd_drake.gha.map_chunks.ChunkOptions` (chunk sizes, a per-chunk hook).
+            multires: build a multi-resolution map (`glfd_drake.gha.multires`): True (the scene's
+                `map.multires`, else the defaults), a `MultiresParams`, False (uniform), or None (default:
+                multi-resolution exactly when the scene names `map.multires`). Serial only.
 
         Returns:
             The GhaMap.
         """
-        built = map_build.build_map(
-            scenario,
-            progress=progress,
-            seed=seed,
-            roadmap=roadmap,
-            executor=executor,
-            resume_dir=resume_dir,
-            chunk_options=chunk_options,
-        )
+        scenario = load_scenario_argument(scenario)
+        params = multires_params_for(scenario, multires)
+        if params is not None:
+            if executor is not None or resume_dir is not None:
+                raise GlfdInputError("a multi-resolution map is built serially (no executor or resume directory)")
+            built = build_multires_map(scenario, progress=progress, seed=seed, roadmap=roadmap, params=params)
+        else:
+            built = map_build.build_map(
+                scenario,
+                progress=progress,
+                seed=seed,
+                roadmap=roadmap,
+                executor=executor,
+                resume_dir=resume_dir,
+                chunk_options=chunk_options,
+            )
         gha_map = GhaMap(
             built.poses,
             built.configs,
