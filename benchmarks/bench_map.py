@@ -18,12 +18,18 @@ Parts (run all, or pick with --parts):
      step). Every edge of a certified map is re-checked; a sampled map's edges are re-checked where a
      fresh certified check does not clear them (what it clears is free at every configuration:
      tests/test_collision.py), or every edge with --recheck-all.
-
   f  a moving object (issue 14): a 0.2 m box stepping 3 cm per update across the default map and back,
      each step `GhaMap.move_object`, against the update from scratch and a configuration re-check in the
      same run.
+  m  multi-resolution maps (issue 14 item 2): the default scene at a finer resolution (half its grid step,
+     the ball radius halved: 78,375 poses; with --multires-orientations also the default grid with 9
+     orientations, the 45-degree tilts every 45 degrees of azimuth), built uniformly and as a
+     multi-resolution map whose coarse map is the default scene itself, in the same run: build times and
+     their ratio, R* sizes, and the agreement of R* on the fine task space (both maps hold the same poses,
+     index for index: Jaccard, poses in one R* only). Not in the default --parts (about 5 min).
 
 Usage: python benchmarks/bench_map.py [--parts abcdef] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
+       [--multires-orientations]
 """
 
 from __future__ import annotations
@@ -401,12 +407,71 @@ def part_e(recheck_all):
             )
 
 
+def multires_cases(with_orientations):
+    """(name, fine scenario, MultiresParams) of part m: the default scene is the coarse map of each."""
+    from glfd_drake.scenario import MultiresParams, with_task_space
+
+    default = load_scenario(SCENES / "workbench_wall.yaml")
+    half_step = with_task_space(
+        dataclasses.replace(default, map=dataclasses.replace(default.map, ball_radius=default.map.ball_radius / 2)),
+        dataclasses.replace(default.task_space, step=default.task_space.step / 2),
+    )
+    cases = [("half grid step (2.5 cm), 5 orientations", half_step, MultiresParams(coarse_step_factor=2))]
+    if with_orientations:
+        azimuths = [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0]
+        nine = with_task_space(default, dataclasses.replace(default.task_space, tilt_azimuths_deg=azimuths))
+        coarse_azimuths = list(default.task_space.tilt_azimuths_deg)
+        params = MultiresParams(coarse_step_factor=1, coarse_tilt_azimuths_deg=coarse_azimuths)
+        cases.append(("default grid (5 cm), 9 orientations", nine, params))
+    return cases
+
+
+def part_m(with_orientations):
+    print("== (m) multi-resolution maps against uniform maps of the same fine resolution (same run) ==")
+    for name, scenario, params in multires_cases(with_orientations):
+        print(f"  {name}: {scenario.task_space.num_poses():,} poses")
+        print(f"    {load_note()} before the uniform build")
+        start = time.perf_counter()
+        uniform = GhaMap.build(scenario, progress=False, multires=False)
+        uniform_seconds = time.perf_counter() - start
+        print(f"    {load_note()} before the multi-resolution build")
+        start = time.perf_counter()
+        multires = GhaMap.build(scenario, progress=False, multires=params)
+        multires_seconds = time.perf_counter() - start
+        print(f"    {load_note()} after")
+        assert np.array_equal(uniform.poses, multires.poses)
+        info = multires.metadata["multires"]
+        both = int((uniform.region & multires.region).sum())
+        either = int((uniform.region | multires.region).sum())
+        size_u, size_m = int(uniform.region.sum()), int(multires.region.sum())
+        print(
+            f"    uniform: {uniform_seconds:.1f} s, R* {size_u:,} poses, {len(uniform.edges):,} edges\n"
+            f"    multi-resolution: {multires_seconds:.1f} s = {multires_seconds / uniform_seconds:.2f} x the "
+            f"uniform build (goal <= 1/3), R* {size_m:,} poses ({100.0 * (size_m - size_u) / max(size_u, 1):+.2f} %), "
+            f"{len(multires.edges):,} edges\n"
+            f"    R* agreement: Jaccard {both / max(either, 1):.5f}; {size_u - both} poses only in the uniform R*, "
+            f"{size_m - both} only in the multi-resolution R* (goal: within 1 %)\n"
+            f"    coarse map {info['num_coarse_poses']:,} poses ({info['coarse_step']} m step), R* "
+            f"{info['num_coarse_region_poses']:,}; refined {info['num_refined_poses']:,} of "
+            f"{multires.num_poses:,} fine poses ({100.0 * info['num_refined_poses'] / multires.num_poses:.1f} %: "
+            f"{info['num_boundary_cells']:,} coarse poses at R*'s boundary, {info['num_escalated_coarse_poses']:,} "
+            f"where an inherited pose failed); inherited R* poses {info['num_inherited_region_poses']:,}\n"
+            f"    multi-resolution stages: coarse {multires.metadata['statistics']['coarse_seconds']:.1f} s, "
+            f"marking {info['mark_seconds']:.1f} s, inheriting {info['inherit_seconds']:.1f} s, refined poses "
+            f"{info['refine_seconds']:.1f} s (IK + collision {info['refined_candidate_seconds']:.1f} s, "
+            f"{info['refined_edge_checks']:,} edge checks {info['refined_edge_check_seconds']:.1f} s)"
+        )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--parts", default="abcdef")
     parser.add_argument("--recheck-all", action="store_true", help="part e: re-check every edge of sampled maps too")
     parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
     parser.add_argument("--map", help="part d: a saved map of the default scenario (else it is built)")
+    parser.add_argument(
+        "--multires-orientations", action="store_true", help="part m: also the case with more orientations"
+    )
     args = parser.parse_args()
     print(load_note())
     default_map = GhaMap.load(args.map, SCENES / "workbench_wall.yaml") if args.map else None
@@ -422,7 +487,8 @@ def main():
         part_e(args.recheck_all)
     if "f" in args.parts:
         part_f(default_map)
-
+    if "m" in args.parts:
+        part_m(args.multires_orientations)
 
 if __name__ == "__main__":
     main()

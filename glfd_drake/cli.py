@@ -227,6 +227,8 @@ def _build_map(args):
     from glfd_drake.scenario import load_scenario
 
     executor = chunk_options = None
+    if args.multires and (args.workers is not None or args.scheduler is not None or args.resume is not None):
+        raise GlfdInputError("--multires builds serially: it takes no --workers, --scheduler or --resume")
     if args.chunk_poses is not None or args.chunk_edges is not None:
         from glfd_drake.gha.map_chunks import ChunkOptions
 
@@ -241,8 +243,6 @@ def _build_map(args):
         executor = as_map_executor(workers=args.workers, scheduler=args.scheduler, dask_timeout=args.scheduler_timeout)
     elif chunk_options is not None and args.resume is None:
         raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
-    if args.multires and (executor is not None or args.resume is not None):
-        raise GlfdInputError("--multires builds serially: it takes no --workers, --scheduler or --resume")
     try:
         return GhaMap.build(
             load_scenario(args.scenario, package_paths=args.package_path),

@@ -152,11 +152,11 @@ def test_reproduction_and_tool_status_use_the_map(multires_map):
 
 
 @pytest.mark.slow  # builds a map (the two of the module take about 10 s on a quiet machine)
-def test_an_object_update_on_a_multires_map_matches_a_fresh_certified_recheck(scenario):
+def test_an_object_update_on_a_multires_map_matches_a_fresh_certified_recheck(multires_map, scenario):
     from pydrake.geometry import Box
     from pydrake.math import RigidTransform
 
-    gha_map = GhaMap.build(scenario, progress=False)  # its own: the update changes it
+    gha_map = multires_map  # the update is removed at the end (which this test checks restores it exactly)
     before = {name: getattr(gha_map, name).copy() for name in ARRAYS}
     shape, X_WO = Box(0.1, 0.1, 0.1), RigidTransform([0.467, 0.013, 0.113])
     update = gha_map.update_for_object(shape, X_WO, name="box")
@@ -200,3 +200,32 @@ def test_bad_multires_parameters_are_refused_naming_the_field(tmp_path, field, v
     scene.write_text(text.replace("package://glfd_drake", "package://glfd_drake"))
     with pytest.raises(GlfdInputError, match=f"scenario.map.multires.{words}".replace("[", r"\[")):
         load_scenario(scene)
+
+
+def test_glfd_map_refuses_multires_with_workers(tmp_path, capsys):
+    from glfd_drake import cli
+
+    code = cli.main(["map", str(SCENE), "-o", str(tmp_path / "m.npz"), "--multires", "--workers", "2", "--quiet"])
+    assert code == 2
+    assert "--multires builds serially" in capsys.readouterr().err
+    assert not (tmp_path / "m.npz").exists()
+
+
+@pytest.mark.slow  # builds a map
+def test_glfd_map_multires_writes_a_multires_map_of_the_default_parameters(tmp_path, capsys):
+    from glfd_drake import cli
+
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(
+        "\n".join(
+            line
+            for line in SCENE.read_text().splitlines()
+            if "multires" not in line and "refine_boxes" not in line and "coarse_step_factor" not in line
+        )
+    )
+    assert load_scenario(plain).map.multires is None
+    assert cli.main(["map", str(plain), "-o", str(tmp_path / "m.npz"), "--multires", "--quiet"]) == 0
+    gha_map = GhaMap.load(tmp_path / "m.npz")
+    assert gha_map.metadata["map_params"]["multires"]["coarse_step_factor"] == 2
+    assert gha_map.metadata["multires"]["num_refined_poses"] < gha_map.num_poses
+    assert "R* coverage" in capsys.readouterr().out

@@ -369,7 +369,17 @@ def _inherit(lattice, coarse, coarse_cost, unrefined_pose, arm, collision, epsil
 
 
 def _anchored_wavefront(
-    node_pose, node_config, source_node, source_config, source_cost, neighbors, lattice_pairs, arm, params, check_edges
+    node_pose,
+    node_config,
+    source_node,
+    source_config,
+    source_cost,
+    num_fixed_sources,
+    neighbors,
+    lattice_pairs,
+    arm,
+    params,
+    check_edges,
 ):
     """One wavefront from many sources (fixed configurations at given path costs) over candidate nodes.
 
@@ -380,7 +390,8 @@ def _anchored_wavefront(
         node_pose: (L,) sorted sub-problem pose of every candidate node.
         node_config: (L,6) candidate configurations.
         source_node: (S,) nodes that are sources; source_config (S,6) their concrete configurations,
-            source_cost (S,) their path costs.
+            source_cost (S,) their path costs; the first `num_fixed_sources` are inherited poses (their
+            only node), the others refined poses seeded with a coarse configuration.
         neighbors: sub-problem pose adjacency; lattice_pairs: callable choosing roadmap pairs.
         params: epsilon and c_max (PlannerParams-like).
         check_edges: callable (q_a, q_b) -> free, as the planner's.
@@ -391,6 +402,8 @@ def _anchored_wavefront(
     num_poses = neighbors.shape[0]
     pairs = CandidatePairs(node_pose, node_config, neighbors, params.epsilon)
     roadmap = np.asarray(lattice_pairs(node_pose[pairs.a], node_pose[pairs.b]), dtype=bool)
+    inherited_pose = np.zeros(neighbors.shape[0], dtype=bool)
+    inherited_pose[node_pose[source_node[:num_fixed_sources]]] = True
     L = pairs.num_nodes
     is_source_node = np.zeros(L, dtype=bool)
     is_source_node[source_node] = True
@@ -485,7 +498,20 @@ def _anchored_wavefront(
         pair_keys = np.minimum(pose_a, pose_b) * (num_poses + 1) + np.maximum(pose_a, pose_b)
         in_map = mapped | is_source_pose
         edge_selection = kept & in_map[pose_a] & in_map[pose_b]
-        edge_selection &= np.isin(pair_keys, tree_keys) | roadmap[selected]
+        # Roadmap pairs with an inherited pose are stored only toward poses whose tree grows from a seed:
+        # the inherited side has its own connections (parent edges, the coarse roadmap), and a seed's tree
+        # needs one to join it. This saves most of the edge checks at the seam.
+        root = np.arange(num_poses + 1)
+        root[child] = parent
+        while True:
+            jumped = root[root]
+            if np.array_equal(jumped, root):
+                break
+            root = jumped
+        root = root[:num_poses]  # a source is its own root; every mapped pose's chain ends at one
+        from_seed = is_source_pose[root] & ~inherited_pose[root]
+        toward_inherited = (inherited_pose[pose_a] & ~from_seed[pose_b]) | (inherited_pose[pose_b] & ~from_seed[pose_a])
+        edge_selection &= np.isin(pair_keys, tree_keys) | (roadmap[selected] & ~toward_inherited)
         stored_pairs = selected[edge_selection]
         unchecked = stored_pairs[~pairs.checked[stored_pairs]]
         if len(unchecked) == 0:
@@ -664,6 +690,7 @@ def build_multires_map(scenario=None, progress=True, seed=None, roadmap="lattice
             source_node,
             source_config,
             source_cost,
+            len(anchor_node),
             neighbors,
             lattice_pairs,
             arm,
