@@ -21,15 +21,15 @@ Parts (run all, or pick with --parts):
   f  a moving object (issue 14): a 0.2 m box stepping 3 cm per update across the default map and back,
      each step `GhaMap.move_object`, against the update from scratch and a configuration re-check in the
      same run.
-  m  multi-resolution maps (issue 14 item 2): the default scene at a finer resolution (half its grid step,
-     the ball radius halved: 78,375 poses; with --multires-orientations also the default grid with 9
+  m  multi-resolution maps (issue 14 item 2): the default scene (or the --multires-scenes) at half its grid
+     step, the ball radius halved (78,375 poses; with --multires-orientations also the default grid with 9
      orientations, the 45-degree tilts every 45 degrees of azimuth), built uniformly and as a
-     multi-resolution map whose coarse map is the default scene itself, in the same run: build times and
-     their ratio, R* sizes, and the agreement of R* on the fine task space (both maps hold the same poses,
-     index for index: Jaccard, poses in one R* only). Not in the default --parts (about 5 min).
+     multi-resolution map whose coarse map is the scene itself, in the same run: build times and their
+     ratio, R* sizes, and the agreement of R* on the fine task space (both maps hold the same poses, index
+     for index: Jaccard, poses in one R* only). Not in the default --parts (about 8 min per scene here).
 
 Usage: python benchmarks/bench_map.py [--parts abcdef] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
-       [--multires-orientations]
+       [--multires-orientations] [--multires-scenes workbench_wall,turned_wall_clamp]
 """
 
 from __future__ import annotations
@@ -407,16 +407,20 @@ def part_e(recheck_all):
             )
 
 
-def multires_cases(with_orientations):
-    """(name, fine scenario, MultiresParams) of part m: the default scene is the coarse map of each."""
+def multires_cases(with_orientations, scene_names):
+    """(name, fine scenario, MultiresParams) of part m: the scene as given is the coarse map of each."""
     from glfd_drake.scenario import MultiresParams, with_task_space
 
+    cases = []
+    for scene_name in scene_names:
+        scene = load_scenario(SCENES / f"{scene_name}.yaml")
+        half_step = with_task_space(
+            dataclasses.replace(scene, map=dataclasses.replace(scene.map, ball_radius=scene.map.ball_radius / 2)),
+            dataclasses.replace(scene.task_space, step=scene.task_space.step / 2),
+        )
+        name = f"{scene_name}.yaml at half its grid step ({100 * half_step.task_space.step:g} cm)"
+        cases.append((name, half_step, MultiresParams(coarse_step_factor=2)))
     default = load_scenario(SCENES / "workbench_wall.yaml")
-    half_step = with_task_space(
-        dataclasses.replace(default, map=dataclasses.replace(default.map, ball_radius=default.map.ball_radius / 2)),
-        dataclasses.replace(default.task_space, step=default.task_space.step / 2),
-    )
-    cases = [("half grid step (2.5 cm), 5 orientations", half_step, MultiresParams(coarse_step_factor=2))]
     if with_orientations:
         azimuths = [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0]
         nine = with_task_space(default, dataclasses.replace(default.task_space, tilt_azimuths_deg=azimuths))
@@ -426,9 +430,9 @@ def multires_cases(with_orientations):
     return cases
 
 
-def part_m(with_orientations):
+def part_m(with_orientations, scene_names):
     print("== (m) multi-resolution maps against uniform maps of the same fine resolution (same run) ==")
-    for name, scenario, params in multires_cases(with_orientations):
+    for name, scenario, params in multires_cases(with_orientations, scene_names):
         print(f"  {name}: {scenario.task_space.num_poses():,} poses")
         print(f"    {load_note()} before the uniform build")
         start = time.perf_counter()
@@ -472,6 +476,9 @@ def main():
     parser.add_argument(
         "--multires-orientations", action="store_true", help="part m: also the case with more orientations"
     )
+    parser.add_argument(
+        "--multires-scenes", default="workbench_wall", help="part m: scenes of models/scenes (comma-separated)"
+    )
     args = parser.parse_args()
     print(load_note())
     default_map = GhaMap.load(args.map, SCENES / "workbench_wall.yaml") if args.map else None
@@ -488,7 +495,7 @@ def main():
     if "f" in args.parts:
         part_f(default_map)
     if "m" in args.parts:
-        part_m(args.multires_orientations)
+        part_m(args.multires_orientations, args.multires_scenes.split(","))
 
 if __name__ == "__main__":
     main()
