@@ -741,8 +741,15 @@ class _ObjectClearance:
         whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
         self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
         near = np.flatnonzero(whole <= reach)
-        lo, hi = cache.capsule_lo[near][:, self.robot_of], cache.capsule_hi[near][:, self.robot_of]
-        gap = np.maximum(np.maximum(lo - self.hi_o[None], self.lo_o[None] - hi), 0.0)
+        if len(near) == len(whole):  # the object's box is within reach of every pose's arm: no gather
+            lo, hi = cache.capsule_lo, cache.capsule_hi
+        else:
+            lo, hi = cache.capsule_lo[near], cache.capsule_hi[near]
+        if not np.array_equal(self.robot_of, np.arange(lo.shape[1])):  # several object geometries, or filters
+            lo, hi = lo[:, self.robot_of], hi[:, self.robot_of]
+        gap = lo - self.hi_o[None]
+        np.maximum(gap, self.lo_o[None] - hi, out=gap)
+        np.maximum(gap, 0.0, out=gap)
         self.pose_clearance[near] = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
         self.gha_map, self.motion, self.cache = gha_map, motion, cache
 
