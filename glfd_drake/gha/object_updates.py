@@ -270,7 +270,9 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         subspace = gha_map.subspace.copy()
         subspace[colliding] = -1
         kept_edges = edges[kept_index]
-        if component is None:  # else the bridging check's last components are those of the kept edges
+        # The bridging check's last components are those of the kept edges: edges decided after it (the
+        # neighbour guarantee's) lie inside its components, so the partition and its labels are the same.
+        if component is None:
             component = _components(gha_map.num_poses, kept_edges)
         members = np.flatnonzero(subspace >= 0)
         if len(members):
