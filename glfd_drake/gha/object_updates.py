@@ -423,7 +423,7 @@ def move_object(gha_map, name, X_WO) -> ObjectUpdate:
         return update_for_object(gha_map, old.shape, X_WO, name=name, edge_policy=old.edge_policy, exact=old.exact)
     except BaseException:
         # The object stays where it was (its shape again in the checker, the map as it was with it).
-        from pydrake.math import RigidTransform
+        from pydrake.math import RigidTransform  # lazy, see update_for_object
 
         motion = collision.motion_checker
         collision.checker.RemoveAllAddedCollisionShapes(name)
