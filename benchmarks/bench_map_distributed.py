@@ -42,42 +42,88 @@ from pathlib import Path
 
 
 def _measure(mode: str, scenario_path: str, pose_chunk_size: int, edge_chunk_size: int, repeat=True) -> dict:
-    """One serial build in this (fresh) process: its peak RSS and the bytes of its biggest arrays."""
+    """One build in this (fresh) process: its time, digest and the driver's peak RSS.
+
+    `serial`: `GhaMap.build` in-process, also the tracemalloc peak (numpy reports its array allocations
+    to tracemalloc: the traced peak is the build's Python and array memory; Drake's C++ plant and checker,
+    a fixed cost, are in the RSS only) and the bytes of the biggest arrays. `dask-2`: the build on a Dask
+    LocalCluster of 2 single-threaded worker processes started in this process (so the scheduler's memory
+    counts as the driver's), no tracemalloc (it would slow the driver's part down several-fold); also
+    the workers' peak RSS.
+    """
     import tracemalloc
 
+    from glfd_drake.gha.map_chunks import ChunkOptions
     from glfd_drake.gha.region import GhaMap
-    from glfd_drake.taskspace import TaskSpace
 
-    if mode != "serial":
+    if mode not in ("serial", "dask-2"):
         raise ValueError(mode)
     rss_before_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    # numpy reports its array allocations to tracemalloc: the traced peak is the build's Python and
-    # array memory (Drake's C++ plant and checker, a fixed cost, are in the RSS only).
-    tracemalloc.start()
-    start = time.perf_counter()
-    gha_map = GhaMap.build(scenario_path, progress=False)
-    seconds = time.perf_counter() - start
-    _, traced_peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    stats = gha_map.metadata["statistics"]
-    scenario = gha_map.scenario
-    neighbors = TaskSpace.of_scenario(scenario).neighbors
+    extra = {}
+    if mode == "serial":
+        tracemalloc.start()
+        start = time.perf_counter()
+        gha_map = GhaMap.build(scenario_path, progress=False)
+        seconds = time.perf_counter() - start
+        _, traced_peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        stats = gha_map.metadata["statistics"]
+        extra = dict(
+            traced_peak_mb=traced_peak / 2**20,
+            map_array_bytes=int(
+                sum(
+                    getattr(gha_map, name).nbytes
+                    for name in ("poses", "configs", "subspace", "region", "pose_class", "edges")
+                )
+            ),
+            # The serial build's neighbour graph: 12 B per entry (float64 data, int32 indices).
+            neighbor_graph_bytes=int(stats["num_pose_pairs"]) * 2 * 12,
+            candidate_pair_bytes=int(stats["num_candidate_pairs"]) * (8 + 8 + 8 + 2),  # a, b, w, checked/free
+        )
+    else:
+        import distributed
+
+        cluster = distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+        )
+        client = distributed.Client(cluster)
+        try:
+            start = time.perf_counter()
+            gha_map = GhaMap.build(
+                scenario_path,
+                progress=False,
+                executor=client,
+                chunk_options=ChunkOptions(pose_chunk_size=pose_chunk_size, edge_chunk_size=edge_chunk_size),
+            )
+            seconds = time.perf_counter() - start
+            extra["worker_peak_rss_mb"] = (
+                max(client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss).values()) / 1024.0
+            )
+        finally:
+            client.close()
+            cluster.close()
+        stats = gha_map.metadata["statistics"]
+        # Writing the map file: numpy's savez streams each array into the zip in 16 MB pieces, so the
+        # traced peak while saving is what the writer adds on top of the map it writes.
+        with tempfile.TemporaryDirectory() as directory:
+            tracemalloc.start()
+            save_start = time.perf_counter()
+            gha_map.save(Path(directory) / "map.npz")
+            extra["save_seconds"] = time.perf_counter() - save_start
+            extra["save_traced_peak_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+            extra["map_file_mb"] = (Path(directory) / "map.npz").stat().st_size / 2**20
     return dict(
         mode=mode,
         seconds=seconds,
         num_poses=gha_map.num_poses,
+        num_edges=len(gha_map.edges),
         digest=_map_digest(gha_map),
         driver_peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         rss_before_build_mb=rss_before_mb,
-        traced_peak_mb=traced_peak / 2**20,
-        map_array_bytes=int(
-            sum(
-                getattr(gha_map, name).nbytes
-                for name in ("poses", "configs", "subspace", "region", "pose_class", "edges")
-            )
-        ),
-        neighbor_graph_bytes=int(neighbors.data.nbytes + neighbors.indices.nbytes + neighbors.indptr.nbytes),
-        candidate_pair_bytes=int(stats["num_candidate_pairs"]) * (8 + 8 + 8 + 2),  # a, b, w, checked/free
+        load_average=os.getloadavg()[0],
+        statistics={key: value for key, value in stats.items() if key not in ("roots", "certified_checks")},
+        **extra,
     )
 
 
@@ -114,11 +160,115 @@ def _sub_box_scenario(scenario_path, directory) -> Path:
     return path
 
 
+def _scaled_scenario(scenario_path, step, directory) -> Path:
+    """The scenario with its task space on a grid of `step` (ball radius 1.6 step, as the default's 0.08 m
+    at 0.05 m: the 18 face and edge neighbours of each position) and the five orientations (down, and 45
+    degrees toward +x, +y, -x, -y), whatever orientation set the scenario itself has."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from glfd_drake.scenario import _SCENARIO_KEY, load_scenario
+
+    scenario = load_scenario(scenario_path)
+    scenario.task_space.step = float(step)
+    scenario.task_space.nominal_axes = [[0.0, 0.0, -1.0]]
+    scenario.task_space.tilt_angles_deg = [45.0]
+    scenario.task_space.tilt_azimuths_deg = [0.0, 90.0, 180.0, 270.0]
+    scenario.task_space.include_nominal = True
+    scenario.map.ball_radius = 1.6 * float(step)
+    path = Path(directory) / f"grid_{step:g}.yaml"
+    path.write_text(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY))
+    return path
+
+
 def _map_digest(gha_map) -> str:
     digest = hashlib.sha256()
     for name in ("poses", "configs", "subspace", "region", "pose_class", "edges"):
         digest.update(name.encode() + getattr(gha_map, name).tobytes())
+    if gha_map.edge_pieces is not None:
+        digest.update(b"edge_pieces" + gha_map.edge_pieces[0].tobytes() + gha_map.edge_pieces[1].tobytes())
     return digest.hexdigest()
+
+
+def _large_builds(scenario_path, args) -> int:
+    """`--large-steps`: Dask builds (and, for `--serial-up-to` poses, serial builds) of finer grids, each
+    in a fresh process; prints poses, wall time, the driver's peak RSS per build and its slope per pose."""
+    directory = Path(args.large_directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    # Builds of other steps measured earlier into the same directory are kept (a run per step fits better
+    # between other jobs on a shared machine); a step measured again replaces its row.
+    json_path = directory / "large_builds.json"
+    rows = json.loads(json_path.read_text()) if json_path.exists() else []
+    if args.serial_only:
+        return _serial_of_large_builds(scenario_path, args, rows, json_path)
+    rows = [row for row in rows if row["step"] not in args.large_steps]
+    status = 0
+    for step in args.large_steps:
+        path = _scaled_scenario(scenario_path, step, directory)
+        dask = _run_subprocess("dask-2", path, args, once=True)
+        line = (
+            f"grid {step:g} m: {dask['num_poses']:,} poses, {dask['num_edges']:,} edges; "
+            f"dask-2 {dask['seconds']:.0f} s "
+            f"(load {dask['load_average']:.1f}), driver peak RSS {dask['driver_peak_rss_mb']:.0f} MB, "
+            f"worker peak RSS {dask['worker_peak_rss_mb']:.0f} MB; map file {dask['map_file_mb']:.0f} MB written in "
+            f"{dask['save_seconds']:.1f} s with {dask['save_traced_peak_mb']:.1f} MB traced on top of the map"
+        )
+        serial = None
+        if dask["num_poses"] <= args.serial_up_to:
+            serial = _run_subprocess("serial", path, args, once=True)
+            same = serial["digest"] == dask["digest"]
+            status |= 0 if same else 1
+            line += (
+                f"; serial {serial['seconds']:.0f} s, peak RSS {serial['driver_peak_rss_mb']:.0f} MB; "
+                f"bitwise identical: {same}"
+            )
+        print(line, flush=True)
+        rows.append(dict(step=step, dask=dask, serial=serial))
+        rows.sort(key=lambda row: row["dask"]["num_poses"])
+        json_path.write_text(json.dumps(rows, indent=1))
+    if len(rows) >= 2:
+        small, big = rows[0]["dask"], rows[-1]["dask"]
+        slope = (big["driver_peak_rss_mb"] - small["driver_peak_rss_mb"]) / (big["num_poses"] - small["num_poses"])
+        intercept = big["driver_peak_rss_mb"] - slope * big["num_poses"]
+        print(
+            f"driver peak RSS (dask-2): {slope * 1e6:.0f} MB per million poses + {intercept:.0f} MB fixed "
+            f"-> {intercept + slope * 1e6:.0f} MB at 1,000,000 poses (a linear extrapolation)"
+        )
+    _model_of_large_build(rows[-1])
+    return status
+
+
+def _serial_of_large_builds(scenario_path, args, rows, json_path) -> int:
+    """`--serial-only`: the serial builds of steps already built on Dask, compared bit for bit with them."""
+    status = 0
+    for row in rows:
+        if row["step"] not in args.large_steps:
+            continue
+        serial = _run_subprocess("serial", _scaled_scenario(scenario_path, row["step"], json_path.parent), args, True)
+        row["serial"] = serial
+        same = serial["digest"] == row["dask"]["digest"]
+        status |= 0 if same else 1
+        print(
+            f"grid {row['step']:g} m: {serial['num_poses']:,} poses; serial {serial['seconds']:.0f} s "
+            f"(load {serial['load_average']:.1f}), peak RSS {serial['driver_peak_rss_mb']:.0f} MB, traced peak "
+            f"{serial['traced_peak_mb']:.0f} MB; dask-2 {row['dask']['seconds']:.0f} s; bitwise identical: {same}",
+            flush=True,
+        )
+        json_path.write_text(json.dumps(rows, indent=1))
+    return status
+
+
+def _model_of_large_build(row) -> None:
+    """The cluster model from the measured chunk times of a `--large-steps` build (on 2 Dask workers)."""
+    dask = row["dask"]
+    print(f"scaling model from the dask-2 build of {dask['num_poses']:,} poses (load {dask['load_average']:.1f}):")
+    serial = row.get("serial")
+    _cluster_model(
+        dask["statistics"],
+        measured_workers=2,
+        serial_seconds=serial["seconds"] if serial else None,
+        num_poses=dask["num_poses"],
+        project_poses=1_000_000,
+    )
 
 
 def _makespan(durations, workers: int) -> float:
@@ -132,35 +282,131 @@ def _makespan(durations, workers: int) -> float:
     return max(free_at)
 
 
-def _cluster_model(wall_seconds, stats, serial_seconds, worker_counts=(1, 2, 4, 8, 16, 32, 64)) -> None:
-    """Predicted build time on W workers from one single-worker build's measured chunk times.
+# Stages whose chunks are blocks of poses or edges (a chunk's time is proportional to its size, so a chunk
+# 8x finer takes an eighth of the time); a run and the one sort of the pairs are indivisible.
+_DIVISIBLE_STAGES = ("candidates", "pairs", "directed", "edges")
 
-    T(W) = driver + sum over barriers (the IK + collision stage, each planner round of edge checks) of the
-    makespan of that barrier's chunks on W workers. `driver` is everything else in the measured build
-    (task space, candidate pairs, wavefronts, and the transfer overhead of the chunks), kept serial.
+
+def _model_inputs(stats) -> tuple[list, float, float]:
+    """([(stage, chunk worker seconds, wall seconds)] per barrier, driver seconds, build seconds) of a build.
+
+    A barrier is one `ChunkRunner.run` call (the IK + collision stage, each planner stage, each round of
+    runs, each verification's edge checks): its chunks are independent, the next barrier waits for all.
+    The driver's serial part is the build's wall time outside every barrier (set-up, the choice between
+    runs, merging the chunks' results, the map's classes and statistics), measured directly.
     """
-    chunk_seconds = stats["distributed"]["chunk_seconds"]
-    barriers = [durations for stage in ("candidates", "edges") for durations in chunk_seconds.get(stage, [])]
-    chunk_total = sum(sum(durations) for durations in barriers)
-    driver = wall_seconds - chunk_total
+    distributed = stats["distributed"]
+    barriers = []
+    for source in (distributed, distributed.get("planner", {})):
+        for stage, rounds in source.get("chunk_seconds", {}).items():
+            walls = source.get("call_seconds", {}).get(stage, [sum(durations) for durations in rounds])
+            barriers.extend((stage, durations, wall) for durations, wall in zip(rounds, walls))
+    total = float(stats["total_seconds"])
+    driver = total - sum(wall for _, _, wall in barriers)
+    return barriers, driver, total
+
+
+def _cluster_model(
+    stats,
+    measured_workers: int,
+    serial_seconds=None,
+    worker_counts=(1, 2, 4, 8, 16, 32, 64),
+    num_poses=None,
+    project_poses=None,
+) -> dict:
+    """Predicted build time on W workers from one build's measured chunk times (its inputs printed).
+
+    T(W) = driver + sum over barriers of (makespan of the barrier's chunks on W workers, handed out FIFO to
+    the first free worker + the barrier's overhead), where a barrier's overhead is its measured wall time
+    minus the makespan of its chunks on the `measured_workers` workers it ran on (scheduling and transfer,
+    kept as measured: it does not shrink with more workers). Also with chunks 8x finer (the pose and edge
+    stages' chunks split in 8 of an eighth of the time each; runs stay whole).
+    """
+    barriers, driver, total = _model_inputs(stats)
+    overhead = [max(0.0, wall - _makespan(durations, measured_workers)) for _, durations, wall in barriers]
     print(
-        f"cluster model (from the pool-1 build: {sum(len(b) for b in barriers)} chunks in {len(barriers)} "
-        f"barriers, {chunk_total:.2f} s of worker time, {driver:.2f} s serial in the driver):"
+        f"cluster model inputs (a build on {measured_workers} worker{'s' if measured_workers > 1 else ''}, "
+        f"{total:.2f} s): driver serial part {driver:.2f} s"
     )
-    one = driver + sum(_makespan(durations, 1) for durations in barriers)
-    # Finer chunks (--chunk-poses 256 --chunk-edges 512) for many workers: a chunk's time is proportional
-    # to its poses or edges, so each measured chunk becomes 8 of an eighth of its time.
-    finer = [[duration / 8.0 for duration in durations for _ in range(8)] for durations in barriers]
-    print(f"  {'':3s}           chunks 2048 poses / 4096 edges      chunks 256 / 512 (8x finer)")
-    for workers in worker_counts:
-        predicted = driver + sum(_makespan(durations, workers) for durations in barriers)
-        predicted_finer = driver + sum(_makespan(durations, workers) for durations in finer)
+    print(
+        f"  {'stage':10s} {'barriers':>8s} {'chunks':>7s} {'worker s':>9s} {'largest':>8s} {'wall s':>8s} "
+        f"{'overhead':>9s}"
+    )
+    for stage in dict.fromkeys(stage for stage, _, _ in barriers):
+        rows = [(b, o) for b, o in zip(barriers, overhead) if b[0] == stage]
+        chunks = [d for (_, durations, _), _ in rows for d in durations]
         print(
-            f"  {workers:3d} workers: {predicted:7.2f} s  {one / predicted:5.2f}x vs 1 worker "
-            f"{serial_seconds / predicted:5.2f}x vs serial   {predicted_finer:7.2f} s  "
-            f"{one / predicted_finer:5.2f}x  {serial_seconds / predicted_finer:5.2f}x"
+            f"  {stage:10s} {len(rows):8d} {len(chunks):7d} {sum(chunks):9.2f} {max(chunks):8.3f} "
+            f"{sum(b[2] for b, _ in rows):8.2f} {sum(o for _, o in rows):9.2f}"
         )
-    print(f"  limit (driver part only): {one / driver:.2f}x vs 1 worker, {serial_seconds / driver:.2f}x vs serial")
+    finer = [
+        [d / 8.0 for d in durations for _ in range(8)] if stage in _DIVISIBLE_STAGES else list(durations)
+        for stage, durations, _ in barriers
+    ]
+
+    def predict(workers, chunk_lists):
+        return driver + sum(_makespan(d, workers) + o for d, o in zip(chunk_lists, overhead))
+
+    measured_lists = [durations for _, durations, _ in barriers]
+    one, one_finer = predict(1, measured_lists), predict(1, finer)
+    print(
+        f"  model at {measured_workers} workers: {predict(measured_workers, measured_lists):.2f} s "
+        f"(measured {total:.2f} s)"
+    )
+    print(f"  {'':11s} {'chunks as built':>28s}   {'chunks 8x finer':>28s}")
+    predictions = {}
+    for workers in worker_counts:
+        t, t_finer = predict(workers, measured_lists), predict(workers, finer)
+        predictions[workers] = dict(
+            seconds=t, speedup=one / t, seconds_finer=t_finer, speedup_finer=one_finer / t_finer
+        )
+        versus = f" {serial_seconds / t_finer:5.2f}x vs serial" if serial_seconds else ""
+        print(
+            f"  {workers:3d} workers: {t:8.2f} s {one / t:6.2f}x vs 1 worker   {t_finer:8.2f} s "
+            f"{one_finer / t_finer:6.2f}x vs 1 worker{versus}"
+        )
+    limit = sum(o for o in overhead) + driver + sum(max(d) for d in finer)
+    print(f"  limit (driver, overheads and the longest chunk of every barrier): {one_finer / limit:.2f}x")
+    if project_poses:
+        _projected_model(stats, barriers, overhead, driver, num_poses, project_poses, worker_counts)
+    return predictions
+
+
+def _projected_model(stats, barriers, overhead, driver, num_poses, target_poses, worker_counts) -> None:
+    """The model of a map of `target_poses` extrapolated from this build's measurements (labelled as such).
+
+    With the same chunk sizes, a map f = target / measured times bigger has f times as many pose and edge
+    chunks of the same durations in each barrier, the same runs and rounds each f times longer (a run's
+    wavefront is linear in the map's size, up to a logarithm), the driver's work besides its set-up f
+    times longer, and the same set-up (the driver's plant and checker, the workers' warm-up) and
+    per-barrier overheads.
+    """
+    factor = target_poses / num_poses
+    setup = float(stats["setup_seconds"])
+    driver_projected = setup + (driver - setup) * factor
+    lists = []
+    for (stage, durations, _), _ in zip(barriers, overhead):
+        if stage == "backward" or stage == "runs":
+            lists.append([d * factor for d in durations])
+        else:
+            copies = max(1, int(round(factor)))
+            lists.append([d * factor / copies for d in durations for _ in range(copies)])
+
+    def predict(workers):
+        return driver_projected + sum(_makespan(d, workers) + o for d, o in zip(lists, overhead))
+
+    one = predict(1)
+    rescore = sum(
+        sum(d) for (stage, durations, _), d in zip(barriers, lists) if stage == "runs" and len(durations) == 1
+    )
+    print(
+        f"  EXTRAPOLATED to {target_poses:,} poses (x{factor:.1f}, same chunk sizes): driver serial part "
+        f"{driver_projected:.0f} s (set-up {setup:.1f} s of it fixed); rounds re-scoring a single run "
+        f"{rescore:.0f} s (a chain: each waits for the verification before it)"
+    )
+    for workers in worker_counts:
+        t = predict(workers)
+        print(f"  {workers:3d} workers: {t:9.0f} s {one / t:6.2f}x vs 1 worker")
 
 
 def _interleaved_speed(scenario_path, args) -> int:
@@ -241,7 +487,7 @@ def _interleaved_speed(scenario_path, args) -> int:
         f"/ dask-2: {median['serial'] / median['dask-2']:.2f}x"
     )
     print(f"Dask worker peak RSS: {worker_peak_mb:.0f} MB (chunk-sized, independent of the pose count)")
-    _cluster_model(*last_stats["pool-1"], serial_seconds=median["serial"])
+    _cluster_model(last_stats["pool-1"][1], measured_workers=1, serial_seconds=median["serial"])
     serial_digest = digests["serial"]
     all_same = len(serial_digest) == 1 and all(value == serial_digest for value in digests.values())
     print(f"maps bitwise identical to the serial build (every executor, every round): {all_same}")
@@ -255,6 +501,28 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-memory", action="store_true", help="skip the memory measurement")
     parser.add_argument("--pose-chunk-size", type=int, default=2048)
     parser.add_argument("--edge-chunk-size", type=int, default=4096)
+    parser.add_argument(
+        "--large-steps",
+        type=float,
+        nargs="+",
+        default=None,
+        help="instead of the speed rounds: Dask builds of the scenario at these grid steps (m), five orientations",
+    )
+    parser.add_argument(
+        "--serial-up-to",
+        type=int,
+        default=300_000,
+        help="with --large-steps: also build serially up to this many poses",
+    )
+    parser.add_argument(
+        "--large-directory", default="benchmarks/out/large_maps", help="scenes and JSON of --large-steps"
+    )
+    parser.add_argument(
+        "--serial-only", action="store_true", help="with --large-steps: serial builds of steps already built on Dask"
+    )
+    parser.add_argument(
+        "--model-from", default=None, help="print the scaling model of the last build in a --large-steps JSON file"
+    )
     parser.add_argument("--measure", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -272,6 +540,11 @@ def main(argv=None) -> int:
         return 0
 
     print(f"scenario: {scenario_path}  (cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.1f})")
+    if args.model_from:
+        _model_of_large_build(json.loads(Path(args.model_from).read_text())[-1])
+        return 0
+    if args.large_steps:
+        return _large_builds(scenario_path, args)
     status = _interleaved_speed(scenario_path, args)
     if not args.skip_memory:
         # Each in its own process, so the peak RSS is that build's.

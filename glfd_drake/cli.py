@@ -179,6 +179,14 @@ def _add_map_parser(subparsers):
         help="multi-resolution map: a coarse map first, refined to the scene's grid only where it matters "
         "(the scene's map.multires, else the defaults; a scene naming map.multires is always built so)",
     )
+    parser.add_argument(
+        "--scratch",
+        default=None,
+        metavar="DIR",
+        help="where the planner's chunks keep their files (candidate pairs, lifted graph blocks, runs): a "
+        "directory every worker can read and write, e.g. on a shared file system for a multi-machine "
+        "cluster (default: the system's temporary directory)",
+    )
     _add_package_path_option(parser)
     return declare_checks(
         parser,
@@ -191,7 +199,7 @@ def _add_map_parser(subparsers):
         },
         inputs=["scenario"],
         outputs=[_map_output],
-        output_directories=["--resume"],
+        output_directories=["--resume", "--scratch"],
     )
 
 
@@ -229,20 +237,21 @@ def _build_map(args):
     executor = chunk_options = None
     if args.multires and (args.workers is not None or args.scheduler is not None or args.resume is not None):
         raise GlfdInputError("--multires builds serially: it takes no --workers, --scheduler or --resume")
-    if args.chunk_poses is not None or args.chunk_edges is not None:
+    if args.chunk_poses is not None or args.chunk_edges is not None or args.scratch is not None:
         from glfd_drake.gha.map_chunks import ChunkOptions
 
         defaults = ChunkOptions()
         chunk_options = ChunkOptions(
             pose_chunk_size=args.chunk_poses if args.chunk_poses is not None else defaults.pose_chunk_size,
             edge_chunk_size=args.chunk_edges if args.chunk_edges is not None else defaults.edge_chunk_size,
+            scratch_dir=args.scratch,
         )
     if args.workers is not None or args.scheduler is not None:
         from glfd_drake.gha.executors import as_map_executor
 
         executor = as_map_executor(workers=args.workers, scheduler=args.scheduler, dask_timeout=args.scheduler_timeout)
     elif chunk_options is not None and args.resume is None:
-        raise GlfdInputError("--chunk-poses/--chunk-edges need --workers, --scheduler or --resume")
+        raise GlfdInputError("--chunk-poses/--chunk-edges/--scratch need --workers, --scheduler or --resume")
     try:
         return GhaMap.build(
             load_scenario(args.scenario, package_paths=args.package_path),

@@ -204,6 +204,55 @@ def neighbor_graph(
     return adjacency
 
 
+def neighbor_orientation_mask(orientations, max_rotation_rad) -> np.ndarray:
+    """(M,M) bool: which orientation pairs may be neighbours (`neighbor_graph`'s orientation rule)."""
+    M = len(np.asarray(orientations).reshape(-1, 3, 3))
+    if max_rotation_rad is None:
+        return np.ones((M, M), dtype=bool)
+    return rotation_angles(orientations) <= float(max_rotation_rad)
+
+
+def upper_neighbor_pairs(positions, allowed, ball_radius, first_pose, end_pose, tree=None):
+    """The pose pairs (i, j), i in first_pose..end_pose-1, j > i, of the neighbour graph, sorted by (i, j).
+
+    These are the entries of `scipy.sparse.triu(neighbor_graph(...), k=1)` in the rows first_pose to
+    end_pose - 1, in its order, without building the whole graph: a distributed map build computes them
+    block by block on its workers (the graph of a million poses takes about 1 GB).
+
+    Args:
+        positions: (P,3) distinct grid positions (as for `neighbor_graph`).
+        allowed: (M,M) bool, the orientation pairs that may be neighbours (`neighbor_orientation_mask`).
+        ball_radius: r in metres.
+        first_pose, end_pose: the rows.
+        tree: optional cKDTree of `positions` (reused across blocks).
+
+    Returns:
+        (pose_i (Q,), pose_j (Q,)) int64.
+    """
+    allowed = np.asarray(allowed, dtype=bool)
+    M = len(allowed)
+    positions = np.asarray(positions, dtype=float)
+    tree = cKDTree(positions) if tree is None else tree
+    empty = np.zeros(0, dtype=np.int64)
+    if end_pose <= first_pose:
+        return empty, empty.copy()
+    first_position, last_position = first_pose // M, (end_pose - 1) // M
+    balls = tree.query_ball_point(positions[first_position : last_position + 1], float(ball_radius), return_sorted=True)
+    rows_i, rows_j = [], []
+    orientation = np.arange(M)
+    for offset, ball in enumerate(balls):
+        position = first_position + offset
+        # The poses of the ball's positions, ascending (positions ascending, then orientations).
+        ball = np.asarray(ball, dtype=np.int64)
+        for pose in range(max(position * M, first_pose), min(position * M + M, end_pose)):
+            partners = orientation[allowed[pose % M]]
+            neighbours = (ball[:, None] * M + partners[None, :]).reshape(-1)
+            later = neighbours[np.searchsorted(neighbours, pose, side="right") :]
+            rows_i.append(np.full(len(later), pose, dtype=np.int64))
+            rows_j.append(later)
+    return np.concatenate(rows_i), np.concatenate(rows_j)
+
+
 @dataclass(frozen=True)
 class TaskSpace:
     """The discrete task space: TCP poses in the world and their neighbour graph.
@@ -222,7 +271,7 @@ class TaskSpace:
     positions: np.ndarray
     orientation_index: np.ndarray
     orientations: np.ndarray
-    neighbors: scipy.sparse.csr_matrix
+    neighbors: scipy.sparse.csr_matrix | None
     grid_resolution: float
     ball_radius: float
 
@@ -236,7 +285,9 @@ class TaskSpace:
         return self.poses[:, :3, 2]
 
     @staticmethod
-    def from_grid(lower, upper, step, orientations, ball_radius, max_rotation_rad=None) -> TaskSpace:
+    def from_grid(
+        lower, upper, step, orientations, ball_radius, max_rotation_rad=None, with_neighbors=True
+    ) -> TaskSpace:
         """Builds the task space from grid bounds and an explicit orientation set.
 
         Args:
@@ -246,6 +297,8 @@ class TaskSpace:
             ball_radius: neighbour radius r (m); should be at least `step` or the graph has no edges
                 between positions.
             max_rotation_rad: the orientation rule of the neighbour graph (see `neighbor_graph`).
+            with_neighbors: False leaves `neighbors` None (a distributed build computes the graph block by
+                block on its workers, `upper_neighbor_pairs`).
         """
         grid = grid_positions(lower, upper, step)
         orientations = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
@@ -261,13 +314,13 @@ class TaskSpace:
             positions=poses[:, :3, 3],
             orientation_index=np.tile(np.arange(M), len(grid)),
             orientations=orientations,
-            neighbors=neighbor_graph(grid, M, ball_radius, orientations, max_rotation_rad),
+            neighbors=neighbor_graph(grid, M, ball_radius, orientations, max_rotation_rad) if with_neighbors else None,
             grid_resolution=float(step),
             ball_radius=float(ball_radius),
         )
 
     @staticmethod
-    def from_params(task_space_params, ball_radius, map_params=None) -> TaskSpace:
+    def from_params(task_space_params, ball_radius, map_params=None, with_neighbors=True) -> TaskSpace:
         """Builds the task space from a scenario's `TaskSpaceParams` (or any object with its fields).
 
         Args:
@@ -276,13 +329,16 @@ class TaskSpace:
             ball_radius: neighbour radius r (m), the scenario's `map.ball_radius`.
             map_params: the scenario's `MapParams` (or a dict of them) for the orientation rule of the
                 neighbour graph (`neighbor_orientations`, `neighbor_rotation_deg`); None: any orientations.
+            with_neighbors: False leaves `neighbors` None (see `from_grid`).
         """
         params = task_space_params
         orientations = orientation_set(
             params.nominal_axes, params.tilt_angles_deg, params.tilt_azimuths_deg, params.include_nominal
         )
         max_rotation_rad = neighbor_rotation_of(map_params, orientations)
-        return TaskSpace.from_grid(params.lower, params.upper, params.step, orientations, ball_radius, max_rotation_rad)
+        return TaskSpace.from_grid(
+            params.lower, params.upper, params.step, orientations, ball_radius, max_rotation_rad, with_neighbors
+        )
 
     @staticmethod
     def of_scenario(scenario) -> TaskSpace:

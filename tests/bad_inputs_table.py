@@ -793,6 +793,7 @@ OUTPUT_DIRECTORIES = [
     ("demo", "--cache-dir", ("demo", "--scenario", SCENE, "--out", "{out}/d"), [SCENE]),
     ("validate", "--cache-dir", ("validate", "--map", MAP, "--out", "{out}/v"), [MAP]),
     ("map", "--resume", ("map", SCENE, "-o", "{out}/m.npz"), [SCENE]),
+    ("map", "--scratch", ("map", SCENE, "-o", "{out}/m.npz", "--workers", "1"), [SCENE]),
 ]
 OUTPUT_CLASSES = {
     "is_a_directory": "{out}/a_directory",

@@ -3,7 +3,9 @@
 Oracle: `GhaMap.build` run serially in this process on the small test scene (525 poses). Every other build
 -- on a Dask LocalCluster of 2 worker processes, with a worker dying mid-chunk, in a local process pool
 that loses a process, interrupted and resumed from its chunk directory -- must reproduce its arrays bit for
-bit (configs, subspaces, R*, classes, edges).
+bit (configs, subspaces, R*, classes, edges, the edges' certified pieces). Since the wavefront runs, the
+candidate pairs and the lifted graph run on the workers too (`wavefront_chunks`), these builds cover those
+stages on every executor.
 """
 
 import os
@@ -31,6 +33,12 @@ def assert_same_map(actual: GhaMap, expected: GhaMap):
         assert a.dtype == b.dtype and a.shape == b.shape, name
         # Bitwise: NaN patterns equal and every float the same bytes.
         assert a.tobytes() == b.tobytes(), f"{name} differs from the serial build"
+    # The IK slot masks (object updates use them) and the certified pieces of every stored edge, too.
+    assert actual.ik_free_mask is not None and actual.ik_free_mask.tobytes() == expected.ik_free_mask.tobytes()
+    assert (actual.edge_pieces is None) == (expected.edge_pieces is None)
+    if expected.edge_pieces is not None:
+        for a, b in zip(actual.edge_pieces, expected.edge_pieces):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), "edge pieces differ from the serial build"
     assert actual.metadata["statistics"]["subspace_costs"] == expected.metadata["statistics"]["subspace_costs"]
     assert actual.metadata["statistics"]["roots"] == expected.metadata["statistics"]["roots"]
 
@@ -75,6 +83,10 @@ def test_dask_local_cluster_build_equals_serial_build(serial_map, dask_client):
     # The workers checked exactly the edge samples the serial build checked in-process.
     assert stats["num_edge_sample_checks"] == serial_map.metadata["statistics"]["num_edge_sample_checks"]
     assert stats["num_edge_checks"] == serial_map.metadata["statistics"]["num_edge_checks"]
+    # Every wavefront run, the candidate pairs and the lifted graph's blocks ran on the cluster too.
+    planner = stats["distributed"]["planner"]
+    assert planner["chunks_computed"]["runs"] == stats["num_runs"] == serial_map.metadata["statistics"]["num_runs"]
+    assert planner["chunks_computed"]["pairs"] == 9 and planner["chunks_computed"]["directed"] == 9
 
 
 def test_worker_lost_mid_chunk_is_rerun_and_the_map_is_unchanged(serial_map, dask_client, crash_flag):

@@ -319,8 +319,15 @@ class DaskMapExecutor(MapExecutor):
             ) from None
 
     def prepare(self, function, argument) -> None:
-        """Runs `function(argument)` on every current worker (in parallel; errors surface here)."""
-        self.client.run(function, argument)
+        """Starts `function(argument)` on every current worker (in parallel) and returns at once."""
+        # Not waited for: one task per current worker, pinned to it, so the workers build their checkers
+        # while the driver builds its own and the task space (chunks queue behind them); a worker whose
+        # warm-up failed repeats it on its first chunk, which reports the error.
+        workers = list(self.client.scheduler_info().get("workers", {}))
+        self._warm_up = [
+            self.client.submit(function, argument, workers=[address], allow_other_workers=False, pure=False)
+            for address in workers
+        ]
 
     def map_chunks(self, function, tasks, on_result) -> None:
         from distributed import as_completed  # lazy: Dask is optional (the `dist` extra)
@@ -355,6 +362,9 @@ class DaskMapExecutor(MapExecutor):
         return f"Dask scheduler {self.client.scheduler.address} ({len(workers)} workers)"
 
     def close(self) -> None:
+        for future in getattr(self, "_warm_up", ()):
+            future.release()
+        self._warm_up = []
         if self._owns_client:
             self.client.close()
 
@@ -450,6 +460,8 @@ class ChunkRunner:
         chunk_seconds: {stage: one list per `run` call (a barrier: e.g. one planner round of edge checks)
             of the worker seconds of each chunk computed} -- what a scheduling model of a bigger cluster
             needs (`benchmarks/bench_map_distributed.py`).
+        call_seconds: {stage: the wall time of each of those `run` calls} (the same barriers): what a
+            barrier took beyond its chunks' worker time is its scheduling and transfer overhead.
     """
 
     def __init__(self, executor: MapExecutor, store=None, on_chunk_done=None):
@@ -460,6 +472,7 @@ class ChunkRunner:
         self.loaded = {}
         self.seconds = {}
         self.chunk_seconds = {}
+        self.call_seconds = {}
 
     def run(self, stage: str, function: Callable, named_tasks: Sequence) -> list:
         """Results of `function(task)` for every (name, task), in the given order.
@@ -498,9 +511,11 @@ class ChunkRunner:
 
         if pending:
             self.executor.map_chunks(function, [named_tasks[index][1] for index in pending], on_result)
-        self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+        wall = time.perf_counter() - start
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + wall
         if round_seconds:
             self.chunk_seconds.setdefault(stage, []).append(round_seconds)
+            self.call_seconds.setdefault(stage, []).append(wall)
         return results
 
     def statistics(self) -> dict:
@@ -513,5 +528,6 @@ class ChunkRunner:
                 stage: [[round(value, 4) for value in values] for values in rounds]
                 for stage, rounds in self.chunk_seconds.items()
             },
+            call_seconds={stage: [round(value, 4) for value in values] for stage, values in self.call_seconds.items()},
             resume_directory=str(self.store.directory) if self.store is not None else None,
         )

@@ -24,7 +24,8 @@ from glfd_drake.gha.map_file import MAP_FORMAT_VERSION, load_scenario_argument, 
 from glfd_drake.gha.planner import PlannerParams, plan_subspaces
 from glfd_drake.gha.pose_class import PoseClass
 from glfd_drake.gha.region_consistency import enforce_region_guarantee
-from glfd_drake.taskspace import TaskSpace
+from glfd_drake.gha.wavefront_chunks import ChunkedWavefronts
+from glfd_drake.taskspace import TaskSpace, neighbor_orientation_mask, neighbor_rotation_of
 
 
 @dataclasses.dataclass
@@ -76,22 +77,31 @@ def build_map(
     disable = not progress
     bar = tqdm(total=5, desc="map", unit="stage", disable=disable, leave=False)
     bar.set_postfix_str("task space")
-    task_space = TaskSpace.from_params(scenario.task_space, scenario.map.ball_radius, map_params)
+    distributed = executor is not None or resume_dir is not None
+    # A distributed build does not hold the neighbour graph: its workers compute it block by block (the
+    # neighbour guarantee's post-pass still reads it whole, in the driver).
+    task_space = TaskSpace.from_params(
+        scenario.task_space,
+        scenario.map.ball_radius,
+        map_params,
+        with_neighbors=not distributed or map_params["region_guarantee"] == "neighbours",
+    )
     arm = make_ur_arm(scenario)
-    collision = make_map_collision_queries(scenario, parallelize=True, arm=arm)
     chunked = None
-    if executor is not None or resume_dir is not None:
-        # Distributed / resumable build: the IK + collision and edge-check stages run in chunks.
+    if distributed:
+        # Distributed / resumable build: every stage that grows with the map runs in chunks. Started
+        # first, so that the workers build their checkers while the driver builds its own.
         chunked = ChunkedMapStages(
-            scenario,
-            dict(map_params, roadmap=roadmap),
-            executor,
-            resume_dir,
-            chunk_options,
-            local_arm=arm,
-            local_collision=collision,
-            progress=progress,
+            scenario, dict(map_params, roadmap=roadmap), executor, resume_dir, chunk_options, progress=progress
         )
+    try:
+        collision = make_map_collision_queries(scenario, parallelize=True, arm=arm)
+    except BaseException:
+        if chunked is not None:
+            chunked.close()
+        raise
+    if chunked is not None:
+        chunked.use_local_context(arm, collision)
     setup_seconds = time.perf_counter() - start
     bar.update(1)
     bar.set_postfix_str(f"IK of {task_space.num_poses} poses")
@@ -137,7 +147,7 @@ def build_map(
         edge_bar.update(len(q_a))
         return free
 
-    roadmap_pose_pairs = _lattice_pair_filter(task_space) if roadmap == "lattice" else None
+    roadmap_pose_pairs = _lattice_pair_filter(task_space) if roadmap == "lattice" and not distributed else None
 
     def edge_work():
         """Configurations inside the edges the checks look at: Drake's samples, or the certified check's."""
@@ -146,18 +156,54 @@ def build_map(
         return collision.num_config_checks
 
     edge_work_before = edge_work()
-    result = plan_subspaces(
-        candidates.node_pose,
-        candidates.node_config,
-        task_space.neighbors,
-        arm.lower,
-        arm.upper,
-        params,
-        check_edges,
-        progress=lambda message: run_bar.set_postfix_str(message),
-        on_runs=run_bar.update,
-        roadmap_pose_pairs=roadmap_pose_pairs,
-    )
+    wavefronts = None
+    try:
+        if chunked is not None:
+            # The candidate pairs, the wavefront runs and their edge checks on the workers (`wavefront_chunks`).
+            wavefronts = ChunkedWavefronts(
+                chunked,
+                scenario.task_space,
+                task_space.num_poses,
+                neighbor_orientation_mask(
+                    task_space.orientations, neighbor_rotation_of(map_params, task_space.orientations)
+                ),
+                scenario.map.ball_radius,
+                candidates.node_pose,
+                candidates.node_config,
+                arm.lower,
+                arm.upper,
+                params,
+                lattice=roadmap == "lattice",
+                scratch_dir=chunked.options.scratch_dir,
+                block_poses=chunked.options.pose_chunk_size,
+                edge_chunk_size=chunked.options.edge_chunk_size,
+            )
+        node_config = candidates.node_config
+        if wavefronts is not None:
+            # The candidates' configurations are in the scratch directory now: the driver reads only
+            # the roots' (a mapped file), and keeps the counts and classes of the candidates.
+            node_config = wavefronts.node_config()
+            candidates = dataclasses.replace(candidates, node_config=np.zeros((0, 6)))
+        result = plan_subspaces(
+            candidates.node_pose,
+            node_config,
+            task_space.neighbors,
+            arm.lower,
+            arm.upper,
+            params,
+            check_edges,
+            progress=lambda message: run_bar.set_postfix_str(message),
+            on_runs=run_bar.update,
+            roadmap_pose_pairs=roadmap_pose_pairs,
+            wavefronts=wavefronts,
+        )
+    except BaseException:
+        # An interrupted build: the scratch files go; finished edge chunks stay in the resume directory.
+        if wavefronts is not None:
+            wavefronts.close()
+        if chunked is not None:
+            chunked.close()
+        raise
     run_bar.close()
     edge_bar.close()
     bar.update(2)
@@ -166,7 +212,11 @@ def build_map(
     edge_pieces = None
     stored_edges = result.edges
     if collision.motion_checker is not None:
-        offsets, breaks, certified = pieces.of_edges(result.configs, result.edges, collision.motion_checker)
+        if wavefronts is not None:
+            offsets, breaks, certified = wavefronts.edge_pieces(result.configs, result.edges, result.edge_pairs)
+            pieces = wavefronts.pieces
+        else:
+            offsets, breaks, certified = pieces.of_edges(result.configs, result.edges, collision.motion_checker)
         edge_pieces = (offsets, breaks)
         stored_edges = result.edges[certified]
     configs, subspace, region_id = result.configs, result.subspace, result.region_id
@@ -197,6 +247,8 @@ def build_map(
     if chunked is not None:
         statistics["num_edge_sample_checks"] = int(chunked.num_edge_sample_checks)
         statistics["distributed"] = chunked.statistics()
+        statistics["distributed"]["planner"] = wavefronts.statistics()
+        wavefronts.close()
         chunked.close()
     metadata = dict(
         format_version=MAP_FORMAT_VERSION,

@@ -16,9 +16,10 @@ scenario it rebuilt hashes differently (different model files or package version
 Why the result is bitwise the serial build's: every per-pose and per-edge computation is elementwise in its
 pose or edge (IK, limit wrapping, one collision query per configuration, edge samples q_a + k/n (q_b - q_a)),
 so it does not depend on which other poses share its chunk; chunk results are concatenated in chunk order,
-whatever order they finished in; and everything order-dependent (candidate pairs, the wavefronts, the
-choice of roots) stays in the driver, unchanged. `tests/test_distributed_map.py` checks this against the
-serial build.
+whatever order they finished in. The planner's stages (candidate pairs, the lifted graph, the wavefront runs
+and their edge checks) run as chunks too (`glfd_drake.gha.wavefront_chunks`, which says why they give the
+serial arrays); the choice of roots and between runs stays in the driver, unchanged.
+`tests/test_distributed_map.py` checks all of it against the serial build.
 """
 
 from __future__ import annotations
@@ -59,11 +60,15 @@ class ChunkOptions:
         edge_chunk_size: edges per edge-check chunk (about 8 interior samples each at 0.1 rad).
         on_chunk_done: optional callable(stage, name) after each finished chunk ("candidates" or "edges");
             an exception it raises interrupts the build (finished chunks stay in the resume directory).
+        scratch_dir: where the planner's chunks (`wavefront_chunks`) keep their files: a directory every
+            worker can read and write (None: the system's temporary directory, right for one machine).
+            They are recomputed when a build resumes (they cost little next to the edge checks).
     """
 
     pose_chunk_size: int = 2048
     edge_chunk_size: int = 4096
     on_chunk_done: object = None
+    scratch_dir: object = None
 
     def __post_init__(self):
         if int(self.pose_chunk_size) < 1 or int(self.edge_chunk_size) < 1:
@@ -189,6 +194,7 @@ def candidates_chunk(task: dict) -> dict:
         num_ik_solutions=candidates.num_ik_solutions.astype(np.int64),
         num_within_limits=candidates.num_within_limits.astype(np.int64),
         num_collision_free=candidates.num_collision_free.astype(np.int64),
+        free_slot_mask=candidates.free_slot_mask,
         seconds=np.array([candidates.seconds["ik"], candidates.seconds["collision"]]),
     )
 
@@ -208,13 +214,15 @@ def edges_chunk(task: dict) -> dict:
     """
     context = worker_context(task["scenario"], task["parallelize"])
     _maybe_crash_once()
-    collision = context.collision
+    return check_motions(context.collision, task["q_a"], task["q_b"])
+
+
+def check_motions(collision, q_a, q_b) -> dict:
+    """The result dict of `edges_chunk` for the motions q_a -> q_b (ends known collision-free)."""
     start = time.perf_counter()
     if collision.motion_checker is not None:
         before = collision.motion_checker.statistics["num_inner_configurations"]
-        certificates = collision.motion_checker.segments_free(
-            task["q_a"], task["q_b"], endpoints_known_free=True, keep_leaves=True
-        )
+        certificates = collision.motion_checker.segments_free(q_a, q_b, endpoints_known_free=True, keep_leaves=True)
         return dict(
             free=np.asarray(certificates.free, dtype=bool),
             num_samples=np.array(
@@ -225,7 +233,7 @@ def edges_chunk(task: dict) -> dict:
             piece_breaks=certificates.leaf_breaks.astype(float),
         )
     before = collision.num_config_checks
-    free = collision.edges_free(task["q_a"], task["q_b"], endpoints_known_free=True)
+    free = collision.edges_free(q_a, q_b, endpoints_known_free=True)
     return dict(
         free=np.asarray(free, dtype=bool),
         num_samples=np.array(collision.num_config_checks - before, dtype=np.int64),
@@ -279,15 +287,19 @@ class ChunkedMapStages:
             store = ChunkStore(resume_dir, description)
         self.runner = ChunkRunner(self.executor, store, self._on_chunk_done)
         self._registered = False
-        if self.executor.in_process and local_arm is not None and local_collision is not None:
-            register_worker_context(self.spec.content_hash, local_arm, local_collision)
-            self._registered = True
-        elif not self.executor.in_process:
+        if not self.executor.in_process:
             self.executor.prepare(prepare_worker, (self.spec, self.executor.worker_parallelize))
+        self.use_local_context(local_arm, local_collision)
         self.progress = progress
         self._bar = None
         self.num_edge_sample_checks = 0
         self.num_edge_rounds = 0
+
+    def use_local_context(self, arm, collision) -> None:
+        """Lets in-process chunks use the caller's arm and checker (nothing for other executors)."""
+        if self.executor.in_process and arm is not None and collision is not None and not self._registered:
+            register_worker_context(self.spec.content_hash, arm, collision)
+            self._registered = True
 
     @property
     def store(self):
@@ -345,7 +357,10 @@ class ChunkedMapStages:
         num_within = joined("num_within_limits", np.int64)
         wall_seconds = time.perf_counter() - start
         ik_seconds = float(worker_seconds[0])
+        # The IK slot masks (chunks stored by an older build may lack them: then the map has none).
+        has_masks = bool(results) and all("free_slot_mask" in result for result in results)
         return Candidates(
+            free_slot_mask=joined("free_slot_mask", np.uint8) if has_masks else None,
             node_pose=np.concatenate(node_pose) if node_pose else empty,
             node_config=node_config,
             num_ik_solutions=joined("num_ik_solutions", np.int64),
@@ -373,7 +388,6 @@ class ChunkedMapStages:
         """
         q_a = np.ascontiguousarray(q_a, dtype=float).reshape(-1, 6)
         q_b = np.ascontiguousarray(q_b, dtype=float).reshape(-1, 6)
-        self.num_edge_rounds += 1
         size = int(self.options.edge_chunk_size)
         named_tasks = []
         for first in range(0, len(q_a), size):
@@ -384,8 +398,16 @@ class ChunkedMapStages:
                     dict(scenario=self.spec, q_a=a, q_b=b, parallelize=self.executor.worker_parallelize),
                 )
             )
-        results = self._run("edges", edges_chunk, named_tasks)
+        return self.merge_edge_results(self._run("edges", edges_chunk, named_tasks))
+
+    def count_edge_results(self, results) -> None:
+        """Counts one round of edge chunks and the configurations they checked (the build's statistics)."""
+        self.num_edge_rounds += 1
         self.num_edge_sample_checks += int(sum(int(result["num_samples"]) for result in results))
+
+    def merge_edge_results(self, results):
+        """(free, piece_offsets or None, piece_breaks or None) of edge chunks' results, in chunk order."""
+        self.count_edge_results(results)
         if not results:
             return np.zeros(0, dtype=bool), None, None
         free = np.concatenate([result["free"].astype(bool) for result in results])

@@ -111,6 +111,7 @@ class PlannerResult:
         roots: (pose, candidate node) of each subspace's accepted root.
         region_id: id of the largest subspace (R*), -1 if nothing was mapped.
         stats: counts and timings (runs, rounds, edge checks, colliding edges, seconds).
+        edge_pairs: (E,) the candidate pair of each stored edge (same order as `edges`).
     """
 
     configs: np.ndarray
@@ -123,6 +124,7 @@ class PlannerResult:
     roots: list
     region_id: int
     stats: dict = field(default_factory=dict)
+    edge_pairs: np.ndarray | None = None  # (E,) candidate pair index of each stored edge, in edges' order
 
 
 @dataclass
@@ -135,6 +137,119 @@ class _RunResult:
     nodes: np.ndarray  # (n,)
     path_cost: np.ndarray  # (n,)
     pair_index: np.ndarray  # candidate pairs of the stored edges
+
+
+def pose_pair_candidates(pose_i, pose_j, pose_offsets, node_config, epsilon, chunk=2_000_000):
+    """(a (P,), b (P,), w (P,)) the candidate pairs within epsilon of some pose pairs, in their order.
+
+    For each pose pair (i, j) in the given order, every candidate a of i and b of j whose wrapped
+    L-infinity distance w is below epsilon, ordered by (slot of a, slot of b). Each pose pair's result
+    depends on its two poses only, so any split of the pose pairs into blocks (the serial build's, or the
+    chunks of a distributed build) concatenates to the same arrays.
+
+    Args:
+        pose_i, pose_j: (Q,) pose indices of the pose pairs.
+        pose_offsets: (N+1,) first candidate node of each pose (candidates sorted by pose).
+        node_config: (L,6) candidate configurations (any 2pi-equivalent); only the nodes of the poses
+            between the smallest and the largest pose index given are read.
+        epsilon: edge bound (rad).
+        chunk: candidate combinations processed per array block (memory bound).
+    """
+    pose_i = np.asarray(pose_i, dtype=np.int64)
+    pose_j = np.asarray(pose_j, dtype=np.int64)
+    counts = np.diff(pose_offsets)
+    keep = (counts[pose_i] > 0) & (counts[pose_j] > 0)
+    pose_i, pose_j = pose_i[keep], pose_j[keep]
+    empty_i = np.zeros(0, dtype=np.int64)
+    if len(pose_i) == 0:
+        return empty_i, empty_i.copy(), np.zeros(0)
+    # Candidates of the poses lo..hi-1 padded per pose, (n, K, 6), NaN where absent: distances of all
+    # K x K candidate combinations of a pose pair in one broadcast (NaN compares False, so padding never
+    # pairs).
+    lo = int(min(pose_i.min(), pose_j.min()))
+    hi = int(max(pose_i.max(), pose_j.max())) + 1
+    local_counts = counts[lo:hi]
+    K = int(local_counts.max())
+    local_pose = np.repeat(np.arange(hi - lo), local_counts)
+    first_node = int(pose_offsets[lo])
+    slot = np.arange(len(local_pose)) + first_node - pose_offsets[lo + local_pose]
+    padded = np.full((hi - lo, max(K, 1), 6), np.nan)
+    padded[local_pose, slot] = wrap_to_pi(np.asarray(node_config[first_node : int(pose_offsets[hi])], dtype=float))
+    flat = padded.reshape(-1, 6)
+    pair_a, pair_b, pair_w = [], [], []
+    block_size = max(1, chunk // max(K * K, 1))
+    for start in range(0, len(pose_i), block_size):
+        block_i = pose_i[start : start + block_size] - lo
+        block_j = pose_j[start : start + block_size] - lo
+        # Joint by joint, keeping only combinations still within epsilon (most fail on the first
+        # joints). Inputs lie in (-pi, pi], so |d| <= 2pi and the wrapped distance is min(|d|, 2pi-|d|).
+        difference = np.abs(padded[block_i, :, None, 0] - padded[block_j, None, :, 0])
+        w = np.minimum(difference, _TWO_PI - difference)
+        which, slot_a, slot_b = np.nonzero(w < epsilon)
+        w = w[which, slot_a, slot_b]
+        row_a = block_i[which] * K + slot_a
+        row_b = block_j[which] * K + slot_b
+        for joint in range(1, 6):
+            difference = np.abs(flat[row_a, joint] - flat[row_b, joint])
+            w = np.maximum(w, np.minimum(difference, _TWO_PI - difference))
+            within = w < epsilon
+            w, row_a, row_b = w[within], row_a[within], row_b[within]
+        pair_a.append(pose_offsets[lo + row_a // K] + row_a % K)
+        pair_b.append(pose_offsets[lo + row_b // K] + row_b % K)
+        pair_w.append(w)
+    return (
+        np.concatenate(pair_a).astype(np.int64),
+        np.concatenate(pair_b).astype(np.int64),
+        np.concatenate(pair_w),
+    )
+
+
+def directed_order(source, target, weight, pair, target_pose):
+    """Directed candidate edges sorted by (source, target pose, weight), stably, and their group ids.
+
+    A group is one (source, target pose): the lifted graph takes the first usable edge of each group.
+    Sorting a subset of the edges whose sources form a contiguous range, kept in the order of the whole,
+    gives the whole's sorted order restricted to that range (the sort is stable and source comes first),
+    which is what lets a distributed build sort the directed edges range by range.
+
+    Returns:
+        (source, target, weight, pair, group), sorted; group counts from 0 within the given edges.
+    """
+    order = np.lexsort((weight, target_pose, source))
+    source, target, weight, pair, target_pose = (
+        source[order],
+        target[order],
+        weight[order],
+        pair[order],
+        target_pose[order],
+    )
+    new_group = np.ones(len(source), dtype=bool)
+    new_group[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
+    return source, target, weight, pair, np.cumsum(new_group) - 1
+
+
+def first_usable_of_groups(usable, group) -> np.ndarray:
+    """Positions of the first usable directed edge of each group (groups contiguous, sorted)."""
+    candidates = np.flatnonzero(usable)
+    first = np.ones(len(candidates), dtype=bool)
+    first[1:] = group[candidates[1:]] != group[candidates[:-1]]
+    return candidates[first]
+
+
+def lifted_csr(source, target, weight, num_nodes) -> scipy.sparse.csr_matrix:
+    """The lifted graph (L,L) CSR of chosen directed edges sorted by source, then target node.
+
+    Built from its arrays directly (the same arrays `csr_matrix((data, (row, col)))` builds from these
+    edges: one edge per (source, target) and, within a source, targets ascending), so that a graph
+    assembled from the chunks of a distributed build is the serial one, array for array.
+    """
+    counts = np.bincount(np.asarray(source, dtype=np.int64), minlength=num_nodes)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    index_dtype = np.int32 if num_nodes < 2**31 and len(target) < 2**31 else np.int64
+    return scipy.sparse.csr_matrix(
+        (np.maximum(weight, _MIN_WEIGHT), np.asarray(target, dtype=index_dtype), indptr.astype(index_dtype)),
+        shape=(num_nodes, num_nodes),
+    )
 
 
 class CandidatePairs:
@@ -155,42 +270,9 @@ class CandidatePairs:
         counts = np.bincount(node_pose, minlength=num_poses)
         offsets = np.concatenate([[0], np.cumsum(counts)])
         upper = scipy.sparse.triu(neighbors, k=1, format="coo")
-        pose_i = upper.row.astype(np.int64)
-        pose_j = upper.col.astype(np.int64)
-        keep = (counts[pose_i] > 0) & (counts[pose_j] > 0)
-        pose_i, pose_j = pose_i[keep], pose_j[keep]
-        # Candidates padded per pose, (N, K, 6), NaN where absent: distances of all K x K candidate
-        # combinations of a pose pair in one broadcast (NaN compares False, so padding never pairs).
-        K = int(counts.max()) if len(counts) else 0
-        slot = np.arange(len(node_pose)) - offsets[node_pose]
-        padded = np.full((num_poses, max(K, 1), 6), np.nan)
-        padded[node_pose, slot] = wrap_to_pi(node_config)
-        pair_a, pair_b, pair_w = [], [], []
-        block_size = max(1, chunk // max(K * K, 1))
-        for start in range(0, len(pose_i), block_size):
-            block_i = pose_i[start : start + block_size]
-            block_j = pose_j[start : start + block_size]
-            # Joint by joint, keeping only combinations still within epsilon (most fail on the first
-            # joints). Inputs lie in (-pi, pi], so |d| <= 2pi and the wrapped distance is min(|d|, 2pi-|d|).
-            difference = np.abs(padded[block_i, :, None, 0] - padded[block_j, None, :, 0])
-            w = np.minimum(difference, _TWO_PI - difference)
-            which, slot_a, slot_b = np.nonzero(w < epsilon)
-            w = w[which, slot_a, slot_b]
-            row_a = block_i[which] * K + slot_a
-            row_b = block_j[which] * K + slot_b
-            flat = padded.reshape(-1, 6)
-            for joint in range(1, 6):
-                difference = np.abs(flat[row_a, joint] - flat[row_b, joint])
-                w = np.maximum(w, np.minimum(difference, _TWO_PI - difference))
-                within = w < epsilon
-                w, row_a, row_b = w[within], row_a[within], row_b[within]
-            pair_a.append(offsets[row_a // K] + row_a % K)
-            pair_b.append(offsets[row_b // K] + row_b % K)
-            pair_w.append(w)
-        empty_i = np.zeros(0, dtype=np.int64)
-        self.a = np.concatenate(pair_a) if pair_a else empty_i
-        self.b = np.concatenate(pair_b) if pair_b else empty_i
-        self.w = np.concatenate(pair_w) if pair_w else np.zeros(0)
+        self.a, self.b, self.w = pose_pair_candidates(
+            upper.row.astype(np.int64), upper.col.astype(np.int64), offsets, node_config, epsilon, chunk
+        )
         self.node_pose = node_pose
         self.node_config = node_config
         self.num_nodes = len(node_pose)
@@ -235,18 +317,7 @@ class CandidatePairs:
             target = np.concatenate([self.b, self.a])
             weight = np.concatenate([self.w, self.w])
             pair = np.concatenate([np.arange(len(self.a)), np.arange(len(self.a))])
-            target_pose = self.node_pose[target]
-            order = np.lexsort((weight, target_pose, source))
-            source, target, weight, pair, target_pose = (
-                source[order],
-                target[order],
-                weight[order],
-                pair[order],
-                target_pose[order],
-            )
-            new_group = np.ones(len(source), dtype=bool)
-            new_group[1:] = (source[1:] != source[:-1]) | (target_pose[1:] != target_pose[:-1])
-            self._directed = (source, target, weight, pair, np.cumsum(new_group) - 1)
+            self._directed = directed_order(source, target, weight, pair, self.node_pose[target])
         return self._directed
 
     def lifted_graph(self, active_node) -> scipy.sparse.csr_matrix:
@@ -256,15 +327,8 @@ class CandidatePairs:
         """
         source, target, weight, pair, group = self._directed_order()
         usable = ~self.forbidden[pair] & active_node[source] & active_node[target]
-        candidates = np.flatnonzero(usable)
-        first = np.ones(len(candidates), dtype=bool)
-        first[1:] = group[candidates[1:]] != group[candidates[:-1]]
-        chosen = candidates[first]
-        graph = scipy.sparse.csr_matrix(
-            (np.maximum(weight[chosen], _MIN_WEIGHT), (source[chosen], target[chosen])),
-            shape=(self.num_nodes, self.num_nodes),
-        )
-        return graph
+        chosen = first_usable_of_groups(usable, group)
+        return lifted_csr(source[chosen], target[chosen], weight[chosen], self.num_nodes)
 
 
 def _evaluate_run(
@@ -362,6 +426,79 @@ def _evaluate_run(
     )
 
 
+class LocalWavefronts:
+    """The planner's runs scored in this process, the stored edges checked through a callable (serial build).
+
+    The planner talks to its runs through this interface (`begin_subspace`, `score`, `result`,
+    `check_edges`, `pairs`); `glfd_drake.gha.wavefront_chunks.ChunkedWavefronts` implements it with the
+    runs and their edge checks on a cluster's workers.
+
+    Args:
+        pairs: CandidatePairs.
+        lower, upper: (6,) joint limits.
+        params: PlannerParams.
+        roadmap_pairs: optional (P,) bool, the kept pairs stored besides the shortest-path tree.
+        check_edges: callable (q_a (M,6), q_b (M,6)) -> (M,) bool (see `plan_subspaces`).
+    """
+
+    def __init__(self, pairs: CandidatePairs, lower, upper, params: PlannerParams, roadmap_pairs, check_edges):
+        self.pairs = pairs
+        self.lower, self.upper, self.params = lower, upper, params
+        self.roadmap_pairs = roadmap_pairs
+        self._check_edges = check_edges
+        self._graph_key = None
+        self._graph = None
+
+    def begin_subspace(self, subspace_id, active_node, num_active) -> None:
+        """A new subspace is planned on the nodes `active_node` ((L,) bool) of `num_active` poses."""
+        self._subspace_id, self._active_node, self._num_active = subspace_id, active_node, num_active
+
+    def score(self, roots, run_indices, knowledge) -> list:
+        """[(J, handle)] of the runs from `roots` ((root pose, root node, root config) each), scored with the
+        current collision knowledge (`knowledge` counts the verifications that forbade pairs)."""
+        key = (self._subspace_id, knowledge)
+        if self._graph_key != key:
+            self._graph = self.pairs.lifted_graph(self._active_node)
+            self._graph_key = key
+        lifted = np.atleast_2d(
+            dijkstra(self._graph, directed=True, indices=[root[1] for root in roots], limit=self.params.c_max)
+        )
+        scored = []
+        for row, (root_pose, root_node, root_config) in enumerate(roots):
+            result = _evaluate_run(
+                self.pairs,
+                lifted[row],
+                root_pose,
+                root_node,
+                root_config,
+                self.lower,
+                self.upper,
+                self.params,
+                self._num_active,
+                self.roadmap_pairs,
+            )
+            scored.append((result.J, result))
+        return scored
+
+    def result(self, handle) -> _RunResult:
+        return handle
+
+    def pair_poses(self, result: _RunResult):
+        """(pose_a, pose_b) of the run's stored pairs."""
+        index = result.pair_index
+        return self.pairs.node_pose[self.pairs.a[index]], self.pairs.node_pose[self.pairs.b[index]]
+
+    def check_edges(self, result: _RunResult, unchecked) -> np.ndarray:
+        """(U,) True where the motion of candidate pair `unchecked[u]`, between the configurations `result`
+        stores for its poses, is collision-free."""
+        pairs = self.pairs
+        q_of_pose = np.full((pairs.num_poses, 6), np.nan)
+        q_of_pose[result.mapped] = result.configs
+        q_a = q_of_pose[pairs.node_pose[pairs.a[unchecked]]]
+        q_b = q_of_pose[pairs.node_pose[pairs.b[unchecked]]]
+        return np.asarray(self._check_edges(q_a, q_b), dtype=bool).reshape(-1)
+
+
 def plan_subspaces(
     node_pose,
     node_config,
@@ -373,22 +510,26 @@ def plan_subspaces(
     progress=None,
     on_runs=None,
     roadmap_pose_pairs=None,
+    wavefronts=None,
 ) -> PlannerResult:
     """Plans up to `max_subspaces` epsilon-GHA subspaces and picks R* (see the module doc).
 
     Args:
         node_pose: (L,) pose index of each candidate configuration, sorted ascending.
         node_config: (L,6) candidate configurations (collision-free, inside the limits modulo 2pi).
-        neighbors: (N,N) symmetric CSR pose adjacency.
+        neighbors: (N,N) symmetric CSR pose adjacency (unused, may be None, when `wavefronts` is given).
         lower, upper: (6,) joint limits.
         params: PlannerParams.
         check_edges: callable (q_a (M,6), q_b (M,6)) -> (M,) bool, True where the straight joint motion is
-            collision-free; called once per batch of not yet checked edges.
+            collision-free; called once per batch of not yet checked edges (unused with `wavefronts`).
         progress: optional callable(str) for one-line status messages.
         on_runs: optional callable(int), told how many wavefront runs were just evaluated.
         roadmap_pose_pairs: optional callable (pose_a (P,), pose_b (P,)) -> (P,) bool choosing which kept
             pairs besides the shortest-path tree are verified and stored as roadmap edges. None stores
             (and so collision-checks) every kept pair, as the reference does.
+        wavefronts: optional object that computes the candidate pairs, scores the runs and checks their
+            edges elsewhere (`wavefront_chunks.ChunkedWavefronts`, on a cluster's workers); None scores
+            them in this process (`LocalWavefronts`). The result is the same either way.
 
     Returns:
         PlannerResult.
@@ -399,11 +540,14 @@ def plan_subspaces(
     node_pose = np.asarray(node_pose, dtype=np.int64)
     if len(node_pose) and np.any(np.diff(node_pose) < 0):
         raise ValueError("node_pose must be sorted")
-    num_poses = neighbors.shape[0]
-    pairs = CandidatePairs(node_pose, node_config, neighbors, params.epsilon)
-    roadmap_pairs = None
-    if roadmap_pose_pairs is not None:
-        roadmap_pairs = np.asarray(roadmap_pose_pairs(node_pose[pairs.a], node_pose[pairs.b]), dtype=bool)
+    if wavefronts is None:
+        pairs = CandidatePairs(node_pose, node_config, neighbors, params.epsilon)
+        roadmap_pairs = None
+        if roadmap_pose_pairs is not None:
+            roadmap_pairs = np.asarray(roadmap_pose_pairs(node_pose[pairs.a], node_pose[pairs.b]), dtype=bool)
+        wavefronts = LocalWavefronts(pairs, lower, upper, params, roadmap_pairs, check_edges)
+    pairs = wavefronts.pairs
+    num_poses = pairs.num_poses
     pairs_time = time.perf_counter() - start_time
     rng = np.random.default_rng(params.seed)
 
@@ -411,7 +555,7 @@ def plan_subspaces(
     chosen_node = np.full(num_poses, -1, dtype=np.int64)
     subspace = np.full(num_poses, -1, dtype=np.int64)
     path_cost = np.full(num_poses, np.inf)
-    edge_pairs = []
+    edge_pairs, edge_poses = [], []
     sizes, costs, roots = [], [], []
     has_candidate = np.zeros(num_poses, dtype=bool)
     has_candidate[node_pose] = True
@@ -443,57 +587,43 @@ def plan_subspaces(
                 run_roots.append((int(root_pose), int(node), np.asarray(q, dtype=float)))
         if not run_roots:
             continue
-        active_node = subspace[node_pose] < 0
-        num_active = len(open_poses)
+        wavefronts.begin_subspace(subspace_id, subspace[node_pose] < 0, len(open_poses))
         # Lazy evaluation: every run is scored once without collision knowledge; then the best run is
         # verified; when its edges reveal collisions, the forbidden pairs make every score stale, and a
         # stale run is re-scored only when it comes out best again. The accepted run is current (its J
         # exact, all its stored edges checked) and no other run's latest score beats it.
         knowledge = 0  # bumped whenever pairs become forbidden
         scored_with = []
-        results = []
-        graph_knowledge = None
+        scores, handles = [], []
         while True:
-            if graph_knowledge != knowledge:
-                graph = pairs.lifted_graph(active_node)
-                graph_knowledge = knowledge
-            stale = [k for k in range(len(run_roots)) if k >= len(results) or scored_with[k] != knowledge]
-            if not results:
+            stale = [k for k in range(len(run_roots)) if k >= len(scores) or scored_with[k] != knowledge]
+            if not scores:
                 stale_batch = stale
             else:
-                best = min(range(len(results)), key=lambda k: (results[k].J, k))
+                best = min(range(len(scores)), key=lambda k: (scores[k], k))
                 stale_batch = [best] if best in stale else []
             if stale_batch:
                 stats["num_rounds"] += 1
                 wave_start = time.perf_counter()
-                lifted = np.atleast_2d(
-                    dijkstra(graph, directed=True, indices=[run_roots[k][1] for k in stale_batch], limit=params.c_max)
-                )
-                for row, k in enumerate(stale_batch):
-                    r = run_roots[k]
-                    scored = _evaluate_run(
-                        pairs, lifted[row], r[0], r[1], r[2], lower, upper, params, num_active, roadmap_pairs
-                    )
-                    if k < len(results):
-                        results[k], scored_with[k] = scored, knowledge
+                scored = wavefronts.score([run_roots[k] for k in stale_batch], stale_batch, knowledge)
+                for k, (J, handle) in zip(stale_batch, scored):
+                    if k < len(scores):
+                        scores[k], handles[k], scored_with[k] = J, handle, knowledge
                     else:
-                        results.append(scored)
+                        scores.append(J)
+                        handles.append(handle)
                         scored_with.append(knowledge)
                 stats["num_runs"] += len(stale_batch)
                 if on_runs is not None:
                     on_runs(len(stale_batch))
                 stats["wavefront_seconds"] += time.perf_counter() - wave_start
                 continue
-            result = results[best]
+            result = wavefronts.result(handles[best])
             unchecked = result.pair_index[~pairs.checked[result.pair_index]]
             if len(unchecked) == 0:
                 break
             check_start = time.perf_counter()
-            q_of_pose = np.full((num_poses, 6), np.nan)
-            q_of_pose[result.mapped] = result.configs
-            q_a = q_of_pose[node_pose[pairs.a[unchecked]]]
-            q_b = q_of_pose[node_pose[pairs.b[unchecked]]]
-            free = np.asarray(check_edges(q_a, q_b), dtype=bool).reshape(-1)
+            free = wavefronts.check_edges(result, unchecked)
             pairs.checked[unchecked] = True
             pairs.free[unchecked] = free
             stats["num_edge_checks"] += len(unchecked)
@@ -509,6 +639,7 @@ def plan_subspaces(
         subspace[result.mapped] = subspace_id
         path_cost[result.mapped] = result.path_cost
         edge_pairs.append(result.pair_index)
+        edge_poses.append(wavefronts.pair_poses(result))
         sizes.append(len(result.mapped))
         costs.append(result.J)
         roots.append((result.root_pose, result.root_node))
@@ -522,9 +653,17 @@ def plan_subspaces(
     renumber[used] = np.arange(len(used))
     subspace = np.where(subspace >= 0, renumber[np.maximum(subspace, 0)], -1)
     pair_index = np.concatenate(edge_pairs) if edge_pairs else np.zeros(0, dtype=np.int64)
-    edges = np.stack([node_pose[pairs.a[pair_index]], node_pose[pairs.b[pair_index]]], axis=1)
-    edges = np.sort(edges, axis=1)
-    edges = edges[np.lexsort((edges[:, 1], edges[:, 0]))] if len(edges) else edges.reshape(0, 2)
+    empty = np.zeros(0, dtype=np.int64)
+    edges = np.stack(
+        [
+            np.concatenate([poses[0] for poses in edge_poses]) if edge_poses else empty,
+            np.concatenate([poses[1] for poses in edge_poses]) if edge_poses else empty,
+        ],
+        axis=1,
+    )
+    edges.sort(axis=1)  # in place: a million-pose map has millions of edges
+    order = np.lexsort((edges[:, 1], edges[:, 0])) if len(edges) else np.zeros(0, dtype=np.int64)
+    edges = edges[order] if len(edges) else edges.reshape(0, 2)
     region_id = int(np.argmax(sizes)) if sizes else -1
     stats["total_seconds"] = time.perf_counter() - start_time
     return PlannerResult(
@@ -532,10 +671,11 @@ def plan_subspaces(
         node=chosen_node,
         subspace=subspace,
         path_cost=path_cost,
-        edges=edges.astype(np.int64),
+        edges=edges.astype(np.int64, copy=False),
         subspace_sizes=sizes,
         subspace_costs=costs,
         roots=roots,
         region_id=region_id,
         stats=stats,
+        edge_pairs=pair_index[order].astype(np.int64),
     )
