@@ -178,12 +178,21 @@ def test_npy_files_concatenate_and_parts_are_written_one_after_another(tmp_path)
 def test_distributed_build_never_builds_the_whole_neighbour_graph_or_pairs_in_the_driver(tmp_path, monkeypatch):
     """In-process chunks (a resumable build) run the distributed stages; the whole-map structures of the
     serial planner must not be built at all, and the map must still be the serial one."""
+    from pydrake.common.yaml import yaml_dump_typed
+
     from glfd_drake import taskspace
     from glfd_drake.gha import planner
     from glfd_drake.gha.map_chunks import ChunkOptions
     from glfd_drake.gha.region import GhaMap
+    from glfd_drake.scenario import _SCENARIO_KEY, load_scenario
 
-    serial = GhaMap.build(SMALL_SCENE, progress=False)
+    # Without the neighbour guarantee (the reference's semantics): its post-pass still reads the whole
+    # neighbour graph in the driver.
+    scenario = load_scenario(SMALL_SCENE)
+    scenario.map.region_guarantee = "tree"
+    scene = tmp_path / "small_scene_tree.yaml"
+    scene.write_text(yaml_dump_typed(scenario, child_name=_SCENARIO_KEY))
+    serial = GhaMap.build(scene, progress=False)
 
     def refuse(*args, **kwargs):
         raise AssertionError("a whole-map structure was built in a distributed build")
@@ -191,7 +200,7 @@ def test_distributed_build_never_builds_the_whole_neighbour_graph_or_pairs_in_th
     monkeypatch.setattr(taskspace, "neighbor_graph", refuse)
     monkeypatch.setattr(planner, "CandidatePairs", refuse)
     chunked = GhaMap.build(
-        SMALL_SCENE,
+        scene,
         progress=False,
         resume_dir=tmp_path / "resume",
         chunk_options=ChunkOptions(pose_chunk_size=100, edge_chunk_size=500, scratch_dir=tmp_path / "scratch"),
