@@ -317,14 +317,17 @@ def part_f(gha_map=None, step=0.03):
         gha_map.remove_object(update)
     collision = gha_map._collision
     mapped = np.flatnonzero(gha_map.subspace >= 0)
-    collision.checker.AddCollisionShapeToFrame("peer", collision.checker.plant().world_frame(), shape, RigidTransform([0.45, 0.0, 0.1]))
+    collision.checker.AddCollisionShapeToFrame(
+        "peer", collision.checker.plant().world_frame(), shape, RigidTransform([0.45, 0.0, 0.1])
+    )
     start = time.perf_counter()
     collision.configs_free(gha_map.configs[mapped])
     configs_only = time.perf_counter() - start
     collision.checker.RemoveAllAddedCollisionShapes("peer")
     ours = float(np.median(moves))
     print(
-        f"  ours: {1000 * ours:.1f} ms median per move ({len(moves)} moves, p90 {1000 * np.percentile(moves, 90):.1f} ms; "
+        f"  ours: {1000 * ours:.1f} ms median per move ({len(moves)} moves, "
+        f"p90 {1000 * np.percentile(moves, 90):.1f} ms; "
         f"{min(removed)}..{max(removed)} poses out of R*; first placement {first.seconds:.2f} s with the caches); "
         f"stages (median ms): " + ", ".join(f"{k} {1000 * np.median(v):.1f}" for k, v in stages.items())
     )
@@ -496,6 +499,7 @@ def main():
         part_f(default_map)
     if "m" in args.parts:
         part_m(args.multires_orientations, args.multires_scenes.split(","))
+
 
 if __name__ == "__main__":
     main()

@@ -66,11 +66,14 @@ def main():
         print(
             f"{name}: {gha_map.num_poses:,} poses, build {seconds:.1f} s wall / {cpu:.1f} s CPU (load "
             f"{load_before:.1f} -> {os.getloadavg()[0]:.1f}); stages: IK+collision "
-            f"{stats['ik_seconds'] + stats['config_check_seconds']:.1f} s, wavefronts {stats['wavefront_seconds']:.1f} s, "
+            f"{stats['ik_seconds'] + stats['config_check_seconds']:.1f} s, "
+            f"wavefronts {stats['wavefront_seconds']:.1f} s, "
             f"edge checks {stats['edge_check_seconds']:.1f} s, guarantee {guarantee.get('seconds', 0.0):.1f} s; "
             f"R* {int(gha_map.region.sum()):,}, edges {len(gha_map.edges):,}; neighbour pairs in subspaces "
-            f"{guarantee.get('num_neighbour_pairs', '-')}, beyond epsilon {guarantee.get('num_pairs_beyond_epsilon', '-')}, "
-            f"certified {guarantee.get('num_pairs_certified', '-')} ({guarantee.get('num_pairs_colliding', '-')} collide), "
+            f"{guarantee.get('num_neighbour_pairs', '-')}, "
+            f"beyond epsilon {guarantee.get('num_pairs_beyond_epsilon', '-')}, "
+            f"certified {guarantee.get('num_pairs_certified', '-')} "
+            f"({guarantee.get('num_pairs_colliding', '-')} collide), "
             f"seams {guarantee.get('num_seams', '-')}, poses removed {guarantee.get('num_poses_removed', '-')}",
             flush=True,
         )

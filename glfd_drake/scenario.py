@@ -552,7 +552,8 @@ def _validate_fields(scenario: Scenario, file_name: str) -> None:
     if not (math.isfinite(parameters.neighbor_rotation_deg) and 0.0 <= parameters.neighbor_rotation_deg <= 180.0):
         _fail(
             file_name,
-            f"scenario.map.neighbor_rotation_deg must be in [0, 180] (0: derived), got {parameters.neighbor_rotation_deg}",
+            "scenario.map.neighbor_rotation_deg must be in [0, 180] (0: derived), "
+            f"got {parameters.neighbor_rotation_deg}",
         )
     if parameters.ball_radius < task_space.step:
         _fail(

@@ -18,8 +18,8 @@ from glfd_drake import cli
 from glfd_drake.gha.candidates import RobotCollisionQueries
 from glfd_drake.gha.map_collision import map_motion_checker
 from glfd_drake.gha.pose_class import PoseClass
-from glfd_drake.gha.region_consistency import remove_seams, seam_cover
 from glfd_drake.gha.region import MAP_COLLISION_PADDING, MAP_FORMAT_VERSION, GhaMap, StaleMapError
+from glfd_drake.gha.region_consistency import remove_seams, seam_cover
 from glfd_drake.scenario import load_scenario, make_collision_checker, make_plant, make_ur_arm, tcp_frame
 
 DATA = Path(__file__).parent / "data"
@@ -126,8 +126,10 @@ def brute_force_pairs_of(poses, params, members):
     max_angle = np.inf
     if params["neighbor_orientations"] == "nearby":
         unique = np.unique(np.round(rotations.reshape(-1, 9), 9), axis=0).reshape(-1, 3, 3)
-        max_angle = neighbor_rotation_rad(unique) if params["neighbor_rotation_deg"] == 0 else np.deg2rad(
-            params["neighbor_rotation_deg"]
+        max_angle = (
+            neighbor_rotation_rad(unique)
+            if params["neighbor_rotation_deg"] == 0
+            else np.deg2rad(params["neighbor_rotation_deg"])
         )
     pairs = []
     positions = poses[members, :3, 3]
@@ -458,11 +460,11 @@ def test_the_fast_update_is_conservative_and_close_to_the_exact_one(scenario):
 
 
 def full_certified_recheck(scenario, before, objects):
-    """{colliding poses, ok: edges free, region, queries, certified checker} of a full certified re-check of the object-free map state `before` (its
-    arrays) with `objects` [(name, shape, X_WO)] placed: a fresh padded checker with the objects checks
-    every mapped configuration and certifies every stored edge from scratch; each subspace keeps its
-    largest component, the seams of the neighbour guarantee (when the scene asks for it) go as the map's
-    cover rule says, and R* is the largest subspace (the old R*'s id on ties)."""
+    """{colliding poses, ok: edges free, region, queries, certified checker} of a full certified re-check of
+    the object-free map state `before` (its arrays) with `objects` [(name, shape, X_WO)] placed: a fresh padded
+    checker with the objects checks every mapped configuration and certifies every stored edge from scratch;
+    each subspace keeps its largest component, the seams of the neighbour guarantee (when the scene asks for
+    it) go as the map's cover rule says, and R* is the largest subspace (the old R*'s id on ties)."""
     queries = fresh_queries(scenario, padded=True)
     for name, shape, X_WO in objects:
         queries.checker.AddCollisionShapeToFrame(name, queries.checker.plant().world_frame(), shape, X_WO)
@@ -496,9 +498,7 @@ def full_certified_recheck(scenario, before, objects):
     sizes = np.bincount(subspace[subspace >= 0])
     old_region_id = np.unique(before["subspace"][before["region"]])[0]
     region_id = old_region_id if sizes[old_region_id] == sizes.max() else int(np.argmax(sizes))
-    return dict(
-        colliding=colliding, ok=ok, region=subspace == region_id, queries=queries, certified=certified
-    )
+    return dict(colliding=colliding, ok=ok, region=subspace == region_id, queries=queries, certified=certified)
 
 
 @pytest.mark.slow
@@ -511,9 +511,15 @@ def test_a_moving_box_gives_after_every_move_what_a_full_recheck_gives_at_its_ne
     shape = Box(0.2, 0.2, 0.2)
     # Off-grid places (no exact contacts) stepping across R* (the box swallows part of it in the middle)
     # and back, with turns about z; the first place is beside the task space (nothing removed).
-    places = [(0.437, -0.913, 0.113, 0.0), (0.437, -0.313, 0.113, 0.0), (0.447, -0.213, 0.113, 10.0),
-              (0.457, -0.013, 0.123, 25.0), (0.447, 0.187, 0.113, 40.0), (0.437, -0.113, 0.113, 20.0),
-              (0.437, -0.913, 0.113, 0.0)]
+    places = [
+        (0.437, -0.913, 0.113, 0.0),
+        (0.437, -0.313, 0.113, 0.0),
+        (0.447, -0.213, 0.113, 10.0),
+        (0.457, -0.013, 0.123, 25.0),
+        (0.447, 0.187, 0.113, 40.0),
+        (0.437, -0.113, 0.113, 20.0),
+        (0.437, -0.913, 0.113, 0.0),
+    ]
     X_of = [RigidTransform(RotationMatrixZ(yaw), [x, y, z]) for x, y, z, yaw in places]
     update = gha_map.update_for_object(shape, X_of[0], name="box")
     assert len(update.removed) == 0
@@ -528,8 +534,10 @@ def test_a_moving_box_gives_after_every_move_what_a_full_recheck_gives_at_its_ne
         np.testing.assert_array_equal(np.sort(update.removed), np.flatnonzero(before["region"] & ~region))
         # Every stored edge left is certified with the box where it is now, with the pieces the map keeps.
         left = certified.segments_free(
-            gha_map.configs[gha_map.edges[:, 0]], gha_map.configs[gha_map.edges[:, 1]],
-            endpoints_known_free=True, keep_leaves=True,
+            gha_map.configs[gha_map.edges[:, 0]],
+            gha_map.configs[gha_map.edges[:, 1]],
+            endpoints_known_free=True,
+            keep_leaves=True,
         )
         assert left.free.all()
         np.testing.assert_array_equal(left.leaf_offsets, gha_map.edge_pieces[0])

@@ -47,8 +47,15 @@ def test_object_datagrams_round_trip_and_reject_garbage():
         np.testing.assert_allclose(p_out, p, rtol=0, atol=1e-15)
         np.testing.assert_allclose(q_out, q, rtol=0, atol=1e-15)
     good = encode_object_datagram("box_0", 1.0, p, q)
-    for bad in (good.partition(b";")[2], b";" + good.partition(b";")[2], b"box 0;" + good.partition(b";")[2],
-                b"x" * 65 + b";" + good.partition(b";")[2], b"box_0;1,2,3", b"box_0;1,0,0,0,2,0,0,0", b"\xff;"):
+    for bad in (
+        good.partition(b";")[2],
+        b";" + good.partition(b";")[2],
+        b"box 0;" + good.partition(b";")[2],
+        b"x" * 65 + b";" + good.partition(b";")[2],
+        b"box_0;1,2,3",
+        b"box_0;1,0,0,0,2,0,0,0",
+        b"\xff;",
+    ):
         assert parse_object_datagram(bad) is None, bad
     with pytest.raises(ValueError, match="object id"):
         encode_object_datagram("a;b", 1.0, p, q)
@@ -79,8 +86,12 @@ def test_a_box_moved_by_udp_datagrams_moves_r_star_and_the_voxels_in_the_guidanc
     region_at_start = gha_map.region.copy()
     object_source = UdpObjectPoseSource([placed.name], port=0)
     diagram = build_guidance_diagram(
-        gha_map.scenario, gha_map, DemoPoseSource.replay(_line_demo()), None,
-        object_source=object_source, placed_objects=[placed],
+        gha_map.scenario,
+        gha_map,
+        DemoPoseSource.replay(_line_demo()),
+        None,
+        object_source=object_source,
+        placed_objects=[placed],
     )
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -91,8 +102,12 @@ def test_a_box_moved_by_udp_datagrams_moves_r_star_and_the_voxels_in_the_guidanc
     raw = __import__("socket").socket(__import__("socket").AF_INET, __import__("socket").SOCK_DGRAM)
     try:
         # Across R* and back, with turns about z (poses of the box's frame O: the centre of its bottom face).
-        places = [(0.437, -0.313, 0.013, 0.0), (0.447, -0.213, 0.013, 10.0), (0.457, -0.013, 0.023, 25.0),
-                  (0.437, -0.913, 0.013, 0.0)]
+        places = [
+            (0.437, -0.313, 0.013, 0.0),
+            (0.447, -0.213, 0.013, 10.0),
+            (0.457, -0.013, 0.023, 25.0),
+            (0.437, -0.913, 0.013, 0.0),
+        ]
         removed, shown = [], []
         for k, (x, y, z, yaw) in enumerate(places):
             X_WO = RigidTransform(RotationMatrix.MakeZRotation(np.radians(yaw)), [x, y, z])
@@ -103,7 +118,7 @@ def test_a_box_moved_by_udp_datagrams_moves_r_star_and_the_voxels_in_the_guidanc
             if k:
                 sender.Send(placed.name, 10.0 + k - 1.5, [0.9, 0.9, 0.9])  # before the last accepted one
             sender.Send(placed.name, 10.0 + k, [x, y, z], [q.w(), q.x(), q.y(), q.z()])
-            _run_until(simulator, lambda: updater.GetStatistics(context).num_updates == k + 1)
+            _run_until(simulator, lambda k=k: updater.GetStatistics(context).num_updates == k + 1)
             # The oracle: the map file with the box placed once where the stream put it.
             fresh = GhaMap.load(small_map_path, SMALL_SCENE)
             oracle = fresh.update_for_object(placed.shape, X_WO @ RigidTransform([0, 0, 0.1]), name="box_0")
@@ -117,9 +132,16 @@ def test_a_box_moved_by_udp_datagrams_moves_r_star_and_the_voxels_in_the_guidanc
             X_WT = diagram.GetOutputPort("X_WT").Eval(context).GetAsMatrix4()
             voxels = diagram.GetOutputPort("voxels").Eval(context)
             expected = visible_voxels(
-                X_WT, fresh.positions, fresh.pose_class, tool_axes=fresh.tool_axes,
-                voxel_size=fresh.grid_resolution, axis_similarity_threshold=arrays.axis_similarity_threshold,
-                near_distance=0.15, far_opacity=0.15, near_opacity=0.9, hide_radius=0.10,  # the filter's defaults
+                X_WT,
+                fresh.positions,
+                fresh.pose_class,
+                tool_axes=fresh.tool_axes,
+                voxel_size=fresh.grid_resolution,
+                axis_similarity_threshold=arrays.axis_similarity_threshold,
+                near_distance=0.15,
+                far_opacity=0.15,
+                near_opacity=0.9,
+                hide_radius=0.10,  # the filter's defaults
             )
             np.testing.assert_array_equal(voxels.indices, expected.indices)
             np.testing.assert_array_equal(voxels.classes, expected.classes)

@@ -248,7 +248,11 @@ def _write_variant(tmp_path, old, new):
         ("    step: 0.05\n", "    step: 0.0001\n", "poses"),
         ("    ball_radius: 0.08\n", "    ball_radius: 0.01\n", "scenario.map.ball_radius"),
         ("    epsilon: 1.0\n", "    epsilon: 0.0\n", "scenario.map.epsilon"),
-        ("    seed: 0\n", "    seed: 0\n    region_guarantee: always\n", "scenario.map.region_guarantee must be one of"),
+        (
+            "    seed: 0\n",
+            "    seed: 0\n    region_guarantee: always\n",
+            "scenario.map.region_guarantee must be one of",
+        ),
         ("    seed: 0\n", "    seed: 0\n    neighbor_orientations: some\n", "scenario.map.neighbor_orientations"),
         ("    seed: 0\n", "    seed: 0\n    neighbor_rotation_deg: -5.0\n", "scenario.map.neighbor_rotation_deg"),
         ("    nominal_axes: [[0.0, 0.0, -1.0]]\n", "    nominal_axes: [[0.0, 0.0, 0.0]]\n", "nominal_axes[0]"),

@@ -327,7 +327,6 @@ class ClearanceBounds:
             result[~environment] = usable & overlap
         return result
 
-
     def certainly_colliding_environment(self, inscribed_ends, pairs) -> np.ndarray:
         """(K,) `certainly_colliding` of environment pairs `pairs` (K,) from the world ends (K,2,3) of their
         robot geometry's inscribed capsule (`ConfigurationPoses.inscribed`, which callers may keep)."""

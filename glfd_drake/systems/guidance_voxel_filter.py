@@ -78,7 +78,6 @@ class GuidanceMapArrays:
         bounds = (positions.min(axis=0) - 0.5 * voxel_size, positions.max(axis=0) + 0.5 * voxel_size)
         return cls(positions, tool_axes, pose_class, ids, voxel_size, threshold, snapshot, bounds)
 
-
     def after_update(self, gha_map) -> GuidanceMapArrays:
         """The arrays of the same map after object updates (`update_for_object`, `move_object`,
         `remove_object`): they change only the classes and what the tool status reads, so the positions, axes,
