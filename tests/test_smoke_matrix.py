@@ -1,4 +1,4 @@
-"""Every `glfd` subcommand on every shipped scene and on every UR model (issue 16's goal), through the CLI.
+"""Every `glfd` subcommand on every shipped scene and on every UR model (issue 16), through the CLI.
 
 Each configuration is a scene on a coarser grid (0.1 m, the ball radius scaled with it; everything else
 the scene's own): the five shipped scenes, and the default cell with each other UR model in the UR5's place
@@ -6,7 +6,8 @@ the scene's own): the five shipped scenes, and the default cell with each other 
 beside the bench level with the wall, a home found by the analytic IK). Each scene carries the orientations
 the validation adds (`validation_scenario`), so one map serves every command. Per configuration: map,
 inspect, validate, guide (the validation's Sawyer CSV, or a replayed demonstration on a scene without a
-wall), learn, rollout, reproduce, export and execute (a dry run) of what it reproduced, study, suggest, and
+wall), learn and rollout (on the scenes: they know no robot), reproduce, export and execute (a dry run) of what it
+reproduced, study (on the scenes and three of the other arms), suggest, and
 on the shipped scenes the whole demo (without its study stage, which ran on its own). Exit 0 or 3 ("no"
 answers) count as running; a scene without a wall must refuse validate and demo with exit 2 naming
 `validation.wall`. Nothing may raise.
@@ -33,6 +34,8 @@ from glfd_drake.scenario import load_scenario, models_directory
 SCENES = models_directory() / "scenes"
 SHIPPED = ("workbench_wall", "turned_wall_clamp", "lowered_notched_table", "hap_reference", "hap_reference_wall")
 OTHER_URS = tuple(name for name in ur.UR_MODELS if name != "ur5")
+# The study on the smallest, a mid-size and the largest other arm (each other arm runs every other command).
+STUDY_URS = ("ur3", "ur10e", "ur30")
 COARSE_STEP = 0.1
 UR5_REACH = abs(ur.UR5.a2) + abs(ur.UR5.a3)
 
@@ -153,8 +156,9 @@ def test_every_subcommand_runs(kind, name, tmp_path, capsys):
         capsys, ["guide", map_path, "--source", source, "--realtime", "0", "--record", tmp_path / "g.csv"], (0,)
     )
     assert "WARNING" not in captured.err
-    run(capsys, ["learn", demo_csv, "-o", tmp_path / "model.npz"], allowed=(0,))
-    run(capsys, ["rollout", tmp_path / "model.npz", "-o", tmp_path / "rollout.csv"], allowed=(0,))
+    if kind == "scene":  # learn and rollout know no robot: once per shipped scene is enough
+        run(capsys, ["learn", demo_csv, "-o", tmp_path / "model.npz"], allowed=(0,))
+        run(capsys, ["rollout", tmp_path / "model.npz", "-o", tmp_path / "rollout.csv"], allowed=(0,))
     run(capsys, ["reproduce", map_path, demo_csv, "-o", tmp_path / "joints.csv", "--report", tmp_path / "r.json"])
     joints = tmp_path / "joints.csv"
     if joints.exists():  # reproduce writes the samples it reached, nothing when it reached none
@@ -163,7 +167,9 @@ def test_every_subcommand_runs(kind, name, tmp_path, capsys):
         run(capsys, ["export", joints, "--urscript", script, "--model", robot])
         if script.exists():
             run(capsys, ["execute", script, "--robot", "127.0.0.1", "--model", robot])  # a dry run
-    run(capsys, ["study", "--map", map_path, "--participants", 1, "--attempts", 1, "--out", tmp_path / "study"], (0,))
+    if kind == "scene" or name in STUDY_URS:  # the study's code is robot-independent beyond the map it reads
+        study = ["study", "--map", map_path, "--participants", 1, "--attempts", 1, "--out", tmp_path / "study"]
+        run(capsys, study, (0,))
     run(capsys, ["suggest", map_path, "--object", "box:0.2,0.1,0.08", "--seam=-0.1,-0.05,0.08:0.1,-0.05,0.08"])
     if kind == "scene":
         demo = ["demo", "--scenario", scene, "--cache-dir", cache, "--out", tmp_path / "demo", "--participants", 0]

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from glfd_drake.atomic_files import atomic_output, savez_atomically
 from glfd_drake.gha.chunk_store import array_digest
@@ -145,8 +146,6 @@ def pairs_chunk(task: dict) -> dict:
     reader = _reader(task["scratch"])
     key = ("tree", tuple(task["lower"]), tuple(task["upper"]), float(task["step"]))
     if getattr(reader, "tree_key", None) != key:
-        from scipy.spatial import cKDTree
-
         reader.positions = grid_positions(task["lower"], task["upper"], task["step"])
         reader.tree = cKDTree(reader.positions)
         reader.tree_key = key
@@ -311,6 +310,7 @@ def run_edges_chunk(task: dict) -> dict:
     Returns:
         the dict of `map_chunks.edges_chunk`.
     """
+    # lazy: map_chunks brings the collision checker's modules (pydrake), needed only by a worker that checks edges
     from glfd_drake.gha.map_chunks import (
         _maybe_crash_once,
         check_motions,
