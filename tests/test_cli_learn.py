@@ -61,6 +61,7 @@ def test_bad_inputs_exit_2_with_a_message_naming_the_place(demo_csv, tmp_path, c
     assert not (tmp_path / "m.npz").exists()
 
 
+@pytest.mark.slow
 def test_console_script_learns_a_model(demo_csv, tmp_path):
     model_path = tmp_path / "model.npz"
     result = subprocess.run(

@@ -29,6 +29,7 @@ def files(tmp_path_factory):
     return dict(directory=directory, map=str(map_path), inside=str(inside), wall=str(wall))
 
 
+@pytest.mark.slow
 def test_reproducible_demo_exits_0_and_writes_what_the_library_computes(files, capsys):
     joints_path = files["directory"] / "joints.csv"
     report_path = files["directory"] / "report.json"
@@ -46,6 +47,7 @@ def test_reproducible_demo_exits_0_and_writes_what_the_library_computes(files, c
     assert report.max_joint_step == expected_report.max_joint_step
 
 
+@pytest.mark.slow
 def test_demo_through_the_wall_exits_3_and_prints_the_failures_in_words(files, capsys):
     code = cli.main(["reproduce", files["map"], files["wall"]])
     out = capsys.readouterr().out
@@ -54,6 +56,7 @@ def test_demo_through_the_wall_exits_3_and_prints_the_failures_in_words(files, c
     assert "collision (weld_tool::body with wall)" in out
 
 
+@pytest.mark.slow
 def test_naive_method_and_fit_option(files, capsys):
     code = cli.main(
         [
@@ -129,6 +132,7 @@ def test_console_script_exit_code(files):
     assert "collision" in result.stdout
 
 
+@pytest.mark.slow
 def test_meshcat_option_publishes_the_reproduction(files, capsys):
     code = cli.main(["reproduce", files["map"], files["inside"], "--meshcat"])
     out = capsys.readouterr().out
@@ -136,6 +140,7 @@ def test_meshcat_option_publishes_the_reproduction(files, capsys):
     assert "Meshcat: http://" in out
 
 
+@pytest.mark.slow
 def test_a_demonstration_3x_too_fast_reproduces_after_retiming_and_exports_robot_programs(files, capsys):
     from glfd_drake.reproduction.retiming import finite_difference_ratios
     from glfd_drake.robot_programs import read_ros2_trajectory, read_urscript

@@ -78,6 +78,7 @@ def drake_points(checker, motion, q, points_G):
     return world
 
 
+@pytest.mark.slow
 def test_segment_box_distance_matches_a_dense_sampling_of_the_segment():
     rng = np.random.default_rng(3)
     start = rng.normal(0.0, 0.3, (1000, 3))
@@ -214,6 +215,7 @@ def test_pair_distances_and_slab_gaps_change_no_more_than_their_bounds(checker, 
         assert np.all(slab_variation <= motion.motion.slab_displacement(dq[None])[0] + 1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["Box", "Sphere", "Cylinder"])
 def test_clearance_bounds_are_below_drakes_distance_and_configurations_are_decided_as_drake_does(scenario, arm, kind):
     from pydrake.geometry import Box, Cylinder, Sphere
@@ -277,6 +279,7 @@ def motions_near_obstacles(scenario, arm):
     return np.array(starts), np.array(ends)
 
 
+@pytest.mark.slow
 def test_certified_free_motions_never_collide_under_a_fine_recheck_with_the_tool(
     scenario, motion, motions_near_obstacles
 ):

@@ -32,6 +32,7 @@ def demonstration():
     return Demonstration.from_poses(t, X)
 
 
+@pytest.mark.slow
 def test_reproduction_diagram_plays_the_retimed_motion_within_the_limits(demonstration):
     gha_map, robot = reproduction_map(), reproduction_robot()
     model = CartesianDmp(50).fit(demonstration)
@@ -153,6 +154,7 @@ def test_glfd_guide_reproduce_learns_at_the_source_end_and_plays_the_motion(demo
     assert final_time > demonstration.duration + 1.0  # the session ran on while the ghost played the motion
 
 
+@pytest.mark.slow
 def test_the_learn_button_in_the_live_page_fits_the_demonstration_so_far(demonstration, tmp_path, meshcat):
     import msgpack
 

@@ -109,6 +109,7 @@ def test_set_gha_map_invalidates_the_cached_voxels_and_copies_the_map(reference_
     assert len(guidance_filter.get_voxels_output_port().Eval(context)) == 0
 
 
+@pytest.mark.slow
 def test_guidance_diagram_follows_a_replay_demo_in_a_simulator(reference_map, robot, meshcat, tmp_path):
     scenario = reference_map.scenario
     R_down = (
