@@ -760,15 +760,7 @@ class _ObjectClearance:
         bound, exact capsule-box distance where the boxes were not enough, is not above the margin)."""
         rows, columns = np.nonzero(self.cache.live[:, None] & (self.pose_clearance <= CERTIFICATE_MARGIN))
         if len(rows):
-            g = self.robot_of[columns]
-            ends = self.cache.capsule_ends[rows, g]
-            local = np.einsum("knj,kji->kni", ends - self.p_o[columns][:, None], self.R_o[columns])
-            distance = segment_box_distance(local[:, 0], local[:, 1], self.half_o[columns])
-            distance = np.where(self.halfspace[columns], local[:, :, 2].min(axis=1), distance)
-            self.pose_clearance[rows, columns] = np.maximum(
-                self.pose_clearance[rows, columns],
-                distance - self.motion.bounds.capsule_radius[g] - self.padding[columns],
-            )
+            self._exact(rows, columns)
         return self.cache.live & (self.pose_clearance <= CERTIFICATE_MARGIN).any(axis=1)
 
     def near_entries(self, boxes) -> tuple[np.ndarray, np.ndarray]:
