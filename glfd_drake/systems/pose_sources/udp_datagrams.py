@@ -17,15 +17,19 @@ epoch seconds fit, a damaged or mis-scaled one such as 1e300 would make every la
 
 from __future__ import annotations
 
+import socket
 import struct
 
 import numpy as np
 
+from glfd_drake.errors import GlfdInputError
 from glfd_drake.size_limits import MAX_ABS_TIME
 
 __all__ = [
     "UDP_BINARY_MAGIC",
     "UDP_MAX_DATAGRAM",
+    "bind_udp_receiver",
+    "pending_datagrams",
     "encode_udp_ascii",
     "encode_udp_binary",
     "parse_udp_datagram",
@@ -87,3 +91,26 @@ def parse_udp_datagram(data: bytes) -> tuple[float, np.ndarray, np.ndarray] | No
     if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
         return None
     return float(values[0]), values[1:4], q / norm
+
+
+def bind_udp_receiver(host: str, port: int, who: str) -> socket.socket:
+    """A non-blocking UDP socket bound to (host, port): the one way the tool and object sources listen, so a
+    port in use is the same `GlfdInputError` naming `who` and the address for both."""
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        receiver.bind((host, int(port)))
+    except OSError as error:
+        receiver.close()
+        raise GlfdInputError(f"{who}: cannot bind {host}:{port}: {error.strerror}") from None
+    receiver.setblocking(False)
+    return receiver
+
+
+def pending_datagrams(receiver: socket.socket, max_datagrams: int):
+    """Yields the datagrams that have arrived, in order, at most `max_datagrams` (a bound on one update's
+    work); stops when none is waiting, the socket is closed, or an ICMP error surfaces on it."""
+    for _ in range(max_datagrams):
+        try:
+            yield receiver.recv(UDP_MAX_DATAGRAM)
+        except OSError:  # none waiting (BlockingIOError), interrupted, a closed socket, or an ICMP error
+            return

@@ -12,15 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import socket
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from glfd_drake.errors import GlfdInputError
 from glfd_drake.kinematics.poses import as_rigid_transform, rigid_transform_from_position_quaternion
-from glfd_drake.systems.pose_sources.udp_datagrams import UDP_MAX_DATAGRAM
+from glfd_drake.systems.pose_sources.udp_datagrams import bind_udp_receiver, pending_datagrams
 from glfd_drake.systems.pose_sources.udp_object_datagrams import parse_object_datagram
 
 __all__ = ["ObjectPoses", "UdpObjectCounters", "UdpObjectPoseSource"]
@@ -105,13 +103,7 @@ class UdpObjectPoseSource(LeafSystem):
         """
         super().__init__()
         self._object_ids = frozenset(str(name) for name in object_ids)
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.bind((host, int(port)))
-        except OSError as error:
-            self._socket.close()
-            raise GlfdInputError(f"udp object source: cannot bind {host}:{port}: {error.strerror}") from None
-        self._socket.setblocking(False)
+        self._socket = bind_udp_receiver(host, port, "udp object source")
         self._host, self._port = self._socket.getsockname()[:2]
         self._X_WS = as_rigid_transform(X_WS).GetAsMatrix4()
         self._max_datagrams = int(max_datagrams_per_update)
@@ -161,13 +153,7 @@ class UdpObjectPoseSource(LeafSystem):
         poses, sequence = dict(current.poses.poses), dict(current.poses.sequence)
         t_tracker = dict(current.t_tracker)
         counts = dataclasses.asdict(current.counters)
-        for _ in range(self._max_datagrams):
-            try:
-                data = self._socket.recv(UDP_MAX_DATAGRAM)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:  # closed socket, or an ICMP error surfaced on the socket: nothing to read now
-                break
+        for data in pending_datagrams(self._socket, self._max_datagrams):
             counts["received"] += 1
             parsed = parse_object_datagram(data)
             if parsed is None:

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import socket
 import time
 
 import numpy as np
@@ -30,10 +29,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus
 
-from glfd_drake.errors import GlfdInputError
 from glfd_drake.kinematics.poses import as_rigid_transform, rigid_transform_from_position_quaternion
 from glfd_drake.systems.pose_sources.base import DemoPoseSource, PoseSample
-from glfd_drake.systems.pose_sources.udp_datagrams import UDP_MAX_DATAGRAM, parse_udp_datagram
+from glfd_drake.systems.pose_sources.udp_datagrams import bind_udp_receiver, parse_udp_datagram, pending_datagrams
 
 __all__ = ["UdpPacketCounters", "UdpPoseSource"]
 
@@ -122,13 +120,7 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
             max_clock_jump: largest step (s) of the tracker's timestamp between two accepted datagrams; a
                 larger one is out of sequence (a stray timestamp), like one that does not increase.
         """
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.bind((host, int(port)))
-        except OSError as error:
-            self._socket.close()
-            raise GlfdInputError(f"udp source: cannot bind {host}:{port}: {error.strerror}") from None
-        self._socket.setblocking(False)
+        self._socket = bind_udp_receiver(host, port, "udp source")
         self._host, self._port = self._socket.getsockname()[:2]
         self._timeout = float(timeout)
         self._period = float(period)
@@ -178,13 +170,7 @@ class UdpPoseSource(DemoPoseSource, kind="udp"):
         current: _UdpReceiverState = context.get_abstract_state(self._state_index).get_value()
         fields = {field.name: getattr(current, field.name) for field in dataclasses.fields(current)}
         counts = dataclasses.asdict(current.counters)
-        for _ in range(self._max_datagrams):
-            try:
-                data = self._socket.recv(UDP_MAX_DATAGRAM)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:  # closed socket, or an ICMP error surfaced on the socket: nothing to read now
-                break
+        for data in pending_datagrams(self._socket, self._max_datagrams):
             now = time.monotonic()
             counts["received"] += 1
             fields["last_receive_monotonic"], fields["timed_out"] = now, False
