@@ -97,7 +97,16 @@ def part_verification_soundness(gha_map, robot, count, seed):
     scenario = gha_map.scenario
     fresh = RobotCollisionQueries(make_collision_checker(scenario, parallelize=True), scenario.robot_model_instance)
     rng = np.random.default_rng(seed)
-    totals = dict(motions=0, fine=0, certified_missed=0, sampled_missed=0, certified_called=0, sampled_called=0)
+    totals = dict(
+        motions=0,
+        fine=0,
+        certified_missed=0,
+        sampled_missed=0,
+        certified_called=0,
+        sampled_called=0,
+        reproduced=0,
+        reproduced_colliding=0,
+    )
     for _ in range(count):
         a, b = rng.choice(gha_map.num_poses, 2, replace=False)
         t = np.linspace(0.0, 2.0, 101)
@@ -108,11 +117,26 @@ def part_verification_soundness(gha_map, robot, count, seed):
         peer = sampled_peer_collisions(robot, joints.q)
         totals["motions"] += len(t) - 1
         totals["fine"] += int(fine.sum())
-        totals["certified_missed"] += int((fine & ~called).sum())
-        totals["sampled_missed"] += int((fine & ~peer).sum())
+        totals["certified_missed"] += int((fine & ~_motion_called(called)).sum())
+        totals["sampled_missed"] += int((fine & ~_motion_called(peer)).sum())
         totals["certified_called"] += int(called.sum())
         totals["sampled_called"] += int(peer.sum())
+        if report.reproducible:
+            totals["reproduced"] += 1
+            totals["reproduced_colliding"] += int(fine.any())
     return totals
+
+
+def _motion_called(called):
+    """(N,) bool: the motion q[i-1] -> q[i] is called colliding -- at its end sample or its start sample.
+
+    The verification names a colliding configuration by its sample, once; the motions into and out of it
+    both contain it, so both are caught (indexing the motion by its end alone would count the motion out of
+    a colliding sample as let through).
+    """
+    result = called.copy()
+    result[1:] |= called[:-1]
+    return result
 
 
 def best_time(function, repeat):
@@ -252,6 +276,10 @@ def main(argv=None):
         f"(fresh checker with the tool); the certified verification calls {totals['certified_called']} samples "
         f"colliding and lets {totals['certified_missed']} colliding motions through (goal 0); the former 0.1 rad "
         f"re-check calls {totals['sampled_called']} and lets {totals['sampled_missed']} through ({load_note()})"
+    )
+    print(
+        f"  reproduced motions that collide at 0.001 rad: {totals['reproduced_colliding']} of the "
+        f"{totals['reproduced']} demonstrations called reproducible (goal 0)"
     )
 
 
