@@ -29,7 +29,7 @@ Parts (run all, or pick with --parts):
      for index: Jaccard, poses in one R* only). Not in the default --parts (about 8 min per scene here).
 
 Usage: python benchmarks/bench_map.py [--parts abcdef] [--full-peer] [--map DEFAULT_MAP.npz] [--recheck-all]
-       [--multires-orientations] [--multires-scenes workbench_wall,turned_wall_clamp]
+       [--multires-orientations] [--multires-scenes workbench_wall,turned_wall_clamp] [--thin-scenes A.yaml,B.yaml]
 """
 
 from __future__ import annotations
@@ -362,9 +362,9 @@ def fine_recheck(scenario, gha_map, recheck_all, step=1e-3):
     return int((~free).sum()), len(ask), samples
 
 
-def part_e(recheck_all):
+def part_e(recheck_all, scenes=THIN_OBSTACLE_SCENES):
     print("== (e) certified vs sampled edge checks: builds and a 0.001 rad re-check of every stored edge ==")
-    for scene in THIN_OBSTACLE_SCENES:
+    for scene in scenes:
         base = load_scenario(SCENES / scene)
         variants = {
             "certified": ("certified", base.map.edge_step),
@@ -474,6 +474,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--parts", default="abcdef")
     parser.add_argument("--recheck-all", action="store_true", help="part e: re-check every edge of sampled maps too")
+    parser.add_argument(
+        "--thin-scenes",
+        default=",".join(THIN_OBSTACLE_SCENES),
+        help="part e: scenes of models/scenes (comma-separated)",
+    )
     parser.add_argument("--full-peer", action="store_true", help="run the naive peer on every run")
     parser.add_argument("--map", help="part d: a saved map of the default scenario (else it is built)")
     parser.add_argument(
@@ -494,7 +499,7 @@ def main():
     if "d" in args.parts:
         part_d(default_map)
     if "e" in args.parts:
-        part_e(args.recheck_all)
+        part_e(args.recheck_all, args.thin_scenes.split(","))
     if "f" in args.parts:
         part_f(default_map)
     if "m" in args.parts:
