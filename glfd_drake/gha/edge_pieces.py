@@ -49,6 +49,8 @@ def kept_pieces(edge_pieces, kept, replaced, certificates: SegmentCertificates) 
     offsets, breaks = edge_pieces
     kept = np.asarray(kept, dtype=np.int64)
     replaced = np.asarray(replaced, dtype=np.int64)
+    if np.all(np.diff(kept) > 0):
+        return _kept_pieces_in_order(edge_pieces, kept, replaced, certificates)
     counts = np.diff(offsets)[kept]
     position_of = np.searchsorted(kept, replaced) if len(replaced) else np.zeros(0, dtype=np.int64)
     if not np.all(np.diff(kept) > 0):
@@ -64,4 +66,26 @@ def kept_pieces(edge_pieces, kept, replaced, certificates: SegmentCertificates) 
             np.arange(certificates.leaf_offsets[-1]) - np.repeat(certificates.leaf_offsets[:-1], new_counts)
         )
         result[positions] = certificates.leaf_breaks
+    return result_offsets, result
+
+
+def _kept_pieces_in_order(edge_pieces, kept, replaced, certificates: SegmentCertificates):
+    """`kept_pieces` for `kept` in increasing order (an update's case): a mask over the old breaks and one
+    insertion of the few replaced edges' breaks, no index array over all breaks."""
+    offsets, breaks = edge_pieces
+    counts = np.diff(offsets)
+    copied = np.zeros(len(counts), dtype=bool)
+    copied[kept] = True
+    copied[replaced] = False
+    result = breaks[np.repeat(copied, counts)]
+    kept_counts = counts[kept]
+    if len(replaced):
+        new_counts = np.diff(certificates.leaf_offsets)
+        # Where each replaced edge's breaks go in the copied ones: after every copied break of the edges
+        # before it (the replaced edge copies none itself).
+        copied_before = np.cumsum(np.where(copied, counts, 0))[replaced]
+        result = np.insert(result, np.repeat(copied_before, new_counts), certificates.leaf_breaks)
+        kept_counts[np.searchsorted(kept, replaced)] = new_counts
+    result_offsets = np.zeros(len(kept) + 1, dtype=np.int64)
+    np.cumsum(kept_counts, out=result_offsets[1:])
     return result_offsets, result

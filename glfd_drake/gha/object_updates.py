@@ -230,11 +230,12 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         keep_entry = ~drop[entry_edges]
         entry_edges, entry_columns = entry_edges[keep_entry], entry_columns[keep_entry]
         # Most entries the boxes could not clear are cleared piece by piece from the ends' capsules.
-        passing_pieces = bounds.pieces_passing(entry_edges, entry_columns)
+        passing_pieces, failing_breaks = bounds.pieces_passing(entry_edges, entry_columns)
         offsets = gha_map.edge_pieces[0]
-        failing = (~passing_pieces).astype(np.int64)
-        failing[offsets[1:] - 1] = 0  # the last break of an edge starts no piece
-        failing_pieces = np.add.reduceat(failing, offsets[:-1]) if len(edges) else np.zeros(0, dtype=np.int64)
+        # Per edge, its pieces that may fail (their first breaks, sorted and unique: each names one edge).
+        failing_pieces = np.bincount(
+            np.searchsorted(offsets, failing_breaks, side="right") - 1, minlength=len(edges)
+        ).astype(np.int64)
         near_edge = failing_pieces > 0
         cleared = ~near_edge & ~drop & ~cache.uncertified
         uncertain = np.flatnonzero(~drop & ~cleared)
@@ -457,14 +458,13 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces,
 
     Returns:
         (the indices of the edges checked, the component of every pose under the kept edges at the end, or
-        None when none were computed last).
+        None when no edge was uncertain).
     """
     N = gha_map.num_poses
     remaining = uncertain
     checked = []
-    component = None
+    component = _components(N, edges[keep]) if len(remaining) else None
     while len(remaining):
-        component = _components(N, edges[keep])
         ca, cb = component[edges[remaining, 0]], component[edges[remaining, 1]]
         remaining = remaining[ca != cb]
         if len(remaining) == 0:
@@ -489,7 +489,7 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces,
         keep[batch[free]] = True
         drop[batch[~free]] = True
         checked.append(batch)
-        component = None  # the kept edges changed
+        component = _merged_components(component, edges[batch[free]])
         remaining = np.setdiff1d(remaining, batch, assume_unique=True)
     return (np.concatenate(checked) if checked else np.zeros(0, dtype=np.int64)), component
 
@@ -498,6 +498,22 @@ def _components(num_poses, edges) -> np.ndarray:
     """(N,) connected-component label of every pose under the undirected edges (E,2)."""
     graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(num_poses, num_poses))
     return connected_components(graph, directed=False)[1]
+
+
+def _merged_components(component, joining_edges) -> np.ndarray:
+    """The labels `_components` gives once `joining_edges` (E,2) are added to the edges of `component`, from a
+    graph over the components only (a few edges instead of the whole map's).
+
+    `connected_components` numbers components in the order of their smallest pose; the graph over the old
+    labels numbers the merged ones in the order of their smallest old label, which is the same order: the
+    labels are identical to a recomputation's.
+    """
+    if len(joining_edges) == 0:
+        return component
+    count = int(component.max()) + 1
+    between = component[joining_edges]
+    graph = scipy.sparse.coo_matrix((np.ones(len(between)), (between[:, 0], between[:, 1])), shape=(count, count))
+    return connected_components(graph, directed=False)[1][component]
 
 
 @dataclasses.dataclass
@@ -743,12 +759,10 @@ class _ObjectClearance:
         whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
         self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
         near = np.flatnonzero(whole <= reach)
-        if len(near) == len(whole):  # the object's box is within reach of every pose's arm: no gather
-            lo, hi = cache.capsule_lo, cache.capsule_hi
-        else:
-            lo, hi = cache.capsule_lo[near], cache.capsule_hi[near]
-        if not np.array_equal(self.robot_of, np.arange(lo.shape[1])):  # several object geometries, or filters
-            lo, hi = lo[:, self.robot_of], hi[:, self.robot_of]
+        if len(near) == len(whole) and np.array_equal(self.robot_of, np.arange(cache.capsule_lo.shape[1])):
+            lo, hi = cache.capsule_lo, cache.capsule_hi  # within reach of every pose's arm: no gather
+        else:  # one gather of the near poses' geometries that have pairs with the object
+            lo, hi = cache.capsule_lo[near[:, None], self.robot_of], cache.capsule_hi[near[:, None], self.robot_of]
         gap = lo - self.hi_o[None]
         np.maximum(gap, self.lo_o[None] - hi, out=gap)
         np.maximum(gap, 0.0, out=gap)
@@ -796,9 +810,10 @@ class _ObjectClearance:
             self.pose_clearance[rows, columns], distance - self.motion.bounds.capsule_radius[g] - self.padding[columns]
         )
 
-    def pieces_passing(self, entry_edges, entry_columns) -> np.ndarray:
-        """(K,) bool over the map's piece breaks: False where the piece starting there may fail one of the
-        entries (edge, object pair) given -- the other entries pass everywhere.
+    def pieces_passing(self, entry_edges, entry_columns) -> tuple[np.ndarray, np.ndarray]:
+        """((K,) bool over the map's piece breaks: False where the piece starting there may fail one of the
+        entries (edge, object pair) given -- the other entries pass everywhere; the sorted breaks where it
+        is False).
 
         The capsule of geometry g moves at most Dc = c[g] . |dq| over the whole edge
         (`MotionBounds.capsule_radii`), so at fraction t the pair's clearance is at least
@@ -812,7 +827,7 @@ class _ObjectClearance:
         offsets, breaks = gha_map.edge_pieces
         passing = np.ones(len(breaks), dtype=bool)
         if len(entry_edges) == 0:
-            return passing
+            return passing, np.zeros(0, dtype=np.int64)
         edges = gha_map.edges[entry_edges]
         rows_a, rows_b = cache.row_of_pose[edges[:, 0]], cache.row_of_pose[edges[:, 1]]
         g = self.robot_of[entry_columns]
@@ -856,8 +871,9 @@ class _ObjectClearance:
             self._exact(np.concatenate([rows_a[todo], rows_b[todo]]), np.tile(entry_columns[todo], 2))
             todo = todo[~entries_pass(todo)]
         k, first_break, passes = piece_passes(todo)
-        passing[first_break[~passes]] = False
-        return passing
+        failing_breaks = np.unique(first_break[~passes])
+        passing[failing_breaks] = False
+        return passing, failing_breaks
 
 
 def _longest_pieces(gha_map) -> np.ndarray:
