@@ -527,6 +527,8 @@ class _UpdateCache:
         capsule_ends: (n,G,2,3) world ends of every robot geometry's enclosing capsule at those poses.
         capsule_lo, capsule_hi: (n,G,3) the capsules' axis-aligned boxes; whole_lo, whole_hi (n,3) their union.
         inscribed_ends: (n,G,2,3) world ends of every robot geometry's inscribed capsule (certain collisions).
+        memo: arrays derived from these for the updates of one object shape (its moves ask again and again),
+            kept with the cache.
         edge_boxes: callable returning the `_EdgeBoxes` of the current edges (built or derived on first use).
         uncertified: (E,) bool, current edges whose pieces are not a certificate (a map built with sampled
             edge checks): never cleared without a check from scratch.
@@ -543,6 +545,7 @@ class _UpdateCache:
     inscribed_ends: np.ndarray
     edge_boxes: object
     uncertified: np.ndarray
+    memo: dict = dataclasses.field(default_factory=dict, repr=False)
 
 
 def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
@@ -611,6 +614,7 @@ def _update_cache(gha_map, motion: CertifiedMotionChecker) -> _UpdateCache:
         entry["inscribed_ends"],
         edge_boxes,
         uncertified,
+        entry.setdefault("memo", {}),
     )
 
 
@@ -759,10 +763,12 @@ class _ObjectClearance:
         whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
         self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
         near = np.flatnonzero(whole <= reach)
-        if len(near) == len(whole) and np.array_equal(self.robot_of, np.arange(cache.capsule_lo.shape[1])):
-            lo, hi = cache.capsule_lo, cache.capsule_hi  # within reach of every pose's arm: no gather
-        else:  # one gather of the near poses' geometries that have pairs with the object
-            lo, hi = cache.capsule_lo[near[:, None], self.robot_of], cache.capsule_hi[near[:, None], self.robot_of]
+        key = ("capsule boxes of the geometries", self.robot_of.tobytes())
+        if key not in cache.memo:  # (n, pairs, 3): the boxes of the geometries paired with the object
+            cache.memo[key] = (cache.capsule_lo[:, self.robot_of], cache.capsule_hi[:, self.robot_of])
+        lo, hi = cache.memo[key]
+        if len(near) < len(whole):
+            lo, hi = lo[near], hi[near]
         gap = lo - self.hi_o[None]
         np.maximum(gap, self.lo_o[None] - hi, out=gap)
         np.maximum(gap, 0.0, out=gap)
@@ -871,9 +877,8 @@ class _ObjectClearance:
             self._exact(np.concatenate([rows_a[todo], rows_b[todo]]), np.tile(entry_columns[todo], 2))
             todo = todo[~entries_pass(todo)]
         k, first_break, passes = piece_passes(todo)
-        failing_breaks = np.unique(first_break[~passes])
-        passing[failing_breaks] = False
-        return passing, failing_breaks
+        passing[first_break[~passes]] = False
+        return passing, np.flatnonzero(~passing)
 
 
 def _longest_pieces(gha_map) -> np.ndarray:
