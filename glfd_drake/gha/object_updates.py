@@ -292,7 +292,9 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         in_subspace = subspace >= 0
         kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
         kept_edges = edges[kept_index]
-        rechecked = kept_index[np.isin(kept_index, np.fromiter(new_pieces, dtype=np.int64, count=len(new_pieces)))]
+        was_rechecked = np.zeros(len(edges), dtype=bool)
+        was_rechecked[np.fromiter(new_pieces, dtype=np.int64, count=len(new_pieces))] = True
+        rechecked = kept_index[was_rechecked[kept_index]]
         kept = kept_pieces(
             gha_map.edge_pieces, kept_index, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
         )
@@ -805,7 +807,7 @@ class _ObjectClearance:
 
     def _exact(self, rows, columns) -> None:
         """Replaces the box bounds of pose entries (rows, columns) by the exact capsule-box distances."""
-        key = np.unique(rows * len(self.columns) + columns)
+        key = _sorted_unique(rows * len(self.columns) + columns)
         rows, columns = key // len(self.columns), key % len(self.columns)
         g = self.robot_of[columns]
         ends = self.cache.capsule_ends[rows, g]
@@ -857,17 +859,19 @@ class _ObjectClearance:
         def piece_passes(entries):
             """(pieces' first breaks, passes) of every piece of the given entries."""
             counts = piece_counts[entries]
-            k = np.repeat(entries, counts)
+            k = np.repeat(np.arange(len(entries)), counts)  # the entry of each piece, as a position in entries
             first_break = np.repeat(offsets[entry_edges[entries]], counts) + (
                 np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
             )
             t0, t1 = breaks[first_break], breaks[first_break + 1]
-            d_a = self.pose_clearance[rows_a[k], entry_columns[k]]
-            d_b = self.pose_clearance[rows_b[k], entry_columns[k]]
-            L0 = np.maximum(d_a - t0 * Dc[k], d_b - (1.0 - t0) * Dc[k]) - rounding[k]
-            L1 = np.maximum(d_a - t1 * Dc[k], d_b - (1.0 - t1) * Dc[k]) - rounding[k]
-            gap = L0 + L1 - (t1 - t0) * D[k] - CERTIFICATE_MARGIN - rounding[k]
-            return k, first_break, (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
+            # Per entry first, then spread over its pieces (the same values as gathering per piece).
+            d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]][k]
+            d_b = self.pose_clearance[rows_b[entries], entry_columns[entries]][k]
+            Dc_k, rounding_k = Dc[entries][k], rounding[entries][k]
+            L0 = np.maximum(d_a - t0 * Dc_k, d_b - (1.0 - t0) * Dc_k) - rounding_k
+            L1 = np.maximum(d_a - t1 * Dc_k, d_b - (1.0 - t1) * Dc_k) - rounding_k
+            gap = L0 + L1 - (t1 - t0) * D[entries][k] - CERTIFICATE_MARGIN - rounding_k
+            return entries[k], first_break, (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
 
         # Per entry first (one test for all its pieces) with the boxes' bounds, then with the exact capsule
         # distances, then piece by piece. A piece passes here exactly when the piece-by-piece test with the
@@ -879,6 +883,13 @@ class _ObjectClearance:
         k, first_break, passes = piece_passes(todo)
         passing[first_break[~passes]] = False
         return passing, np.flatnonzero(~passing)
+
+
+def _sorted_unique(keys) -> np.ndarray:
+    """np.unique of an integer array, by a sort: numpy 2's hashed unique of integers is several times
+    slower at the sizes an update meets (thousands of entries, many repeated)."""
+    keys = np.sort(keys)
+    return keys[np.r_[True, keys[1:] != keys[:-1]]] if len(keys) else keys
 
 
 def _longest_pieces(gha_map) -> np.ndarray:

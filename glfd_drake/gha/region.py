@@ -381,8 +381,8 @@ class GhaMap:
 
     def _region_id(self) -> int:
         """The subspace id of R*, or -1 when R* is empty."""
-        ids = np.unique(self.subspace[self.region])
-        return int(ids[0]) if len(ids) else -1
+        ids = self.subspace[self.region]
+        return int(ids.min()) if len(ids) else -1
 
     def update_for_object(self, shape, X_WO, name=None, edge_policy="bridging", exact=True) -> ObjectUpdate:
         """Adds an object to the scene and removes from the map what now collides with it.
