@@ -43,12 +43,14 @@ from glfd_drake.collision.clearance import (
     DrakePairDistances,
 )
 from glfd_drake.collision.geometry_model import CollisionGeometryModel
-from glfd_drake.collision.motion_bounds import MotionBounds
+from glfd_drake.collision.motion_bounds import MotionBounds, row_blocks
 
 #: Pieces of a motion shorter than this (rad, L-infinity) are not cut again: still failing, it collides.
 DEFAULT_RESOLUTION = 1e-4
 #: Motions per breadth-first batch (bounds the memory of the per-node clearance arrays).
 _BATCH = 2048
+#: Configurations per block of `configs_free`'s bounds.
+_CONFIG_BLOCK = 4096
 
 _UNKNOWN, _FREE, _COLLIDING = 0, 1, 2
 
@@ -98,24 +100,23 @@ class _Nodes:
     def add(self, q, frames, clearance, status, partial=False) -> np.ndarray:
         count = len(q)
         if self.size + count > len(self.q):
-            grow = max(len(self.q), self.size + count - len(self.q))
-            self.q = np.concatenate([self.q, np.empty((grow, 6))])
-            self.frames = np.concatenate([self.frames, np.empty((grow, 7, 4, 4))])
-            self.clearance = np.concatenate([self.clearance, np.empty((grow, self.num_pairs))])
-            self.slab = np.concatenate([self.slab, np.empty((grow, self.num_pairs))])
-            self.level = np.concatenate([self.level, np.empty((grow, self.num_pairs), dtype=np.int8)])
-            self.status = np.concatenate([self.status, np.empty(grow, dtype=np.int8)])
-            self.partial = np.concatenate([self.partial, np.zeros(grow, dtype=bool)])
-        index = np.arange(self.size, self.size + count)
-        self.q[index] = q
-        self.frames[index] = frames
-        self.clearance[index] = clearance
-        self.slab[index] = -np.inf
-        self.level[index] = 0
-        self.status[index] = status
-        self.partial[index] = partial
+            # Grown to twice what is needed, copying only the rows in use (the rest is written on add).
+            capacity = 2 * (self.size + count)
+            for name in ("q", "frames", "clearance", "slab", "level", "status", "partial"):
+                old = getattr(self, name)
+                new = np.empty((capacity,) + old.shape[1:], dtype=old.dtype)
+                new[: self.size] = old[: self.size]
+                setattr(self, name, new)
+        rows = slice(self.size, self.size + count)
+        self.q[rows] = q
+        self.frames[rows] = frames
+        self.clearance[rows] = clearance
+        self.slab[rows] = -np.inf
+        self.level[rows] = 0
+        self.status[rows] = status
+        self.partial[rows] = partial
         self.size += count
-        return index
+        return np.arange(rows.start, rows.stop)
 
 
 class CertifiedMotionChecker:
@@ -265,31 +266,43 @@ class CertifiedMotionChecker:
         Q = np.asarray(Q, dtype=float).reshape(-1, 6)
         if len(Q) == 0:
             return np.zeros(0, dtype=bool)
-        poses = self.bounds.poses(Q)
-        screen = self.bounds.screen(poses)
-        rows, pairs = np.nonzero(screen <= CERTIFICATE_MARGIN)
         status = np.full(len(Q), _FREE, dtype=np.int8)
-        if len(rows):
-            distance, slab = self.bounds.boxes(poses, rows, pairs)
-            self.statistics["num_refined_entries"] += len(rows)
-            weak = (distance <= CERTIFICATE_MARGIN) & (slab <= CERTIFICATE_MARGIN)
-            rows, pairs, distance, slab = rows[weak], pairs[weak], distance[weak], slab[weak]
-            distance = np.maximum(distance, self.bounds.capsules(poses, rows, pairs))
-            weak = distance <= CERTIFICATE_MARGIN
-            rows, pairs = rows[weak], pairs[weak]
-            sure = self.bounds.certainly_colliding(poses, rows, pairs)
-            status[rows[sure]] = _COLLIDING
-            undecided = np.unique(rows[~sure])
-            undecided = undecided[status[undecided] != _COLLIDING]
-            if len(undecided):
-                free = self.checker.CheckConfigsCollisionFree(
-                    list(self.full_positions(Q[undecided])), parallelize=self.parallelize
-                )
-                status[undecided] = np.where(np.asarray(free, dtype=bool), _FREE, _COLLIDING)
-                self.statistics["num_drake_config_checks"] += len(undecided)
+        # The bounds block by block (their (M,P) arrays then stay in cache: twice as fast as one pass over
+        # a map's candidates), the configurations they cannot decide in one batch for Drake's threads.
+        undecided = [
+            first + self._bounds_status(Q[first:last], status[first:last])
+            for first, last in row_blocks(len(Q), _CONFIG_BLOCK)
+        ]
+        undecided = np.concatenate(undecided)
+        if len(undecided):
+            free = self.checker.CheckConfigsCollisionFree(
+                list(self.full_positions(Q[undecided])), parallelize=self.parallelize
+            )
+            status[undecided] = np.where(np.asarray(free, dtype=bool), _FREE, _COLLIDING)
+            self.statistics["num_drake_config_checks"] += len(undecided)
         self.statistics["num_configurations"] += len(Q)
         self.statistics["seconds"] += time.perf_counter() - start
         return status == _FREE
+
+    def _bounds_status(self, Q, status) -> np.ndarray:
+        """What the bounds decide of configurations Q (M,6) (`configs_free`): sets `status` (M,) to colliding
+        where an inscribed capsule overlaps, and returns the rows the bounds leave undecided (sorted)."""
+        poses = self.bounds.poses(Q)
+        screen = self.bounds.screen(poses)
+        rows, pairs = np.nonzero(screen <= CERTIFICATE_MARGIN)
+        if len(rows) == 0:
+            return np.zeros(0, dtype=np.int64)
+        distance, slab = self.bounds.boxes(poses, rows, pairs)
+        self.statistics["num_refined_entries"] += len(rows)
+        weak = (distance <= CERTIFICATE_MARGIN) & (slab <= CERTIFICATE_MARGIN)
+        rows, pairs, distance, slab = rows[weak], pairs[weak], distance[weak], slab[weak]
+        distance = np.maximum(distance, self.bounds.capsules(poses, rows, pairs))
+        weak = distance <= CERTIFICATE_MARGIN
+        rows, pairs = rows[weak], pairs[weak]
+        sure = self.bounds.certainly_colliding(poses, rows, pairs)
+        status[rows[sure]] = _COLLIDING
+        undecided = np.unique(rows[~sure])
+        return undecided[status[undecided] != _COLLIDING]
 
     # --------------------------------------------------------------------------------------------
     def _refine(self, nodes: _Nodes, rows, pairs, target: int = 2):
@@ -401,9 +414,13 @@ class CertifiedMotionChecker:
         dq = nodes.q[b] - nodes.q[a]
         D = self.motion.displacement(dq) + CERTIFICATE_MARGIN
         too_long = D.max(axis=1) > self.max_piece_motion + CERTIFICATE_MARGIN
+        # A piece too long is cut whatever its clearances: only the others are tested (refining their
+        # ends' bounds, which decides nothing else: every decision reads the final bounds).
+        tested = np.flatnonzero(~too_long)
+        a, b, dq, D = a[tested], b[tested], dq[tested], D[tested]
         fail = nodes.clearance[a] + nodes.clearance[b] <= D
         if columns is not None:
-            fail &= columns
+            fail &= columns[tested]
         segments, pairs = np.nonzero(fail)
         if len(segments) == 0:
             return too_long
@@ -422,7 +439,7 @@ class CertifiedMotionChecker:
             if len(segments) == 0:
                 break
         result = too_long.copy()
-        result[segments] = True
+        result[tested[segments]] = True
         return result
 
     def pairs_of_environment(self, environment_geometries) -> np.ndarray:

@@ -214,8 +214,43 @@ class MotionBounds:
 
     def displacement(self, dq) -> np.ndarray:
         """(M,P) bound on how much each pair's distance can change along the straight motions dq (M,6)."""
-        return np.abs(np.asarray(dq, dtype=float)) @ self.pair_radii.T
+        return single_threaded_product(np.abs(np.asarray(dq, dtype=float)), self.pair_radii.T)
 
     def slab_displacement(self, dq) -> np.ndarray:
         """(M,P) bound on how much each pair's slab gap can change along the straight motions dq (M,6)."""
-        return np.abs(np.asarray(dq, dtype=float)) @ self.slab_radii.T
+        return single_threaded_product(np.abs(np.asarray(dq, dtype=float)), self.slab_radii.T)
+
+
+#: OpenBLAS runs a matrix product on the calling thread when m * n * k is at most this (its
+#: SMP_THRESHOLD_MIN x GEMM_MULTITHREAD_THRESHOLD); above, it wakes its threads.
+_SINGLE_THREAD_WORK = 65536 * 4
+
+
+def single_threaded_product(left, right) -> np.ndarray:
+    """left (M,K) @ right (K,N), in row blocks small enough for BLAS to keep each on the calling thread.
+
+    The motion bounds are thin products (K = 6) over many motions: BLAS's threads cost more to wake and
+    join than the product itself, and on a shared machine their spinning takes a core from other work
+    (a third of a certified map build's CPU time went there). Every block has at least two rows, so every
+    entry is computed by the same matrix-matrix kernel as one product of all rows: the result is bitwise
+    the same.
+    """
+    M, K = left.shape
+    rows = max(2, _SINGLE_THREAD_WORK // max(K * right.shape[1], 1) - 1)
+    if M <= rows + 1:
+        return left @ right
+    result = np.empty((M, right.shape[1]))
+    for first, last in row_blocks(M, rows):
+        np.matmul(left[first:last], right, out=result[first:last])
+    return result
+
+
+def row_blocks(num_rows: int, size: int) -> list:
+    """(first, last) bounds of consecutive blocks of at most `size` rows (`size` + 1 for the last) covering
+    num_rows rows, none of one row unless num_rows is 1: BLAS computes a one-row product with its vector
+    kernel, whose rounding differs from the matrix kernel's, so blocks of two rows or more give every row
+    the bits one product of all rows gives it."""
+    starts = list(range(0, num_rows, size))
+    if len(starts) > 1 and num_rows - starts[-1] == 1:
+        starts.pop()  # the last block takes that row
+    return list(zip(starts, starts[1:] + [num_rows]))
