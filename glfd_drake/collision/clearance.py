@@ -30,10 +30,13 @@ import numpy as np
 
 from glfd_drake.collision.distance_kernels import segment_box_distance, segment_segment_distance
 from glfd_drake.collision.geometry_model import CollisionGeometryModel, dh_frames
+from glfd_drake.collision.motion_bounds import row_blocks
 
 #: A geometric certificate must hold by this much (m): above floating-point error and Drake's
 #: narrow-phase tolerance (GJK on cylinders is good to about 1e-6 m).
 CERTIFICATE_MARGIN = 1e-5
+#: Configurations per block of `ClearanceBounds.screen`.
+_SCREEN_BLOCK = 512
 
 
 class ConfigurationPoses:
@@ -51,16 +54,27 @@ class ConfigurationPoses:
     def __len__(self) -> int:
         return len(self.frames)
 
+    def _rotated(self, k, local) -> np.ndarray:
+        """(n,M,3) points local (n,3) of DH frame k rotated into the world at every configuration.
+
+        One matrix product over all configurations, local (n,3) @ [R_0^T ... R_{M-1}^T] (3,3M), instead
+        of M tiny ones: BLAS computes every entry with the same kernel either way (bitwise the same), at
+        a fifteenth of the cost. One point takes the vector kernel, as the tiny products did."""
+        M = len(self.frames)
+        R = self.frames[:, k, :3, :3]
+        if len(local) == 1:
+            return (np.ascontiguousarray(R).reshape(3 * M, 3) @ local[0]).reshape(1, M, 3)
+        return (local @ np.ascontiguousarray(R.transpose(2, 0, 1)).reshape(3, 3 * M)).reshape(len(local), M, 3)
+
     def _per_frame(self, points_F) -> np.ndarray:
         """(M,G,...,3) world points of per-geometry points (G,...,3) given in each geometry's DH frame."""
         frame_of = self._bounds.model.robot.frame
-        result = np.empty((len(self.frames),) + points_F.shape)
+        M = len(self.frames)
+        result = np.empty((M,) + points_F.shape)
         for k in np.unique(frame_of):
             members = np.flatnonzero(frame_of == k)
-            R, p = self.frames[:, k, :3, :3], self.frames[:, k, :3, 3]
-            local = points_F[members].reshape(-1, 3)
-            world = np.matmul(local[None], np.swapaxes(R, 1, 2)) + p[:, None, :]  # (M,n,3)
-            result[:, members] = world.reshape((len(self.frames), len(members)) + points_F.shape[1:])
+            world = self._rotated(k, points_F[members].reshape(-1, 3)).transpose(1, 0, 2) + self.frames[:, k, None, :3, 3]
+            result[:, members] = world.reshape((M, len(members)) + points_F.shape[1:])
         return result
 
     @property
@@ -69,6 +83,18 @@ class ConfigurationPoses:
         if self._centers is None:
             self._centers = self._per_frame(self._bounds.model.robot.support_center_F)
         return self._centers
+
+    def centers_by_geometry(self) -> np.ndarray:
+        """(G,3,M) the world support centres, geometry-major (the layout `ClearanceBounds.screen` reads)."""
+        if self._centers is not None:
+            return np.ascontiguousarray(self._centers.transpose(1, 2, 0))
+        frame_of = self._bounds.model.robot.frame
+        center_F = self._bounds.model.robot.support_center_F
+        result = np.empty((len(center_F), 3, len(self.frames)))
+        for k in np.unique(frame_of):
+            members = np.flatnonzero(frame_of == k)
+            result[members] = self._rotated(k, center_F[members]).transpose(0, 2, 1) + self.frames[:, k, :3, 3].T
+        return result
 
     def capsules(self) -> np.ndarray:
         """(M,G,2,3) world ends of every robot geometry's enclosing capsule."""
@@ -165,12 +191,23 @@ class ClearanceBounds:
         `pairs` (P,) bool computes only those columns (the others are +inf). Computed pair-major (rows of
         (3,M) coordinates gathered contiguously), the hot loop of every certified check.
         """
-        center = np.ascontiguousarray(poses.centers.transpose(1, 2, 0))  # (G,3,M)
+        center = poses.centers_by_geometry()  # (G,3,M)
+        M = center.shape[2]
+        wanted = np.ones(self.num_pairs, dtype=bool) if pairs is None else np.asarray(pairs, dtype=bool)
+        bounds = np.empty((M, self.num_pairs))
+        # In blocks of configurations whose (pairs, 3, block) intermediates stay in the cache: the gathers
+        # run from memory otherwise (three times slower); a configuration's bounds do not depend on the
+        # block it is in.
+        for first, last in row_blocks(M, _SCREEN_BLOCK):
+            bounds[first:last] = self._screen_block(center[:, :, first:last], wanted).T
+        return bounds
+
+    def _screen_block(self, center, wanted) -> np.ndarray:
+        """(P,m) the ball bounds of `screen` at m configurations from their centres (G,3,m)."""
         M = center.shape[2]
         bounds = np.full((self.num_pairs, M), np.inf)
         Pe = self.num_environment_pairs
         environment = self.model.environment
-        wanted = np.ones(self.num_pairs, dtype=bool) if pairs is None else np.asarray(pairs, dtype=bool)
         if wanted[:Pe].any():
             # Per environment box concerned (a handful): the balls of its pairs' robot geometries.
             columns = np.flatnonzero(wanted[:Pe])
@@ -192,7 +229,7 @@ class ClearanceBounds:
                 np.sqrt(np.einsum("kim,kim->km", between, between)) - self._self_sphere_radii[columns][:, None]
             )
         bounds -= self.padding[:, None]
-        return np.ascontiguousarray(bounds.T)
+        return bounds
 
     def boxes(self, poses: ConfigurationPoses, rows, pairs):
         """(distance bound (K,), slab gap (K,)) of single entries: configuration rows (K,) of `poses`, pairs (K,).
