@@ -97,10 +97,12 @@ class _Nodes:
         self.status = np.empty(capacity, dtype=np.int8)
         self.partial = np.zeros(capacity, dtype=bool)  # screened on some pairs only (incremental checks)
 
-    def add(self, q, frames, clearance, status, partial=False) -> np.ndarray:
+    def append(self, q, status, partial=False) -> slice:
+        """Appends configurations q (count,6) with their status; returns their rows, whose `frames` and
+        `clearance` the caller writes (in place: `CertifiedMotionChecker._add_nodes`)."""
         count = len(q)
         if self.size + count > len(self.q):
-            # Grown to twice what is needed, copying only the rows in use (the rest is written on add).
+            # Grown to twice what is needed, copying only the rows in use (the rest is written on append).
             capacity = 2 * (self.size + count)
             for name in ("q", "frames", "clearance", "slab", "level", "status", "partial"):
                 old = getattr(self, name)
@@ -109,14 +111,12 @@ class _Nodes:
                 setattr(self, name, new)
         rows = slice(self.size, self.size + count)
         self.q[rows] = q
-        self.frames[rows] = frames
-        self.clearance[rows] = clearance
         self.slab[rows] = -np.inf
         self.level[rows] = 0
         self.status[rows] = status
         self.partial[rows] = partial
         self.size += count
-        return np.arange(rows.start, rows.stop)
+        return rows
 
 
 class CertifiedMotionChecker:
@@ -235,8 +235,11 @@ class CertifiedMotionChecker:
 
     def _add_nodes(self, nodes: _Nodes, q, status, pairs=None, partial=False) -> np.ndarray:
         """Adds configurations q as nodes: their DH frames and ball screen (on `pairs` (P,) bool, or all)."""
-        poses = self.bounds.poses(q)
-        return nodes.add(q, poses.frames, self.bounds.screen(poses, pairs), status, partial=partial)
+        q = np.asarray(q, dtype=float).reshape(-1, 6)
+        rows = nodes.append(q, status, partial=partial)
+        poses = self.bounds.poses(q, out=nodes.frames[rows])
+        self.bounds.screen(poses, pairs, out=nodes.clearance[rows])
+        return np.arange(rows.start, rows.stop)
 
     def _poses(self, nodes: _Nodes, index) -> ConfigurationPoses:
         return ConfigurationPoses(nodes.frames[index], self.bounds)

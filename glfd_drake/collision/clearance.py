@@ -161,9 +161,9 @@ class ClearanceBounds:
         self._own_extent = own  # (G,3) half widths along G's own axes
 
     # --------------------------------------------------------------------------------------------
-    def poses(self, Q) -> ConfigurationPoses:
-        """The `ConfigurationPoses` of configurations Q (M,6)."""
-        return ConfigurationPoses(dh_frames(Q, self.model.params, self.model.X_WB), self)
+    def poses(self, Q, out=None) -> ConfigurationPoses:
+        """The `ConfigurationPoses` of configurations Q (M,6) (their frames written into `out` if given)."""
+        return ConfigurationPoses(dh_frames(Q, self.model.params, self.model.X_WB, out=out), self)
 
     def capsules_world(self, poses: ConfigurationPoses) -> np.ndarray:
         """(M,G,2,3) world ends of every robot geometry's enclosing capsule (radii: `capsule_radius`)."""
@@ -184,17 +184,18 @@ class ClearanceBounds:
             + self._ball_radius[geometries]
         )
 
-    def screen(self, poses: ConfigurationPoses, pairs=None) -> np.ndarray:
+    def screen(self, poses: ConfigurationPoses, pairs=None, out=None) -> np.ndarray:
         """(M,P) ball bounds of every pair: the robot geometry's bounding ball against the environment's box
         (exact point-box distance) or the other geometry's ball.
 
-        `pairs` (P,) bool computes only those columns (the others are +inf). Computed pair-major (rows of
-        (3,M) coordinates gathered contiguously), the hot loop of every certified check.
+        `pairs` (P,) bool computes only those columns (the others are +inf); `out` (M,P) receives the
+        bounds when given. Computed pair-major (rows of (3,M) coordinates gathered contiguously), the hot
+        loop of every certified check.
         """
         center = poses.centers_by_geometry()  # (G,3,M)
         M = center.shape[2]
         wanted = np.ones(self.num_pairs, dtype=bool) if pairs is None else np.asarray(pairs, dtype=bool)
-        bounds = np.empty((M, self.num_pairs))
+        bounds = np.empty((M, self.num_pairs)) if out is None else out
         # In blocks of configurations whose (pairs, 3, block) intermediates stay in the cache: the gathers
         # run from memory otherwise (three times slower); a configuration's bounds do not depend on the
         # block it is in.

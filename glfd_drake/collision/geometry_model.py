@@ -32,11 +32,12 @@ from glfd_drake.collision.shape_bounds import (
 )
 
 
-def dh_frames(q, params, X_WB) -> np.ndarray:
-    """World poses (M,7,4,4) of the DH frames 0..6 (0 = base_link) for configurations q (M,6)."""
+def dh_frames(q, params, X_WB, out=None) -> np.ndarray:
+    """World poses (M,7,4,4) of the DH frames 0..6 (0 = base_link) for configurations q (M,6), written
+    into `out` (M,7,4,4) when given (the certified checks' node storage)."""
     q = np.asarray(q, dtype=float).reshape(-1, 6)
     M = len(q)
-    frames = np.empty((M, 7, 4, 4))
+    frames = np.empty((M, 7, 4, 4)) if out is None else out
     frames[:, 0] = X_WB
     c, s = np.cos(q), np.sin(q)
     ca, sa = np.cos(params.alpha), np.sin(params.alpha)
