@@ -163,6 +163,7 @@ class CertifiedMotionChecker:
         self.drake = DrakePairDistances(checker, self.model, self._full_position)
         self._use_drake = True  # False: entries the bounds cannot decide count as colliding (fast paths)
         self._separated = {}  # (geometry id, geometry id, padding) -> the pair can never collide
+        self._spare_nodes = None  # node storage kept from one batch of motions to the next (`_batch_nodes`)
         self._drop_separated_pairs()
         self.statistics = dict.fromkeys(
             (
@@ -240,6 +241,16 @@ class CertifiedMotionChecker:
         poses = self.bounds.poses(q, out=nodes.frames[rows])
         self.bounds.screen(poses, pairs, out=nodes.clearance[rows])
         return np.arange(rows.start, rows.stop)
+
+    def _batch_nodes(self, capacity) -> _Nodes:
+        """Empty node storage for one batch of motions, the previous batch's arrays when they fit: a map
+        build runs hundreds of batches, and fresh arrays of tens of MB cost their page faults each time."""
+        nodes = self._spare_nodes
+        if nodes is None or nodes.num_pairs != self.num_pairs or len(nodes.q) < capacity:
+            nodes = _Nodes(self.num_pairs, capacity)
+        nodes.size = 0
+        self._spare_nodes = nodes
+        return nodes
 
     def _poses(self, nodes: _Nodes, index) -> ConfigurationPoses:
         return ConfigurationPoses(nodes.frames[index], self.bounds)
@@ -326,9 +337,16 @@ class CertifiedMotionChecker:
         rows, pairs = rows[todo], pairs[todo]
         if len(rows) == 0:
             return none
-        key = np.unique(rows * self.num_pairs + pairs)
+        key = rows * self.num_pairs + pairs
+        if len(key) > 1 and not np.all(key[1:] > key[:-1]):  # (already sorted and distinct from `_decide_status`)
+            key = np.unique(key)
         rows, pairs = key // self.num_pairs, key % self.num_pairs
-        used, local = np.unique(rows, return_inverse=True)
+        # The distinct rows (sorted, as the keys are) and each entry's position among them.
+        new_row = np.empty(len(rows), dtype=bool)
+        new_row[0] = True
+        np.not_equal(rows[1:], rows[:-1], out=new_row[1:])
+        used = rows[new_row]
+        local = np.cumsum(new_row) - 1
         poses = self._poses(nodes, used)
         first = nodes.level[rows, pairs] == 0
         if first.any():
@@ -415,13 +433,17 @@ class CertifiedMotionChecker:
         if len(a) == 0:
             return np.zeros(0, dtype=bool)
         dq = nodes.q[b] - nodes.q[a]
-        D = self.motion.displacement(dq) + CERTIFICATE_MARGIN
+        D = self.motion.displacement(dq)
+        D += CERTIFICATE_MARGIN
         too_long = D.max(axis=1) > self.max_piece_motion + CERTIFICATE_MARGIN
         # A piece too long is cut whatever its clearances: only the others are tested (refining their
         # ends' bounds, which decides nothing else: every decision reads the final bounds).
         tested = np.flatnonzero(~too_long)
-        a, b, dq, D = a[tested], b[tested], dq[tested], D[tested]
-        fail = nodes.clearance[a] + nodes.clearance[b] <= D
+        if len(tested) < len(a):
+            a, b, dq, D = a[tested], b[tested], dq[tested], D[tested]
+        total = nodes.clearance[a]
+        total += nodes.clearance[b]
+        fail = total <= D
         if columns is not None:
             fail &= columns[tested]
         segments, pairs = np.nonzero(fail)
@@ -556,7 +578,7 @@ class CertifiedMotionChecker:
         self, Q_a, Q_b, endpoints_known_free, keep_leaves, start_breaks=None, new_pairs=None, start_passing=None
     ):
         M = len(Q_a)
-        nodes = _Nodes(self.num_pairs, max(4 * M, 64) + (len(start_breaks[1]) if start_breaks is not None else 0))
+        nodes = self._batch_nodes(max(4 * M, 64) + (len(start_breaks[1]) if start_breaks is not None else 0))
         ends, inverse = np.unique(np.concatenate([Q_a, Q_b]), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
         # An incremental check screens its earlier pieces' ends on the new pairs only, and the other pairs
