@@ -341,16 +341,10 @@ class CertifiedMotionChecker:
         if len(key) > 1 and not np.all(key[1:] > key[:-1]):  # (already sorted and distinct from `_decide_status`)
             key = np.unique(key)
         rows, pairs = key // self.num_pairs, key % self.num_pairs
-        # The distinct rows (sorted, as the keys are) and each entry's position among them.
-        new_row = np.empty(len(rows), dtype=bool)
-        new_row[0] = True
-        np.not_equal(rows[1:], rows[:-1], out=new_row[1:])
-        used = rows[new_row]
-        local = np.cumsum(new_row) - 1
-        poses = self._poses(nodes, used)
+        poses = ConfigurationPoses(nodes.frames[: nodes.size], self.bounds)  # the bounds read single entries
         first = nodes.level[rows, pairs] == 0
         if first.any():
-            distance, slab = self.bounds.boxes(poses, local[first], pairs[first])
+            distance, slab = self.bounds.boxes(poses, rows[first], pairs[first])
             r, p = rows[first], pairs[first]
             nodes.clearance[r, p] = np.maximum(nodes.clearance[r, p], distance)
             nodes.slab[r, p] = slab
@@ -358,17 +352,17 @@ class CertifiedMotionChecker:
             self.statistics["num_refined_entries"] += int(first.sum())
         if target < 2:
             return none
-        distance = self.bounds.capsules(poses, local, pairs)
+        distance = self.bounds.capsules(poses, rows, pairs)
         nodes.clearance[rows, pairs] = np.maximum(nodes.clearance[rows, pairs], distance)
         nodes.level[rows, pairs] = 2
         weak = (nodes.clearance[rows, pairs] <= CERTIFICATE_MARGIN) & (nodes.slab[rows, pairs] <= CERTIFICATE_MARGIN)
         if not weak.any():
             return none
-        rows, pairs, local = rows[weak], pairs[weak], local[weak]
+        rows, pairs = rows[weak], pairs[weak]
         hit = np.zeros(len(rows), dtype=bool)
         unknown = nodes.status[rows] == _UNKNOWN
         if unknown.any():
-            hit[unknown] = self.bounds.certainly_colliding(poses, local[unknown], pairs[unknown])
+            hit[unknown] = self.bounds.certainly_colliding(poses, rows[unknown], pairs[unknown])
             nodes.status[rows[hit]] = _COLLIDING
         ask = ~hit & (nodes.status[rows] != _COLLIDING)
         if not self._use_drake:
@@ -402,7 +396,9 @@ class CertifiedMotionChecker:
         Returns:
             (len(index), P) bool: the entries found colliding.
         """
-        screened = nodes.clearance[index] <= CERTIFICATE_MARGIN
+        contiguous = len(index) > 0 and index[-1] - index[0] + 1 == len(index)  # (new nodes are)
+        block = nodes.clearance[index[0] : index[-1] + 1] if contiguous else nodes.clearance[index]
+        screened = block <= CERTIFICATE_MARGIN
         if columns is not None:
             screened &= columns[None, :]
         rows, pairs = np.nonzero(screened)

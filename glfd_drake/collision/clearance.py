@@ -73,7 +73,9 @@ class ConfigurationPoses:
         result = np.empty((M,) + points_F.shape)
         for k in np.unique(frame_of):
             members = np.flatnonzero(frame_of == k)
-            world = self._rotated(k, points_F[members].reshape(-1, 3)).transpose(1, 0, 2) + self.frames[:, k, None, :3, 3]
+            world = (
+                self._rotated(k, points_F[members].reshape(-1, 3)).transpose(1, 0, 2) + self.frames[:, k, None, :3, 3]
+            )
             result[:, members] = world.reshape((M, len(members)) + points_F.shape[1:])
         return result
 
