@@ -563,6 +563,30 @@ def test_moving_an_object_that_is_not_in_the_map_is_refused(gha_map):
         gha_map.move_object("ghost", RigidTransform([0.4, 0.0, 0.2]))
 
 
+def test_moving_an_object_to_where_it_is_changes_nothing_and_a_real_move_still_updates(gha_map):
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+
+    shape, X_WO = Box(0.2, 0.2, 0.2), RigidTransform([0.437, -0.213, 0.113])
+    before = {name: getattr(gha_map, name).copy() for name in ARRAYS}
+    placed = gha_map.update_for_object(shape, X_WO, name="still")
+    arrays = {name: getattr(gha_map, name) for name in ARRAYS}
+    try:
+        assert len(placed.removed) > 10
+        # A tracker streaming a still object: the same pose again (as a matrix too) is the same update.
+        assert gha_map.move_object("still", X_WO) is placed
+        assert gha_map.move_object("still", X_WO.GetAsMatrix4()) is placed
+        for name in ARRAYS:
+            assert getattr(gha_map, name) is arrays[name], name
+        # A move of a tenth of a millimetre is a move: a new update of the object-free map at the new place.
+        moved = gha_map.move_object("still", RigidTransform([0.437, -0.2131, 0.113]))
+        assert moved is not placed and [u.name for u in gha_map.objects] == ["still"]
+    finally:
+        gha_map.remove_object("still")
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(gha_map, name), before[name], err_msg=name)
+
+
 def RotationMatrixZ(yaw_deg):
     from pydrake.math import RotationMatrix
 

@@ -403,7 +403,8 @@ def move_object(gha_map, name, X_WO) -> ObjectUpdate:
     tell), with the caches of the restored state, which the move does not rebuild. The result is the
     update of the object-free state at the new place, i.e. exactly a full certified re-check with the
     object there. An object that is not the newest is removed and re-added (`remove_object`: the later
-    objects are re-applied), so it becomes the newest.
+    objects are re-applied), so it becomes the newest. The newest object moved to exactly where it is
+    already changes nothing: its update is returned as it is.
 
     Returns:
         The object's new `ObjectUpdate` (it replaces the old one on the map's object stack).
@@ -414,6 +415,9 @@ def move_object(gha_map, name, X_WO) -> ObjectUpdate:
             f"no object named '{name}' in the map to move (objects: {[update.name for update in gha_map._objects]})"
         )
     old = gha_map._objects[position]
+    X_new = X_WO.GetAsMatrix4() if hasattr(X_WO, "GetAsMatrix4") else np.asarray(X_WO, dtype=float)
+    if position == len(gha_map._objects) - 1 and np.array_equal(X_new, old.X_WO):
+        return old  # not moved (a tracker streaming a still object): the map is already its update there
     if position < len(gha_map._objects) - 1:
         remove_object(gha_map, name)
         return update_for_object(gha_map, old.shape, X_WO, name=name, edge_policy=old.edge_policy, exact=old.exact)
@@ -775,6 +779,7 @@ class _ObjectClearance:
         np.maximum(gap, self.lo_o[None] - hi, out=gap)
         np.maximum(gap, 0.0, out=gap)
         self.pose_clearance[near] = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+        self._is_exact = np.zeros(self.pose_clearance.shape, dtype=bool)  # entries `_exact` raised already
         self.gha_map, self.motion, self.cache = gha_map, motion, cache
 
     def near_poses(self) -> np.ndarray:
@@ -808,6 +813,8 @@ class _ObjectClearance:
     def _exact(self, rows, columns) -> None:
         """Replaces the box bounds of pose entries (rows, columns) by the exact capsule-box distances."""
         key = _sorted_unique(rows * len(self.columns) + columns)
+        key = key[~self._is_exact.reshape(-1)[key]]  # each entry once (near_poses and pieces_passing ask)
+        self._is_exact.reshape(-1)[key] = True
         rows, columns = key // len(self.columns), key % len(self.columns)
         g = self.robot_of[columns]
         ends = self.cache.capsule_ends[rows, g]
