@@ -875,10 +875,25 @@ class _ObjectClearance:
             d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]][k]
             d_b = self.pose_clearance[rows_b[entries], entry_columns[entries]][k]
             Dc_k, rounding_k = Dc[entries][k], rounding[entries][k]
-            L0 = np.maximum(d_a - t0 * Dc_k, d_b - (1.0 - t0) * Dc_k) - rounding_k
-            L1 = np.maximum(d_a - t1 * Dc_k, d_b - (1.0 - t1) * Dc_k) - rounding_k
-            gap = L0 + L1 - (t1 - t0) * D[entries][k] - CERTIFICATE_MARGIN - rounding_k
-            return entries[k], first_break, (L0 > 0.0) & (L1 > 0.0) & (gap > 0.0)
+
+            def lower_bound(t):  # max(d_a - t Dc, d_b - (1 - t) Dc) - rounding, the same operations in place
+                from_a = t * Dc_k
+                np.subtract(d_a, from_a, out=from_a)
+                from_b = 1.0 - t
+                np.multiply(from_b, Dc_k, out=from_b)
+                np.subtract(d_b, from_b, out=from_b)
+                np.maximum(from_a, from_b, out=from_a)
+                return np.subtract(from_a, rounding_k, out=from_a)
+
+            L0, L1 = lower_bound(t0), lower_bound(t1)
+            gap = L0 + L1
+            gap -= (t1 - t0) * D[entries][k]
+            gap -= CERTIFICATE_MARGIN
+            gap -= rounding_k
+            passes = L0 > 0.0
+            passes &= L1 > 0.0
+            passes &= gap > 0.0
+            return entries[k], first_break, passes
 
         # Per entry first (one test for all its pieces) with the boxes' bounds, then with the exact capsule
         # distances, then piece by piece. A piece passes here exactly when the piece-by-piece test with the
