@@ -103,3 +103,25 @@ def test_lowered_robot_stands_10_cm_below_the_notched_work_surface():
     for shape, X_WG in surface_pieces:
         p_GB = X_WG.inverse().multiply(p_WB)
         assert np.any(np.abs(p_GB[:2]) > np.asarray([shape.width(), shape.depth()]) / 2 + 0.075)
+
+
+def test_the_dense_scene_is_the_default_cell_with_25_orientations_and_the_neighbour_guarantee():
+    from glfd_drake.taskspace import TaskSpace
+
+    def directives_text(path):
+        text = path.read_text()
+        return text[text.index("  directives:\n") : text.index("  task_space:\n")].split("  # TCP positions")[0]
+
+    default = load_scenario(None)
+    dense = load_scenario(SCENES / "workbench_wall_dense.yaml")
+    assert directives_text(SCENES / "workbench_wall_dense.yaml") == directives_text(SCENES / "workbench_wall.yaml")
+    assert dense.home_configuration == default.home_configuration
+    for field in ("lower", "upper", "step", "nominal_axes"):
+        assert getattr(dense.task_space, field) == getattr(default.task_space, field), field
+    assert (dense.map.region_guarantee, dense.map.neighbor_orientations) == ("neighbours", "nearby")
+    task_space = TaskSpace.from_params(dense.task_space, dense.map.ball_radius, dense.map)
+    assert len(task_space.orientations) == 25 and task_space.num_poses == 55_250
+    # Tilt steps of 15 degrees or less: every mapped tool axis has another within 15 degrees.
+    axes = task_space.orientations[:, :, 2]
+    angles = np.degrees(np.arccos(np.clip(axes @ axes.T, -1.0, 1.0))) + 360.0 * np.eye(len(axes))
+    assert angles.min(axis=1).max() <= 15.0 + 1e-9

@@ -96,7 +96,11 @@ def test_glfd_demo_runs_the_pipeline_and_prints_the_summary(demo_run):
     assert code == 0, text
     assert "11,050 poses = 2,210 positions x 5 orientations" in text
     assert "loaded in" in text  # the seeded cache was used, not rebuilt
-    assert "(a) tool normal to the workbench: 1 red voxel(s) crossed, NOT reproducible" in text
+    assert "(a) tool normal to the workbench: 1 red voxel(s) crossed, GUI red from t = " in text
+    assert "(b) tool pitched back 45 deg over the wall: 0 red voxel(s) crossed, GUI green throughout" in text
+    # the Summary rows of the two cases
+    assert "1 red voxel(s) crossed, GUI turns red, not reproducible: " in text
+    assert "0 red voxel(s) crossed, GUI green throughout, reproducible" in text
     assert "large_configuration_change" in text
     assert "(b) tool pitched back" in text and "effect holds" in text
     assert "Summary" in text and "Files" in text

@@ -230,25 +230,16 @@ def test_validation_writes_report_figures_and_replay_pages(result):
         assert "glfd validation" in page and len(page) > 100_000
 
 
-def test_validation_reports_the_effect_missing_when_the_pitched_path_crosses_a_red_voxel(result, gha_map):
-    # A copy of the real map where the pose at the end of path (b) (pitched-back layer) is taken out of R*:
-    # the guidance then shows a red voxel on (b) and the experiment must say the effect does not hold.
+def test_validation_reports_the_effect_missing_when_the_gui_turns_red_on_the_pitched_path(result, pytestconfig):
+    # A fresh copy of the real map with a 3 cm box placed around the tool tip at the end of path (b): every
+    # IK solution of that pose now collides, so the GUI's verdict (the tool's exact status) turns red on (b)
+    # and the experiment must say the effect does not hold.
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform
+
+    cached = default_cached_map(pytestconfig)
+    broken = GhaMap.load(cached.path, scenario=cached.gha_map.scenario)
     end = result.cases["b"].sawyer.X_WT[-1]
-    same_axis = gha_map.tool_axes @ end[:3, 2] > 0.999
-    index = np.flatnonzero(same_axis)[np.argmin(np.linalg.norm(gha_map.positions[same_axis] - end[:3, 3], axis=1))]
-    region = gha_map.region.copy()
-    pose_class = gha_map.pose_class.copy()
-    region[index] = False
-    pose_class[index] = PoseClass.LARGE_CONFIGURATION_CHANGE
-    broken = GhaMap(
-        gha_map.poses,
-        gha_map.configs,
-        gha_map.subspace,
-        region,
-        pose_class,
-        gha_map.edges,
-        gha_map.metadata,
-        scenario=gha_map.scenario,
-    )
-    with pytest.raises(ValidationEffectError, match="b_crosses_no_red_voxel"):
+    broken.update_for_object(Box(0.03, 0.03, 0.03), RigidTransform(end[:3, 3]), name="box_at_the_end_of_b")
+    with pytest.raises(ValidationEffectError, match="b_gui_green_throughout"):
         run_validation(broken, None, compare_optimal=False)

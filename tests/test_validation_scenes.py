@@ -156,7 +156,8 @@ def test_the_validation_effect_on_a_turned_wall(yaw_deg, tmp_path, pytestconfig)
     assert checks["a_crosses_red_voxels_behind_the_wall"] and checks["a_not_reproducible"]
     assert checks["a_fails_with_large_configuration_change"]
     assert "large_configuration_change" in result.cases["a"].optimal_report.reason_counts
-    assert checks["b_crosses_no_red_voxel"] and checks["b_reproducible"]
+    assert checks["a_gui_turns_red_behind_the_wall"]
+    assert checks["b_gui_green_throughout"] and checks["b_reproducible"]
     assert result.cases["b"].optimal_report.reproducible
     if yaw_deg == 30.0:
         assert result.effect_holds, result.describe()

@@ -391,6 +391,7 @@ def _print_summary(emit, results, timings) -> None:
                 f"  ({name})",
                 None,
                 f"{len(case.guidance.crossed)} red voxel(s) crossed, "
+                + ("GUI green throughout, " if len(case.red_samples()) == 0 else "GUI turns red, ")
                 + (
                     "reproducible"
                     if case.report.reproducible

@@ -10,7 +10,8 @@ table -- twice:
     `large_configuration_change`: the wrist that reaches behind the wall from the natural branch would
     hit the wall, so the arm must flip its wrist;
 (b) with the tool pitched back as it goes over the wall (its axis tilted 45 degrees toward the robot, the
-    map's `-x` tilt, from the wall's top on). No red voxel is crossed and the UR5 reproduces the motion.
+    map's `-x` tilt, from the wall's top on). The GUI's verdict (the tool's exact status and the live preview) stays
+    green and the UR5 reproduces the motion; the voxels it brushes are reported (`effect_checks`).
 
 The wall is the body the scene names (``validation: {wall: ...}``, default ``wall``), a box in any pose:
 its normal is its thinnest axis, laid horizontal and pointing away from the robot (`wall_box`). The path
@@ -385,6 +386,8 @@ class ValidationCase:
         report: its `ReproductionReport`.
         optimal_report: the `ReproductionReport` of the ladder-graph optimum (`reproduce_optimal`), which
             sees the whole motion at once: whether any joint trajectory avoids the failure, or None.
+        verdict: the GUI's verdict along it (`guidance_verdict.judge_demonstration`: the tool's exact status
+            and the live reproduction preview), what the demonstrator is told green or red.
     """
 
     name: str
@@ -394,6 +397,11 @@ class ValidationCase:
     joints: object
     report: object
     optimal_report: object = None
+    verdict: object = None
+
+    def red_samples(self) -> np.ndarray:
+        """Sample indices at which the GUI's verdict was not green."""
+        return np.flatnonzero(~self.verdict.green) if self.verdict is not None else np.zeros(0, dtype=int)
 
     @property
     def demonstration(self):
@@ -438,6 +446,7 @@ class ValidationCase:
                 "first_inside_red_t": None if first is None else float(self.sawyer.t[first]),
                 "samples_inside_red": int(self.guidance.inside_red.sum()),
             },
+            "gui_verdict": None if self.verdict is None else self._verdict_summary(wall),
             "reproduction": self.report.to_dict(),
             "optimal_baseline": None
             if self.optimal_report is None
@@ -456,6 +465,17 @@ class ValidationCase:
                 "joint": None if jump[1] is None else int(jump[1]),
                 "step_rad": float(jump[2]),
             },
+        }
+
+    def _verdict_summary(self, wall: WallBox) -> dict:
+        red = self.red_samples()
+        first = self.verdict.first_flag
+        return {
+            "green_throughout": bool(len(red) == 0),
+            "red_samples": int(len(red)),
+            "red_samples_behind_wall": int(wall.behind(self.sawyer.X_WT[red, :3, 3]).sum()) if len(red) else 0,
+            "first_red_t": None if first is None else float(self.sawyer.t[first[0]]),
+            "first_red_reason": None if first is None else first[1],
         }
 
 
@@ -500,7 +520,15 @@ class ValidationResult:
             summary = case.summary(self.gha_map, self.wall)
             jump = summary["jump"]
             verdict = "reproducible" if summary["reproducible"] else "NOT reproducible"
-            text = f"({name}) {case.title}: {summary['guidance']['red_voxels_crossed']} red voxel(s) crossed, {verdict}"
+            text = f"({name}) {case.title}: {summary['guidance']['red_voxels_crossed']} red voxel(s) crossed, "
+            gui = summary["gui_verdict"]
+            if gui is not None:
+                text += (
+                    "GUI green throughout, "
+                    if gui["green_throughout"]
+                    else f"GUI red from t = {gui['first_red_t']:.2f} s ({gui['first_red_reason']}), "
+                )
+            text += verdict
             if summary["failure_reasons"]:
                 text += " (" + ", ".join(summary["failure_reasons"]) + ")"
             if jump is not None and jump["joint"] is not None:
@@ -526,18 +554,27 @@ class ValidationResult:
 
 
 def effect_checks(cases: dict, gha_map, wall: WallBox) -> dict:
-    """The claims of the experiment, each a bool."""
+    """The claims of the experiment, each a bool.
+
+    What the demonstrator is told is the GUI's verdict (the tool's exact status and the live preview), so
+    the guidance claims are made on it: (a) turns red behind the wall, (b) stays green. The red voxels are
+    what the GUI shows ahead of the tool: (a) must pass through some behind the wall (the warning was on
+    screen before the tool got there); (b) may brush the voxel of a neighbouring grid pose, which the
+    verdict of the actual pose overrules, so the voxels it crosses are reported, not claimed.
+    """
     a, b = cases["a"], cases["b"]
     crossed_a = a.guidance.crossed
     jump = a.jump()
+    red_a = a.red_samples()
     return {
         "a_crosses_red_voxels_behind_the_wall": bool(
             len(crossed_a) and wall.behind(gha_map.positions[crossed_a]).any()
         ),
+        "a_gui_turns_red_behind_the_wall": bool(len(red_a) and wall.behind(a.sawyer.X_WT[red_a, :3, 3]).any()),
         "a_not_reproducible": not a.report.reproducible,
         "a_fails_with_large_configuration_change": "large_configuration_change" in a.report.reason_counts,
         "a_jump_is_in_the_wrist": bool(jump is not None and jump[1] in WRIST_JOINTS),
-        "b_crosses_no_red_voxel": len(b.guidance.crossed) == 0,
+        "b_gui_green_throughout": b.verdict is not None and len(b.red_samples()) == 0,
         "b_reproducible": bool(b.report.reproducible),
     }
 
@@ -575,6 +612,7 @@ def run_validation(
 
     from glfd_drake import reproduction
     from glfd_drake.experiments.sawyer_demonstration import SawyerDemonstrator
+    from glfd_drake.guidance_verdict import judge_demonstration
 
     scenario = gha_map.scenario
     if scenario is None:
@@ -617,6 +655,9 @@ def run_validation(
         trace = guidance_along(gha_map, sawyer[name].X_WT)
         seconds[f"guidance_{name}"] = time.perf_counter() - begin
         begin = time.perf_counter()
+        verdict = judge_demonstration(sawyer[name].t, sawyer[name].X_WT, robot, gha_map)
+        seconds[f"gui_verdict_{name}"] = time.perf_counter() - begin
+        begin = time.perf_counter()
         joints, report = reproduction.reproduce(gha_map, sawyer[name].demonstration(), robot=robot)
         seconds[f"reproduce_{name}"] = time.perf_counter() - begin
         optimal = None
@@ -626,7 +667,7 @@ def run_validation(
                 scenario, sawyer[name].demonstration(), gha_map=gha_map, robot=robot
             )
             seconds[f"optimal_{name}"] = time.perf_counter() - begin
-        cases[name] = ValidationCase(name, titles[name], sawyer[name], trace, joints, report, optimal)
+        cases[name] = ValidationCase(name, titles[name], sawyer[name], trace, joints, report, optimal, verdict)
     bar.update(1)
 
     result = ValidationResult(

@@ -64,13 +64,8 @@ scenario:
   # each in all 5 orientations.
   #
   # The denser set of issue 12 (tilt steps of 15 degrees, 8 azimuths: 55,250 poses) with R*'s neighbour
-  # guarantee is, below task_space and map:
-  #   tilt_angles_deg: [15.0, 30.0, 45.0]
-  #   tilt_azimuths_deg: [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0]
-  #   ball_radius: 0.06              # the 6 face neighbours
-  #   neighbor_orientations: nearby  # orientations within 16.5 degrees
-  #   region_guarantee: neighbours   # every two neighbouring R* poses: within epsilon, certified motion
-  # It is not the default yet: README "The epsilon-GHA map" says what it costs and what it changes.
+  # guarantee is the scene models/scenes/workbench_wall_dense.yaml; README "The epsilon-GHA map" says why it
+  # is not the default yet.
   map:
     epsilon: 1.0
     ball_radius: 0.08
