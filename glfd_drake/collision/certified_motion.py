@@ -76,7 +76,7 @@ class SegmentCertificates:
     leaf_breaks: np.ndarray | None = None
 
 
-def _sorted_unique(values) -> np.ndarray:
+def sorted_unique(values) -> np.ndarray:
     """np.unique of integers by a sort (numpy 2's hashed np.unique is several times slower on these)."""
     values = np.sort(values)
     if len(values) > 1:
@@ -323,7 +323,7 @@ class CertifiedMotionChecker:
         rows, pairs = rows[weak], pairs[weak]
         sure = self.bounds.certainly_colliding(poses, rows, pairs)
         status[rows[sure]] = _COLLIDING
-        undecided = _sorted_unique(rows[~sure])
+        undecided = sorted_unique(rows[~sure])
         return undecided[status[undecided] != _COLLIDING]
 
     # --------------------------------------------------------------------------------------------
@@ -347,7 +347,7 @@ class CertifiedMotionChecker:
             return none
         key = rows * self.num_pairs + pairs
         if len(key) > 1 and not np.all(key[1:] > key[:-1]):  # (already sorted and distinct from `_decide_status`)
-            key = _sorted_unique(key)
+            key = sorted_unique(key)
         rows, pairs = key // self.num_pairs, key % self.num_pairs
         poses = ConfigurationPoses(nodes.frames[: nodes.size], self.bounds)  # the bounds read single entries
         first = nodes.level[rows, pairs] == 0

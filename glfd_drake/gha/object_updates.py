@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
-from glfd_drake.collision.certified_motion import CertifiedMotionChecker
+from glfd_drake.collision.certified_motion import CertifiedMotionChecker, sorted_unique
 from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
 from glfd_drake.collision.distance_kernels import segment_box_distance
 from glfd_drake.errors import GlfdInputError
@@ -812,7 +812,7 @@ class _ObjectClearance:
 
     def _exact(self, rows, columns) -> None:
         """Replaces the box bounds of pose entries (rows, columns) by the exact capsule-box distances."""
-        key = _sorted_unique(rows * len(self.columns) + columns)
+        key = sorted_unique(rows * len(self.columns) + columns)
         key = key[~self._is_exact.reshape(-1)[key]]  # each entry once (near_poses and pieces_passing ask)
         self._is_exact.reshape(-1)[key] = True
         rows, columns = key // len(self.columns), key % len(self.columns)
@@ -905,13 +905,6 @@ class _ObjectClearance:
         k, first_break, passes = piece_passes(todo)
         passing[first_break[~passes]] = False
         return passing, np.flatnonzero(~passing)
-
-
-def _sorted_unique(keys) -> np.ndarray:
-    """np.unique of an integer array, by a sort: numpy 2's hashed unique of integers is several times
-    slower at the sizes an update meets (thousands of entries, many repeated)."""
-    keys = np.sort(keys)
-    return keys[np.r_[True, keys[1:] != keys[:-1]]] if len(keys) else keys
 
 
 def _longest_pieces(gha_map) -> np.ndarray:
