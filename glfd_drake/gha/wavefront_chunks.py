@@ -64,10 +64,10 @@ def save_npy_atomically(path, array) -> None:
             np.save(stream, np.asarray(array))
 
 
-def write_npy_from_parts(parts, out_path, dtype) -> int:
-    """Writes 1-D arrays as one `.npy`, part after part, atomically (never joined in memory); returns its length."""
+def _write_1d_npy(out_path, dtype, total, parts) -> int:
+    """Writes the 1-D arrays `parts` (an iterable, `total` elements in all) as one `.npy`, atomically, part
+    after part (never joined in memory); returns `total`."""
     dtype = np.dtype(dtype)
-    total = int(sum(len(part) for part in parts))
     with atomic_output(out_path) as temporary:
         with open(temporary, "wb") as stream:
             np.lib.format.write_array_header_2_0(
@@ -78,6 +78,11 @@ def write_npy_from_parts(parts, out_path, dtype) -> int:
     return total
 
 
+def write_npy_from_parts(parts, out_path, dtype) -> int:
+    """Writes 1-D arrays as one `.npy`, part after part, atomically (never joined in memory); returns its length."""
+    return _write_1d_npy(out_path, dtype, int(sum(len(part) for part in parts)), parts)
+
+
 def _npy_length(path) -> int:
     """The length of a 1-D `.npy` file (mapping it reads only its header)."""
     return int(np.load(path, mmap_mode="r").shape[0])
@@ -86,16 +91,8 @@ def _npy_length(path) -> int:
 def concatenate_npy_files(paths, out_path, dtype) -> int:
     """Concatenates 1-D `.npy` files into one, file by file (plain reads, no mapping: only one file's
     array is in memory at a time, and no mapped page counts in this process's memory); returns its length."""
-    dtype = np.dtype(dtype)
-    total = sum(_npy_length(path) for path in paths)
-    with atomic_output(out_path) as temporary:
-        with open(temporary, "wb") as stream:
-            np.lib.format.write_array_header_2_0(
-                stream, dict(descr=np.lib.format.dtype_to_descr(dtype), fortran_order=False, shape=(total,))
-            )
-            for path in paths:
-                stream.write(np.ascontiguousarray(np.load(path), dtype=dtype).tobytes())
-    return int(total)
+    total = int(sum(_npy_length(path) for path in paths))
+    return _write_1d_npy(out_path, dtype, total, (np.load(path) for path in paths))
 
 
 class _ScratchReader:
