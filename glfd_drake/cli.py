@@ -989,7 +989,12 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Runs one `glfd` subcommand and returns its exit code (argparse errors exit 2 through SystemExit)."""
     with signals_raise_interrupted():
-        args = make_parser().parse_args(argv)
+        try:
+            args = make_parser().parse_args(argv)
+        except KeyboardInterrupt as interruption:  # a signal before any command started: nothing to save
+            name = signal.Signals(signal_number_of(interruption)).name
+            print(f"glfd: interrupted by {name} before the command started; nothing was kept", file=sys.stderr)
+            return 128 + signal_number_of(interruption)
         try:
             check_arguments(args)
             return int(args._run(args) or 0)

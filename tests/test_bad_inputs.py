@@ -311,6 +311,23 @@ def test_an_interrupted_map_build_says_what_it_kept_and_resumes(number, files, t
         assert "resumed" in stdout
 
 
+def test_a_signal_while_the_parser_is_built_exits_143_without_a_traceback(monkeypatch, capsys):
+    """The race CI met: SIGTERM after `glfd` handles signals but before argparse has finished building the
+    parser (argparse asks for the terminal size there) is reported, not raised."""
+    build = cli.make_parser
+
+    def make_parser_then_receive_sigterm():
+        os.kill(os.getpid(), signal.SIGTERM)  # delivered to the main thread at once
+        return build()
+
+    monkeypatch.setattr(cli, "make_parser", make_parser_then_receive_sigterm)
+    before = signal.getsignal(signal.SIGTERM)
+    assert cli.main(["inspect", "no-such-map.npz"]) == 143
+    stderr = capsys.readouterr().err
+    assert "interrupted by SIGTERM before the command started; nothing was kept" in stderr
+    assert signal.getsignal(signal.SIGTERM) == before  # the previous handler is back
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.15, 0.3, 0.5, 0.8, 1.2])
 def test_a_signal_while_the_command_is_still_importing_exits_cleanly(delay, files, tmp_path):
