@@ -135,8 +135,14 @@ class _Study:
     # -- placements
     def valid(self, placement) -> bool:
         """Whether the object fits at `placement` (x, y, yaw_deg): on the bench, clear of wall and robot."""
-        x, y, yaw_deg = placement
-        return bool(self.workbench.placement_valid(self.size, [x], [y], [math.radians(yaw_deg)])[0])
+        return bool(self.valid_many([placement])[0])
+
+    def valid_many(self, placements) -> np.ndarray:
+        """(M,) `valid` of many placements in one vectorised test (a person scanning the bench judges
+        hundreds of spots; one test per spot cost most of a study's time)."""
+        placements = np.asarray(placements, dtype=float).reshape(-1, 3)
+        yaw = np.array([math.radians(v) for v in placements[:, 2]])
+        return self.workbench.placement_valid(self.size, placements[:, 0], placements[:, 1], yaw)
 
     def draw_placement(self, rng, participant, avoid=None):
         """A placement from the participant's habit (redrawn until it fits, at least 15 cm from `avoid`)."""

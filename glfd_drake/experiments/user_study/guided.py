@@ -175,7 +175,8 @@ def _spots_by_screen(study, rng, participant, view, placement, techniques, cauti
         )
         looks = _path_look_points(p, 0.5 * study.voxel)
         options = [_snap(gx, gy, yaw + turn) for gx, gy in spots]
-        keep = [k for k, option in enumerate(options) if option != placement and study.valid(option)]
+        fits = study.valid_many(options)
+        keep = [k for k, option in enumerate(options) if option != placement and fits[k]]
         if not keep:
             continue
         offsets = np.zeros((len(keep), 1, 3))
