@@ -11,7 +11,12 @@ the neighbour pairs inside subspaces, the seams and the poses the guarantee remo
   azimuths, 55,250 poses) with the edge-and-face neighbours of the default ball radius, and with the face
   neighbours only.
 
-Run: python benchmarks/bench_region_guarantee.py [--variants 5tree,5,25,25r06]
+With `--workers 0,2` every variant is also built on a local pool of that many worker processes (0: the
+serial build in this process), the pool's start-up included in its time; each map is compared with the
+first one of its variant, array by array (bitwise), and the build's own statistics are left out of the
+comparison.
+
+Run: python benchmarks/bench_region_guarantee.py [--variants 5tree,5,25,25r06] [--workers 0,2]
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ import resource
 import time
 from pathlib import Path
 
+import numpy as np
+
+from glfd_drake.gha.executors import ProcessPoolMapExecutor
 from glfd_drake.gha.region import GhaMap
 from glfd_drake.scenario import load_scenario
 
@@ -50,33 +58,68 @@ def cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def same_arrays(a: GhaMap, b: GhaMap) -> bool:
+    """Whether two maps hold bitwise the same arrays (configurations, subspaces, R*, classes, edges and
+    their certified pieces)."""
+    names = ("configs", "subspace", "region", "pose_class", "edges")
+    if not all(np.array_equal(getattr(a, n), getattr(b, n), equal_nan=n == "configs") for n in names):
+        return False
+    if (a.edge_pieces is None) != (b.edge_pieces is None):
+        return False
+    return a.edge_pieces is None or all(np.array_equal(x, y) for x, y in zip(a.edge_pieces, b.edge_pieces))
+
+
+def build(scenario, workers: int):
+    """(map, wall s, this process's CPU s): serial for 0 workers, else on a fresh local process pool."""
+    cpu_before, start = cpu_seconds(), time.perf_counter()
+    executor = ProcessPoolMapExecutor(workers) if workers else None
+    try:
+        gha_map = GhaMap.build(scenario, progress=False, executor=executor)
+    finally:
+        if executor is not None:
+            executor.close()
+    return gha_map, time.perf_counter() - start, cpu_seconds() - cpu_before
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", default="5tree,5,25r06", help="comma-separated: 5tree, 5, 25, 25r06")
+    parser.add_argument(
+        "--workers", default="0", help="comma-separated worker counts per variant (0: serial in this process)"
+    )
     args = parser.parse_args()
     base = load_scenario(SCENE)
+    worker_counts = [int(v) for v in args.workers.split(",") if v.strip()]
     for name in [v.strip() for v in args.variants.split(",") if v.strip()]:
         scenario = variant(base, name)
-        load_before = os.getloadavg()[0]
-        cpu_before, start = cpu_seconds(), time.perf_counter()
-        gha_map = GhaMap.build(scenario, progress=False)
-        seconds, cpu = time.perf_counter() - start, cpu_seconds() - cpu_before
-        stats = gha_map.metadata["statistics"]
-        guarantee = stats.get("region_guarantee") or {}
-        print(
-            f"{name}: {gha_map.num_poses:,} poses, build {seconds:.1f} s wall / {cpu:.1f} s CPU (load "
-            f"{load_before:.1f} -> {os.getloadavg()[0]:.1f}); stages: IK+collision "
-            f"{stats['ik_seconds'] + stats['config_check_seconds']:.1f} s, "
-            f"wavefronts {stats['wavefront_seconds']:.1f} s, "
-            f"edge checks {stats['edge_check_seconds']:.1f} s, guarantee {guarantee.get('seconds', 0.0):.1f} s; "
-            f"R* {int(gha_map.region.sum()):,}, edges {len(gha_map.edges):,}; neighbour pairs in subspaces "
-            f"{guarantee.get('num_neighbour_pairs', '-')}, "
-            f"beyond epsilon {guarantee.get('num_pairs_beyond_epsilon', '-')}, "
-            f"certified {guarantee.get('num_pairs_certified', '-')} "
-            f"({guarantee.get('num_pairs_colliding', '-')} collide), "
-            f"seams {guarantee.get('num_seams', '-')}, poses removed {guarantee.get('num_poses_removed', '-')}",
-            flush=True,
-        )
+        first = None
+        for workers in worker_counts:
+            load_before = os.getloadavg()[0]
+            gha_map, seconds, cpu = build(scenario, workers)
+            first = first if first is not None else gha_map
+            stats = gha_map.metadata["statistics"]
+            guarantee = stats.get("region_guarantee") or {}
+            where = f"{workers} workers" if workers else "serial"
+            same = (
+                ""
+                if first is gha_map
+                else f"; bitwise the {worker_counts[0] or 'serial'} map: {same_arrays(first, gha_map)}"
+            )
+            print(
+                f"{name} ({where}): {gha_map.num_poses:,} poses, build {seconds:.1f} s wall / {cpu:.1f} s CPU of this "
+                f"process (load {load_before:.1f} -> {os.getloadavg()[0]:.1f}); stages: IK+collision "
+                f"{stats['ik_seconds'] + stats['config_check_seconds']:.1f} s, "
+                f"wavefronts {stats['wavefront_seconds']:.1f} s, "
+                f"edge checks {stats['edge_check_seconds']:.1f} s, guarantee {guarantee.get('seconds', 0.0):.1f} s; "
+                f"R* {int(gha_map.region.sum()):,}, edges {len(gha_map.edges):,}; neighbour pairs in subspaces "
+                f"{guarantee.get('num_neighbour_pairs', '-')}, "
+                f"beyond epsilon {guarantee.get('num_pairs_beyond_epsilon', '-')}, "
+                f"certified {guarantee.get('num_pairs_certified', '-')} "
+                f"({guarantee.get('num_pairs_colliding', '-')} collide), "
+                f"seams {guarantee.get('num_seams', '-')}, poses removed {guarantee.get('num_poses_removed', '-')}"
+                f"{same}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":
