@@ -96,6 +96,50 @@ def test_segment_box_distance_matches_a_dense_sampling_of_the_segment():
     assert np.sum(distance == 0.0) > 30  # some segments cross the box
 
 
+def _segment_box_distance_by_breakpoints(a, b, h):
+    """The reference form of `segment_box_distance`: every breakpoint's slope in one (M, 8, 3) array, the
+    bracket read by argmax / argmin (the kernel's decisions must be bitwise these)."""
+    d = b - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossings = np.concatenate([(-h - a) / d, (h - a) / d], axis=1)
+        t = np.concatenate(
+            [np.zeros((len(a), 2)), np.where(np.isfinite(crossings), np.clip(crossings, 0.0, 1.0), 0.0)], axis=1
+        )
+        t[:, 1] = 1.0
+        p = a[:, None, :] + t[..., None] * d[:, None, :]
+        slope = (np.maximum(np.abs(p) - h[:, None, :], 0.0) * np.sign(p) * d[:, None, :]).sum(axis=2)
+        left = np.argmax(np.where(slope <= 0.0, t, -np.inf), axis=1)[:, None]
+        right = np.argmin(np.where(slope >= 0.0, t, np.inf), axis=1)[:, None]
+        t_left = np.where(np.take_along_axis(slope, left, 1) <= 0.0, np.take_along_axis(t, left, 1), -np.inf)[:, 0]
+        t_right = np.where(np.take_along_axis(slope, right, 1) >= 0.0, np.take_along_axis(t, right, 1), np.inf)[:, 0]
+        s_left, s_right = np.take_along_axis(slope, left, 1)[:, 0], np.take_along_axis(slope, right, 1)[:, 0]
+        root = t_left - s_left * (t_right - t_left) / (s_right - s_left)
+    root = np.where(np.isfinite(t_left), np.where(np.isfinite(t_right), root, 1.0), 0.0)
+    root = np.where(np.isfinite(root), np.clip(root, 0.0, 1.0), np.where(np.isfinite(t_left), t_left, 0.0))
+    return np.sqrt((np.maximum(np.abs(a + root[:, None] * d) - h, 0.0) ** 2).sum(axis=1))
+
+
+def test_segment_box_distance_is_bitwise_the_breakpoint_evaluation_on_degenerate_segments():
+    # Map updates must decide exactly as a full re-check: the kernel's coordinate-wise evaluation has to
+    # give every breakpoint's slope and the root bit for bit, also for points, axis-parallel segments,
+    # ends on faces and corners and flat boxes.
+    rng = np.random.default_rng(12)
+    M = 20000
+    half = np.abs(rng.normal(size=(M, 3))) * rng.choice([0.0, 0.01, 1.0], size=(M, 3))
+    start = rng.normal(size=(M, 3)) * rng.choice([0.01, 0.5, 3.0], size=(M, 1))
+    end = start + rng.normal(size=(M, 3)) * rng.choice([0.0, 1e-9, 0.1, 2.0], size=(M, 1))
+    axis = rng.integers(0, 3, size=M)
+    end[:4000, axis[:4000]] = start[:4000, axis[:4000]]  # parallel to a face
+    start[4000:6000] = half[4000:6000] * rng.choice([-1.0, 1.0], size=(2000, 3))  # on a corner
+    end[6000:8000] = -half[6000:8000]
+    start[8000:10000], end[8000:10000] = np.round(start[8000:10000], 1), np.round(end[8000:10000], 1)
+    half[8000:10000] = np.round(half[8000:10000], 1)
+    for h in (half, half[0] + 0.05):
+        expected = _segment_box_distance_by_breakpoints(start, end, np.broadcast_to(h, start.shape))
+        assert np.array_equal(segment_box_distance(start, end, h).view(np.int64), expected.view(np.int64))
+    assert np.sum(expected == 0.0) > 100 and np.sum(expected > 0.0) > 100
+
+
 def test_segment_segment_distance_is_the_minimum_over_both_segments():
     rng = np.random.default_rng(4)
     a0, b0 = rng.normal(size=(300, 3)), rng.normal(size=(300, 3))

@@ -62,28 +62,51 @@ def segment_box_distance(start_B, end_B, half_extents) -> np.ndarray:
     coordinate crosses a face plane. The largest breakpoint with g' <= 0 and the smallest with g' >= 0
     bracket the minimiser with no breakpoint between them, so g' is linear there and its root is exact.
     0 where the segment meets the box.
+
+    Computed coordinate by coordinate on (breakpoints, M) rows (contiguous passes; the (M, 8, 3) form runs
+    numpy's inner loops three elements at a time); the slope at the bracket's ends is recomputed there
+    from the same formula, so every value is the one the breakpoint had.
     """
-    a = np.asarray(start_B, dtype=float)
-    d = np.asarray(end_B, dtype=float) - a
-    h = np.broadcast_to(np.asarray(half_extents, dtype=float), a.shape)
-    M = len(a)
+    a = np.ascontiguousarray(np.asarray(start_B, dtype=float).T)  # (3,M)
+    d = np.ascontiguousarray(np.asarray(end_B, dtype=float).T) - a
+    h = np.ascontiguousarray(np.broadcast_to(np.asarray(half_extents, dtype=float), a.T.shape).T)
+    M = a.shape[1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        crossings = np.concatenate([(-h - a) / d, (h - a) / d], axis=1)  # (M,6)
-    t = np.concatenate(
-        [np.zeros((M, 1)), np.ones((M, 1)), np.where(np.isfinite(crossings), np.clip(crossings, 0.0, 1.0), 0.0)], axis=1
-    )  # (M,8)
-    p = a[:, None, :] + t[..., None] * d[:, None, :]
-    excess = np.maximum(np.abs(p) - h[:, None, :], 0.0)
-    slope = (excess * np.sign(p) * d[:, None, :]).sum(axis=2)  # g'/2 at each breakpoint
-    t_left = np.where(slope <= 0.0, t, -np.inf).max(axis=1)
-    t_right = np.where(slope >= 0.0, t, np.inf).min(axis=1)
-    slope_left = np.take_along_axis(slope, np.argmax(np.where(slope <= 0.0, t, -np.inf), axis=1)[:, None], 1)[:, 0]
-    slope_right = np.take_along_axis(slope, np.argmin(np.where(slope >= 0.0, t, np.inf), axis=1)[:, None], 1)[:, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.empty((8, M))  # the breakpoints: 0, 1 and the face crossings inside [0, 1] (else 0)
+        t[0], t[1] = 0.0, 1.0
+        np.divide(-h - a, d, out=t[2:5])
+        np.divide(h - a, d, out=t[5:8])
+        crossings = t[2:]
+        outside = ~np.isfinite(crossings)
+        np.clip(crossings, 0.0, 1.0, out=crossings)
+        crossings[outside] = 0.0
+
+        def slope(at):
+            """g'/2 at parameters `at` (..., M): sum_i (p_i - clip(p_i, -h_i, h_i)) d_i, p = a + t d."""
+            total = None
+            for i in range(3):
+                p = at * d[i]
+                p += a[i]
+                p -= np.clip(p, -h[i], h[i])
+                p *= d[i]
+                total = p if total is None else np.add(total, p, out=total)
+            return total
+
+        slopes = slope(t)
+        t_left = np.where(slopes <= 0.0, t, -np.inf).max(axis=0)
+        t_right = np.where(slopes >= 0.0, t, np.inf).min(axis=0)
+        slope_left, slope_right = slope(t_left), slope(t_right)  # (nan where the end is infinite: unused)
         root = t_left - slope_left * (t_right - t_left) / (slope_right - slope_left)
     # g'(0) >= 0: minimum at 0; g'(1) <= 0: at 1; a flat bracket: anywhere in it.
     root = np.where(np.isfinite(t_left), np.where(np.isfinite(t_right), root, 1.0), 0.0)
     root = np.where(np.isfinite(root), np.clip(root, 0.0, 1.0), np.where(np.isfinite(t_left), t_left, 0.0))
-    p = a + root[:, None] * d
-    excess = np.maximum(np.abs(p) - h, 0.0)
-    return np.sqrt((excess * excess).sum(axis=1))
+    squared = None
+    for i in range(3):
+        excess = root * d[i]
+        excess += a[i]
+        np.abs(excess, out=excess)
+        excess -= h[i]
+        np.maximum(excess, 0.0, out=excess)
+        excess *= excess
+        squared = excess if squared is None else np.add(squared, excess, out=squared)
+    return np.sqrt(squared)
