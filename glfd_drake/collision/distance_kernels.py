@@ -68,8 +68,15 @@ def segment_box_distance(start_B, end_B, half_extents) -> np.ndarray:
     from the same formula, so every value is the one the breakpoint had.
     """
     a = np.ascontiguousarray(np.asarray(start_B, dtype=float).T)  # (3,M)
-    d = np.ascontiguousarray(np.asarray(end_B, dtype=float).T) - a
-    h = np.ascontiguousarray(np.broadcast_to(np.asarray(half_extents, dtype=float), a.T.shape).T)
+    h = np.broadcast_to(np.asarray(half_extents, dtype=float), a.T.shape).T
+    return segment_box_distance_by_coordinate(a, np.ascontiguousarray(np.asarray(end_B, dtype=float).T), h)
+
+
+def segment_box_distance_by_coordinate(start_B, end_B, half_extents) -> np.ndarray:
+    """`segment_box_distance` of segments and boxes given coordinate-major: (3,M) arrays (rows x, y, z)."""
+    a = np.asarray(start_B, dtype=float)
+    d = end_B - a
+    h = np.ascontiguousarray(half_extents, dtype=float)
     M = a.shape[1]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.empty((8, M))  # the breakpoints: 0, 1 and the face crossings inside [0, 1] (else 0)

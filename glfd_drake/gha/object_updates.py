@@ -37,7 +37,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
 from glfd_drake.collision.certified_motion import CertifiedMotionChecker, sorted_unique
 from glfd_drake.collision.clearance import CERTIFICATE_MARGIN
-from glfd_drake.collision.distance_kernels import segment_box_distance
+from glfd_drake.collision.distance_kernels import segment_box_distance_by_coordinate
 from glfd_drake.errors import GlfdInputError
 from glfd_drake.gha.edge_pieces import as_certificates, kept_pieces, select_pieces
 from glfd_drake.gha.map_collision import make_map_collision_queries, map_motion_checker
@@ -767,18 +767,26 @@ class _ObjectClearance:
             np.maximum(cache.whole_lo - self.hi_o.max(axis=0), self.lo_o.min(axis=0) - cache.whole_hi), 0.0
         )
         whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
-        self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
-        near = np.flatnonzero(whole <= reach)
+        is_near = whole <= reach
+        near = np.flatnonzero(is_near)
         key = ("capsule boxes of the geometries", self.robot_of.tobytes())
         if key not in cache.memo:  # (n, pairs, 3): the boxes of the geometries paired with the object
             cache.memo[key] = (cache.capsule_lo[:, self.robot_of], cache.capsule_hi[:, self.robot_of])
         lo, hi = cache.memo[key]
-        if len(near) < len(whole):
+        # Most poses are near an object in the workspace: then every row is measured and the whole box's
+        # bound kept where it is not near (a gather of the near rows' boxes costs more than the rest).
+        gather = len(near) <= len(whole) // 2
+        if gather:
             lo, hi = lo[near], hi[near]
         gap = lo - self.hi_o[None]
         np.maximum(gap, self.lo_o[None] - hi, out=gap)
         np.maximum(gap, 0.0, out=gap)
-        self.pose_clearance[near] = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+        boxes = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+        if gather:
+            self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
+            self.pose_clearance[near] = boxes
+        else:
+            self.pose_clearance = np.where(is_near[:, None], boxes, whole[:, None] - self.padding)
         self._is_exact = np.zeros(self.pose_clearance.shape, dtype=bool)  # entries `_exact` raised already
         self.gha_map, self.motion, self.cache = gha_map, motion, cache
 
@@ -817,10 +825,19 @@ class _ObjectClearance:
         self._is_exact.reshape(-1)[key] = True
         rows, columns = key // len(self.columns), key % len(self.columns)
         g = self.robot_of[columns]
-        ends = self.cache.capsule_ends[rows, g]
-        local = np.einsum("knj,kji->kni", ends - self.p_o[columns][:, None], self.R_o[columns])
-        distance = segment_box_distance(local[:, 0], local[:, 1], self.half_o[columns])
-        distance = np.where(self.halfspace[columns], local[:, :, 2].min(axis=1), distance)
+        offset = self.cache.capsule_ends[rows, g] - self.p_o[columns][:, None]  # (K,2,3)
+        R = self.R_o[columns]
+        # The ends in the object's frame, coordinate-major ((2,3,K): end, axis), each coordinate summed
+        # x_0 R_0i + x_1 R_1i + x_2 R_2i in that order (as einsum("knj,kji->kni") does).
+        local = np.empty((2, 3, len(rows)))
+        for n in range(2):
+            for i in range(3):
+                value = offset[:, n, 0] * R[:, 0, i]
+                value += offset[:, n, 1] * R[:, 1, i]
+                value += offset[:, n, 2] * R[:, 2, i]
+                local[n, i] = value
+        distance = segment_box_distance_by_coordinate(local[0], local[1], self.half_o[columns].T)
+        distance = np.where(self.halfspace[columns], np.minimum(local[0, 2], local[1, 2]), distance)
         self.pose_clearance[rows, columns] = np.maximum(
             self.pose_clearance[rows, columns], distance - self.motion.bounds.capsule_radius[g] - self.padding[columns]
         )
@@ -846,14 +863,15 @@ class _ObjectClearance:
         edges = gha_map.edges[entry_edges]
         rows_a, rows_b = cache.row_of_pose[edges[:, 0]], cache.row_of_pose[edges[:, 1]]
         g = self.robot_of[entry_columns]
-        dq = np.abs(gha_map.configs[edges[:, 1]] - gha_map.configs[edges[:, 0]])
+        per_edge = _edge_motions(gha_map)
+        dq = per_edge.dq[entry_edges]
         D = np.einsum("kj,kj->k", dq, self.motion.motion.geometry_radii[g])
         Dc = np.einsum("kj,kj->k", dq, self.motion.motion.capsule_radii[g])
         rounding = 1e-9 * (D + Dc) + 1e-12  # the check computes the same sums with other roundings
-        piece_counts = np.diff(offsets)[entry_edges] - 1
+        piece_counts = per_edge.piece_counts[entry_edges]
         # The longest piece of each entry's edge: L(t) >= (d_a + d_b - Dc) / 2 everywhere, so an entry
         # passes on every piece when that and twice that minus its longest piece's D do.
-        longest = _longest_pieces(gha_map)[entry_edges]
+        longest = per_edge.longest[entry_edges]
 
         def entries_pass(entries):
             d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]]
@@ -866,15 +884,14 @@ class _ObjectClearance:
         def piece_passes(entries):
             """(pieces' first breaks, passes) of every piece of the given entries."""
             counts = piece_counts[entries]
-            k = np.repeat(np.arange(len(entries)), counts)  # the entry of each piece, as a position in entries
-            first_break = np.repeat(offsets[entry_edges[entries]], counts) + (
-                np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+            first_break = np.arange(counts.sum()) + np.repeat(
+                offsets[entry_edges[entries]] - (np.cumsum(counts) - counts), counts
             )
             t0, t1 = breaks[first_break], breaks[first_break + 1]
             # Per entry first, then spread over its pieces (the same values as gathering per piece).
-            d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]][k]
-            d_b = self.pose_clearance[rows_b[entries], entry_columns[entries]][k]
-            Dc_k, rounding_k = Dc[entries][k], rounding[entries][k]
+            d_a = np.repeat(self.pose_clearance[rows_a[entries], entry_columns[entries]], counts)
+            d_b = np.repeat(self.pose_clearance[rows_b[entries], entry_columns[entries]], counts)
+            Dc_k, rounding_k = np.repeat(Dc[entries], counts), np.repeat(rounding[entries], counts)
 
             def lower_bound(t):  # max(d_a - t Dc, d_b - (1 - t) Dc) - rounding, the same operations in place
                 from_a = t * Dc_k
@@ -887,13 +904,15 @@ class _ObjectClearance:
 
             L0, L1 = lower_bound(t0), lower_bound(t1)
             gap = L0 + L1
-            gap -= (t1 - t0) * D[entries][k]
+            length = np.subtract(t1, t0, out=t1)
+            length *= np.repeat(D[entries], counts)
+            gap -= length
             gap -= CERTIFICATE_MARGIN
             gap -= rounding_k
             passes = L0 > 0.0
             passes &= L1 > 0.0
             passes &= gap > 0.0
-            return entries[k], first_break, passes
+            return first_break, passes
 
         # Per entry first (one test for all its pieces) with the boxes' bounds, then with the exact capsule
         # distances, then piece by piece. A piece passes here exactly when the piece-by-piece test with the
@@ -902,23 +921,45 @@ class _ObjectClearance:
         if len(todo):
             self._exact(np.concatenate([rows_a[todo], rows_b[todo]]), np.tile(entry_columns[todo], 2))
             todo = todo[~entries_pass(todo)]
-        k, first_break, passes = piece_passes(todo)
+        first_break, passes = piece_passes(todo)
         passing[first_break[~passes]] = False
         return passing, np.flatnonzero(~passing)
 
 
-def _longest_pieces(gha_map) -> np.ndarray:
-    """(E,) the longest certified piece (as a fraction) of every stored edge, kept per map state (it does not
-    depend on the object: every update and move of that state reads it)."""
-    cached = gha_map.__dict__.get("_longest_pieces")
-    if cached is not None and cached[0] is gha_map.edge_pieces:
+@dataclasses.dataclass
+class _EdgeMotions:
+    """What the bounds read of every stored edge of one map state, whatever the object (`_edge_motions`).
+
+    Attributes:
+        dq: (E,6) |q_b - q_a| of every edge.
+        piece_counts: (E,) its number of certified pieces.
+        longest: (E,) its longest piece (as a fraction).
+    """
+
+    dq: np.ndarray
+    piece_counts: np.ndarray
+    longest: np.ndarray
+
+
+def _edge_motions(gha_map) -> _EdgeMotions:
+    """The `_EdgeMotions` of the map's current edges, kept per map state (every update and move of that state
+    reads them)."""
+    key = (gha_map.edges, gha_map.edge_pieces, gha_map.configs)
+    cached = gha_map.__dict__.get("_edge_motions")
+    if cached is not None and all(a is b for a, b in zip(cached[0], key)):
         return cached[1]
     offsets, breaks = gha_map.edge_pieces
     piece_length = np.diff(breaks)
     piece_length[offsets[1:-1] - 1] = 0.0  # across two edges: no piece
     longest = np.maximum.reduceat(piece_length, offsets[:-1]) if len(offsets) > 1 else np.zeros(0)
-    gha_map.__dict__["_longest_pieces"] = (gha_map.edge_pieces, longest)
-    return longest
+    edges = gha_map.edges
+    motions = _EdgeMotions(
+        dq=np.abs(gha_map.configs[edges[:, 1]] - gha_map.configs[edges[:, 0]]),
+        piece_counts=np.diff(offsets) - 1,
+        longest=longest,
+    )
+    gha_map.__dict__["_edge_motions"] = (key, motions)
+    return motions
 
 
 def _certified_edges(gha_map, batch, new_pairs, motion: CertifiedMotionChecker, exact, passing_pieces, uncertified):
