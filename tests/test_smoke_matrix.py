@@ -11,11 +11,19 @@ reproduced, study (on the scenes and three of the other arms), suggest, and
 on the shipped scenes the whole demo (without its study stage, which ran on its own). Exit 0 or 3 ("no"
 answers) count as running; a scene without a wall must refuse validate and demo with exit 2 naming
 `validation.wall`. Nothing may raise.
+
+The configurations are independent and each runs on one core, so the module runs all of them on a pool of
+two worker processes the moment its first test starts (`exercised`); each parametrised test then waits for
+its own configuration and fails with the worker's assertion or exception (and its traceback).
 """
 
+import concurrent.futures
+import contextlib
 import copy
 import dataclasses
+import io
 import math
+import multiprocessing
 
 import numpy as np
 import pytest
@@ -118,9 +126,18 @@ def a_demonstration(gha_map, path):
     return path
 
 
-def run(capsys, argv, allowed=(0, 3)):
-    code = cli.main([str(a) for a in argv])
-    captured = capsys.readouterr()
+@dataclasses.dataclass
+class Captured:
+    out: str
+    err: str
+
+
+def run(argv, allowed=(0, 3)):
+    """(exit code, what it printed) of `glfd argv` run in this process; the code must be in `allowed`."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main([str(a) for a in argv])
+    captured = Captured(out.getvalue(), err.getvalue())
     assert code in allowed, f"glfd {' '.join(map(str, argv))} -> {code}\n{captured.err[-2000:]}"
     return code, captured
 
@@ -128,50 +145,74 @@ def run(capsys, argv, allowed=(0, 3)):
 CONFIGURATIONS = [("scene", name) for name in SHIPPED] + [("robot", name) for name in OTHER_URS]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("kind, name", CONFIGURATIONS, ids=[name for _, name in CONFIGURATIONS])
-def test_every_subcommand_runs(kind, name, tmp_path, capsys):
+def exercise(kind, name, tmp_path):
+    """Every subcommand on one configuration (the module docstring); raises on the first thing that fails."""
     if kind == "scene":
         scene = write_scene(coarse(load_scenario(SCENES / f"{name}.yaml")), tmp_path / f"{name}.yaml")
     else:
         scene = ur_variant(name, tmp_path).path
     cache, out = tmp_path / "cache", tmp_path / "out"
     map_path = cache_path(load_scenario(scene), cache)  # where `glfd demo` looks for the scene's map
-    run(capsys, ["map", scene, "-o", map_path, "--quiet"], allowed=(0,))
-    run(capsys, ["inspect", map_path], allowed=(0,))
+    run(["map", scene, "-o", map_path, "--quiet"], allowed=(0,))
+    run(["inspect", map_path], allowed=(0,))
     gha_map = GhaMap.load(map_path)
     assert gha_map.region.sum() > 0, f"{name}: an empty R*"
     has_wall = "wall" in {d.add_model.name for d in load_scenario(scene).directives if d.add_model is not None}
     validate = ["validate", "--map", map_path, "--out", out, "--no-html", "--quiet"]
     if has_wall:
-        run(capsys, validate)
+        run(validate)
         demo_csv, sawyer_csv = out / "validation_b_demo.csv", out / "validation_b_sawyer.csv"
         source = f"sawyer:{sawyer_csv}"
     else:
-        _, captured = run(capsys, validate, allowed=(2,))
+        _, captured = run(validate, allowed=(2,))
         assert "validation.wall" in captured.err
         demo_csv = a_demonstration(gha_map, tmp_path / "demo.csv")
         source = f"replay:{demo_csv}"
-    _, captured = run(
-        capsys, ["guide", map_path, "--source", source, "--realtime", "0", "--record", tmp_path / "g.csv"], (0,)
-    )
+    _, captured = run(["guide", map_path, "--source", source, "--realtime", "0", "--record", tmp_path / "g.csv"], (0,))
     assert "WARNING" not in captured.err
     if kind == "scene":  # learn and rollout know no robot: once per shipped scene is enough
-        run(capsys, ["learn", demo_csv, "-o", tmp_path / "model.npz"], allowed=(0,))
-        run(capsys, ["rollout", tmp_path / "model.npz", "-o", tmp_path / "rollout.csv"], allowed=(0,))
-    run(capsys, ["reproduce", map_path, demo_csv, "-o", tmp_path / "joints.csv", "--report", tmp_path / "r.json"])
+        run(["learn", demo_csv, "-o", tmp_path / "model.npz"], allowed=(0,))
+        run(["rollout", tmp_path / "model.npz", "-o", tmp_path / "rollout.csv"], allowed=(0,))
+    run(["reproduce", map_path, demo_csv, "-o", tmp_path / "joints.csv", "--report", tmp_path / "r.json"])
     joints = tmp_path / "joints.csv"
     if joints.exists():  # reproduce writes the samples it reached, nothing when it reached none
         robot = load_scenario(scene).robot
         script = tmp_path / "program.script"
-        run(capsys, ["export", joints, "--urscript", script, "--model", robot])
+        run(["export", joints, "--urscript", script, "--model", robot])
         if script.exists():
-            run(capsys, ["execute", script, "--robot", "127.0.0.1", "--model", robot])  # a dry run
+            run(["execute", script, "--robot", "127.0.0.1", "--model", robot])  # a dry run
     if kind == "scene" or name in STUDY_URS:  # the study's code is robot-independent beyond the map it reads
         study = ["study", "--map", map_path, "--participants", 1, "--attempts", 1, "--out", tmp_path / "study"]
-        run(capsys, study, (0,))
-    run(capsys, ["suggest", map_path, "--object", "box:0.2,0.1,0.08", "--seam=-0.1,-0.05,0.08:0.1,-0.05,0.08"])
+        run(study, (0,))
+    run(["suggest", map_path, "--object", "box:0.2,0.1,0.08", "--seam=-0.1,-0.05,0.08:0.1,-0.05,0.08"])
     if kind == "scene":
         demo = ["demo", "--scenario", scene, "--cache-dir", cache, "--out", tmp_path / "demo", "--participants", 0]
-        run(capsys, demo + ["--no-html", "--quiet"], allowed=(0, 3) if has_wall else (2,))
+        run(demo + ["--no-html", "--quiet"], allowed=(0, 3) if has_wall else (2,))
     assert math.isfinite(gha_map.region.mean())
+
+
+@pytest.fixture(scope="module")
+def exercised(request, tmp_path_factory):
+    """{configuration name: the future of `exercise` on it}: the configurations this session selected,
+    all submitted at once to two worker processes (the rest cancelled if the session stops early)."""
+    selected = {
+        item.callspec.params["name"]
+        for item in request.session.items
+        if item.module is request.module and hasattr(item, "callspec")
+    }
+    context = multiprocessing.get_context("spawn")  # fresh interpreters: no forked Drake or Meshcat threads
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=2, mp_context=context)
+    try:
+        yield {
+            name: pool.submit(exercise, kind, name, tmp_path_factory.mktemp(name))
+            for kind, name in CONFIGURATIONS
+            if name in selected
+        }
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, name", CONFIGURATIONS, ids=[name for _, name in CONFIGURATIONS])
+def test_every_subcommand_runs(kind, name, exercised):
+    exercised[name].result()  # the worker's AssertionError or exception, with its traceback, fails the test
