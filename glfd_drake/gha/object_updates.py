@@ -769,19 +769,26 @@ class _ObjectClearance:
         whole = np.sqrt(np.einsum("nk,nk->n", whole_gap, whole_gap))
         is_near = whole <= reach
         near = np.flatnonzero(is_near)
-        key = ("capsule boxes of the geometries", self.robot_of.tobytes())
-        if key not in cache.memo:  # (n, pairs, 3): the boxes of the geometries paired with the object
-            cache.memo[key] = (cache.capsule_lo[:, self.robot_of], cache.capsule_hi[:, self.robot_of])
+        key = ("capsule boxes of the geometries by axis", self.robot_of.tobytes())
+        if key not in cache.memo:  # (3, pairs, n): the boxes of the geometries paired with the object
+            cache.memo[key] = tuple(
+                np.ascontiguousarray(np.transpose(boxes[:, self.robot_of], (2, 1, 0)))
+                for boxes in (cache.capsule_lo, cache.capsule_hi)
+            )
         lo, hi = cache.memo[key]
         # Most poses are near an object in the workspace: then every row is measured and the whole box's
         # bound kept where it is not near (a gather of the near rows' boxes costs more than the rest).
         gather = len(near) <= len(whole) // 2
         if gather:
-            lo, hi = lo[near], hi[near]
-        gap = lo - self.hi_o[None]
-        np.maximum(gap, self.lo_o[None] - hi, out=gap)
-        np.maximum(gap, 0.0, out=gap)
-        boxes = np.sqrt(np.einsum("npk,npk->np", gap, gap)) - self.padding
+            lo, hi = lo[:, :, near], hi[:, :, near]
+        squared = None
+        for axis in (0, 2, 1):  # the order einsum("npk,npk->np") sums the axes in (these are its values)
+            gap = np.subtract(lo[axis], self.hi_o[:, axis, None])
+            np.maximum(gap, np.subtract(self.lo_o[:, axis, None], hi[axis]), out=gap)
+            np.maximum(gap, 0.0, out=gap)
+            gap *= gap
+            squared = gap if squared is None else np.add(squared, gap, out=squared)
+        boxes = np.sqrt(squared, out=squared).T - self.padding  # (near or all poses, pairs)
         if gather:
             self.pose_clearance = np.repeat(whole[:, None], len(self.columns), axis=1) - self.padding
             self.pose_clearance[near] = boxes
