@@ -31,6 +31,7 @@ that tree's leaves (`SegmentCertificates`); a later check after an object was ad
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 
@@ -170,6 +171,7 @@ class CertifiedMotionChecker:
         self._arm_slots = np.array([int(np.flatnonzero(marker == k + 1)[0]) for k in range(6)])
         self.drake = DrakePairDistances(checker, self.model, self._full_position)
         self._use_drake = True  # False: entries the bounds cannot decide count as colliding (fast paths)
+        self._checker_unchanged = False  # inside `checker_unchanged`: `sync` has nothing to read
         self._separated = {}  # (geometry id, geometry id, padding) -> the pair can never collide
         self._spare_nodes = None  # node storage kept from one batch of motions to the next (`_batch_nodes`)
         self._drop_separated_pairs()
@@ -203,10 +205,23 @@ class CertifiedMotionChecker:
 
     def sync(self) -> None:
         """Re-reads the checker's geometry, padding and filters if they changed (e.g. an object was added)."""
+        if self._checker_unchanged:
+            return
         if self.model.refresh():
             self.motion.update_pairs(self.model)
             self.bounds.update(self.motion.slab_frame)
             self._drop_separated_pairs()
+
+    @contextlib.contextmanager
+    def checker_unchanged(self):
+        """Syncs once; inside, the checks skip reading the checker's signature again (a caller that changes
+        nothing in the checker meanwhile, e.g. a map update making many checks with one object added)."""
+        self.sync()
+        outer, self._checker_unchanged = self._checker_unchanged, True
+        try:
+            yield self
+        finally:
+            self._checker_unchanged = outer
 
     def _drop_separated_pairs(self) -> None:
         """Drops the pairs that can never collide: their distance (or slab gap) cannot change along any

@@ -173,188 +173,193 @@ def update_for_object(gha_map, shape, X_WO, name=None, edge_policy="bridging", e
         raise GlfdInputError(f"the collision checker refused object '{name}' ({shape})")
     previous = gha_map._state()
     try:
-        motion.sync()
-        environment = motion.model.environment
-        new_ids = [gid for gid in environment.geometry_id if int(gid.get_value()) not in ids_before]
-        new_pairs = _object_pairs(motion, new_ids)
-        queries_before = _drake_queries(motion)
-        stages = {"setup": time.perf_counter() - start}
-        mark = time.perf_counter()
+        # One read of the checker with the object; the checks below change nothing in it.
+        with motion.checker_unchanged():
+            environment = motion.model.environment
+            new_ids = [gid for gid in environment.geometry_id if int(gid.get_value()) not in ids_before]
+            new_pairs = _object_pairs(motion, new_ids)
+            queries_before = _drake_queries(motion)
+            stages = {"setup": time.perf_counter() - start}
+            mark = time.perf_counter()
 
-        def stage(label):
-            nonlocal mark
-            now = time.perf_counter()
-            stages[label] = now - mark
-            mark = now
+            def stage(label):
+                nonlocal mark
+                now = time.perf_counter()
+                stages[label] = now - mark
+                mark = now
 
-        edges = gha_map.edges
-        bounds = _ObjectClearance(gha_map, motion, cache, new_pairs)
-        # 1. Mapped configurations: only the new object's pairs can make them collide. Where the capsules'
-        #    boxes keep clear of the object's box by more than the margin they cannot; the others are
-        #    decided as every certified check decides a configuration.
-        near_rows = np.flatnonzero(bounds.near_poses())
-        near_poses = cache.mapped[near_rows]
-        tool_overlap = np.zeros(gha_map.num_poses, dtype=bool)
-        colliding = np.zeros(0, dtype=np.int64)
-        # A geometry fixed to the flange sits where the TCP pose puts it, whatever the IK solution: if it
-        # collides with the object, every solution of the pose does (class 2).
-        flange_column = motion.model.robot.frame[bounds.robot_of] == _FLANGE_FRAME
-        if len(near_poses):
-            # Entries whose inscribed capsule (cached, no kinematics) overlaps the object collide for certain
-            # -- as every certified check would find; the other near poses are decided by the checker.
-            rows, columns = np.nonzero(bounds.pose_clearance[near_rows] <= CERTIFICATE_MARGIN)
-            certain = motion.bounds.certainly_colliding_environment(
-                cache.inscribed_ends[near_rows[rows], bounds.robot_of[columns]], bounds.columns[columns]
+            edges = gha_map.edges
+            bounds = _ObjectClearance(gha_map, motion, cache, new_pairs)
+            # 1. Mapped configurations: only the new object's pairs can make them collide. Where the capsules'
+            #    boxes keep clear of the object's box by more than the margin they cannot; the others are
+            #    decided as every certified check decides a configuration.
+            near_rows = np.flatnonzero(bounds.near_poses())
+            near_poses = cache.mapped[near_rows]
+            tool_overlap = np.zeros(gha_map.num_poses, dtype=bool)
+            colliding = np.zeros(0, dtype=np.int64)
+            # A geometry fixed to the flange sits where the TCP pose puts it, whatever the IK solution: if it
+            # collides with the object, every solution of the pose does (class 2).
+            flange_column = motion.model.robot.frame[bounds.robot_of] == _FLANGE_FRAME
+            if len(near_poses):
+                # Entries whose inscribed capsule (cached, no kinematics) overlaps the object collide for certain
+                # -- as every certified check would find; the other near poses are decided by the checker.
+                rows, columns = np.nonzero(bounds.pose_clearance[near_rows] <= CERTIFICATE_MARGIN)
+                certain = motion.bounds.certainly_colliding_environment(
+                    cache.inscribed_ends[near_rows[rows], bounds.robot_of[columns]], bounds.columns[columns]
+                )
+                certain_row = np.zeros(len(near_rows), dtype=bool)
+                certain_row[rows[certain]] = True
+                tool_overlap[near_poses[rows[certain & flange_column[columns]]]] = True
+                ask = np.flatnonzero(~certain_row)
+                hits = motion.colliding_pairs(gha_map.configs[near_poses[ask]], new_pairs, use_drake=exact)
+                hit_rows = ask[hits.any(axis=1)]
+                colliding = np.sort(near_poses[np.concatenate([np.flatnonzero(certain_row), hit_rows])])
+                Pe = len(motion.model.environment_pairs)
+                flange_pair = np.zeros(motion.num_pairs, dtype=bool)
+                flange_pair[:Pe] = motion.model.robot.frame[motion.model.environment_pairs[:, 0]] == _FLANGE_FRAME
+                tool_overlap[near_poses[ask[hits[:, flange_pair].any(axis=1)]]] = True
+            is_colliding = np.zeros(gha_map.num_poses, dtype=bool)
+            is_colliding[colliding] = True
+            stage("configurations")
+            # 2. Stored edges: those touching a colliding pose go; the others are cleared when none of their
+            #    geometries' boxes over their certified pieces (`_edge_boxes`) comes near the object, else
+            #    uncertain. Uncertain edges are checked only where they join two components of the cleared
+            #    edges; that gives exactly the connectivity of a full re-check (an uncertain edge inside a
+            #    component cannot change it).
+            drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
+            entry_edges, entry_columns = bounds.near_entries(cache.edge_boxes())
+            keep_entry = ~drop[entry_edges]
+            entry_edges, entry_columns = entry_edges[keep_entry], entry_columns[keep_entry]
+            # Most entries the boxes could not clear are cleared piece by piece from the ends' capsules.
+            passing_pieces, failing_breaks = bounds.pieces_passing(entry_edges, entry_columns)
+            offsets = gha_map.edge_pieces[0]
+            # Per edge, its pieces that may fail (their first breaks, sorted and unique: each names one edge).
+            failing_pieces = np.bincount(
+                np.searchsorted(offsets, failing_breaks, side="right") - 1, minlength=len(edges)
+            ).astype(np.int64)
+            near_edge = failing_pieces > 0
+            cleared = ~near_edge & ~drop & ~cache.uncertified
+            uncertain = np.flatnonzero(~drop & ~cleared)
+            keep = cleared.copy()
+            new_pieces = {}
+            edge_checks = [0]
+
+            def check_edges(batch):
+                free, pieces, needed_more = _certified_edges(
+                    gha_map, batch, new_pairs, motion, exact, passing_pieces, cache.uncertified
+                )
+                edge_checks[0] += needed_more
+                new_pieces.update(pieces)
+                return free
+
+            stage("edges cleared")
+            bridging, component = np.zeros(0, dtype=np.int64), None
+            if edge_policy == "bridging":
+                bridging, component = _check_bridging_edges(
+                    gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges
+                )
+            unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
+            if decides_every_edge(gha_map, edge_policy) and len(unverified):
+                # The neighbour guarantee (region_consistency): every pair inside a subspace is decided.
+                free = check_edges(unverified)
+                keep[unverified[free]], drop[unverified[~free]] = True, True
+                bridging, unverified = np.concatenate([bridging, unverified]), unverified[:0]
+            removed_edges = edges[~keep]
+            kept_index = np.flatnonzero(keep)
+
+            stage("bridging edges")
+            # 3. Each subspace keeps its largest connected component.
+            subspace = gha_map.subspace.copy()
+            subspace[colliding] = -1
+            kept_edges = edges[kept_index]
+            # The bridging check's last components are those of the kept edges: edges decided after it (the
+            # neighbour guarantee's) lie inside its components, so the partition and its labels are the same.
+            if component is None:
+                component = _components(gha_map.num_poses, kept_edges)
+            members = np.flatnonzero(subspace >= 0)
+            if len(members):
+                combined, counts = np.unique(
+                    subspace[members] * gha_map.num_poses + component[members], return_counts=True
+                )
+                keys = np.stack([combined // gha_map.num_poses, combined % gha_map.num_poses], axis=1)
+                # Per subspace, the component with most poses (ties: the lower component label).
+                order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
+                keys = keys[order]
+                first = np.ones(len(keys), dtype=bool)
+                first[1:] = keys[1:, 0] != keys[:-1, 0]
+                keep_component = np.full(subspace.max() + 1, -1, dtype=np.int64)
+                keep_component[keys[first, 0]] = keys[first, 1]
+                cut_off = members[component[members] != keep_component[subspace[members]]]
+                subspace[cut_off] = -1
+            subspace = keep_guarantee_after_update(gha_map, subspace, kept_edges)
+            in_subspace = subspace >= 0
+            kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
+            kept_edges = edges[kept_index]
+            was_rechecked = np.zeros(len(edges), dtype=bool)
+            was_rechecked[np.fromiter(new_pieces, dtype=np.int64, count=len(new_pieces))] = True
+            rechecked = kept_index[was_rechecked[kept_index]]
+            kept = kept_pieces(
+                gha_map.edge_pieces, kept_index, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
             )
-            certain_row = np.zeros(len(near_rows), dtype=bool)
-            certain_row[rows[certain]] = True
-            tool_overlap[near_poses[rows[certain & flange_column[columns]]]] = True
-            ask = np.flatnonzero(~certain_row)
-            hits = motion.colliding_pairs(gha_map.configs[near_poses[ask]], new_pairs, use_drake=exact)
-            hit_rows = ask[hits.any(axis=1)]
-            colliding = np.sort(near_poses[np.concatenate([np.flatnonzero(certain_row), hit_rows])])
-            Pe = len(motion.model.environment_pairs)
-            flange_pair = np.zeros(motion.num_pairs, dtype=bool)
-            flange_pair[:Pe] = motion.model.robot.frame[motion.model.environment_pairs[:, 0]] == _FLANGE_FRAME
-            tool_overlap[near_poses[ask[hits[:, flange_pair].any(axis=1)]]] = True
-        is_colliding = np.zeros(gha_map.num_poses, dtype=bool)
-        is_colliding[colliding] = True
-        stage("configurations")
-        # 2. Stored edges: those touching a colliding pose go; the others are cleared when none of their
-        #    geometries' boxes over their certified pieces (`_edge_boxes`) comes near the object, else
-        #    uncertain. Uncertain edges are checked only where they join two components of the cleared
-        #    edges; that gives exactly the connectivity of a full re-check (an uncertain edge inside a
-        #    component cannot change it).
-        drop = is_colliding[edges[:, 0]] | is_colliding[edges[:, 1]]
-        entry_edges, entry_columns = bounds.near_entries(cache.edge_boxes())
-        keep_entry = ~drop[entry_edges]
-        entry_edges, entry_columns = entry_edges[keep_entry], entry_columns[keep_entry]
-        # Most entries the boxes could not clear are cleared piece by piece from the ends' capsules.
-        passing_pieces, failing_breaks = bounds.pieces_passing(entry_edges, entry_columns)
-        offsets = gha_map.edge_pieces[0]
-        # Per edge, its pieces that may fail (their first breaks, sorted and unique: each names one edge).
-        failing_pieces = np.bincount(
-            np.searchsorted(offsets, failing_breaks, side="right") - 1, minlength=len(edges)
-        ).astype(np.int64)
-        near_edge = failing_pieces > 0
-        cleared = ~near_edge & ~drop & ~cache.uncertified
-        uncertain = np.flatnonzero(~drop & ~cleared)
-        keep = cleared.copy()
-        new_pieces = {}
-        edge_checks = [0]
+            sizes = np.bincount(subspace[in_subspace], minlength=max(int(gha_map.subspace.max()) + 1, 1))
+            region_id = gha_map._region_id()
+            if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
+                region_id = int(np.argmax(sizes))
+            region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(gha_map.region)
 
-        def check_edges(batch):
-            free, pieces, needed_more = _certified_edges(
-                gha_map, batch, new_pairs, motion, exact, passing_pieces, cache.uncertified
+            stage("components")
+            # 4. Classes.
+            pose_class = gha_map.pose_class.copy()
+            left_subspace = (gha_map.subspace >= 0) & ~in_subspace
+            pose_class[(left_subspace | (gha_map.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
+            if len(colliding):
+                object_ids = [gid for update in gha_map._objects for gid in update.geometry_ids] + new_ids
+                undecided = colliding[~tool_overlap[colliding]]
+                pose_class[colliding[tool_overlap[colliding]]] = PoseClass.COLLISION
+                pose_class[undecided[_all_candidates_collide(gha_map, undecided, object_ids, exact)]] = (
+                    PoseClass.COLLISION
+                )
+            pose_class[region] = PoseClass.REPRODUCIBLE
+            configs = gha_map.configs.copy()
+            configs[~in_subspace] = np.nan
+
+            stage("classes")
+            removed = np.flatnonzero(gha_map.region & ~region)
+            changed = np.flatnonzero(pose_class != gha_map.pose_class)
+            gha_map._restore(
+                dict(
+                    configs=configs,
+                    subspace=subspace,
+                    region=region,
+                    pose_class=pose_class,
+                    edges=kept_edges,
+                    edge_pieces=kept,
+                )
             )
-            edge_checks[0] += needed_more
-            new_pieces.update(pieces)
-            return free
-
-        stage("edges cleared")
-        bridging, component = np.zeros(0, dtype=np.int64), None
-        if edge_policy == "bridging":
-            bridging, component = _check_bridging_edges(
-                gha_map, edges, keep, drop, uncertain, failing_pieces, check_edges
+            _derive_cache(gha_map, motion, cache, kept_index, rechecked)
+            update = ObjectUpdate(
+                name=name,
+                shape_description=repr(shape),
+                X_WO=X.GetAsMatrix4(),
+                removed=removed,
+                removed_colliding=colliding,
+                removed_edges=removed_edges,
+                reclassified={int(i): int(pose_class[i]) for i in changed},
+                num_near_configs=int(len(near_poses)),
+                num_near_edges=int(len(uncertain)),
+                num_bridging_edges=int(len(bridging)),
+                num_unverified_edges=int(len(unverified)),
+                num_config_checks=int(_drake_queries(motion) - queries_before),
+                num_edge_checks=int(edge_checks[0]),
+                seconds=time.perf_counter() - start,
+                stage_seconds=stages,
+                shape=shape,
+                _previous=previous,
+                edge_policy=edge_policy,
+                exact=exact,
+                geometry_ids=new_ids,
             )
-        unverified = np.setdiff1d(uncertain, bridging, assume_unique=True)
-        if decides_every_edge(gha_map, edge_policy) and len(unverified):
-            # The neighbour guarantee (region_consistency): every pair inside a subspace is decided.
-            free = check_edges(unverified)
-            keep[unverified[free]], drop[unverified[~free]] = True, True
-            bridging, unverified = np.concatenate([bridging, unverified]), unverified[:0]
-        removed_edges = edges[~keep]
-        kept_index = np.flatnonzero(keep)
-
-        stage("bridging edges")
-        # 3. Each subspace keeps its largest connected component.
-        subspace = gha_map.subspace.copy()
-        subspace[colliding] = -1
-        kept_edges = edges[kept_index]
-        # The bridging check's last components are those of the kept edges: edges decided after it (the
-        # neighbour guarantee's) lie inside its components, so the partition and its labels are the same.
-        if component is None:
-            component = _components(gha_map.num_poses, kept_edges)
-        members = np.flatnonzero(subspace >= 0)
-        if len(members):
-            combined, counts = np.unique(subspace[members] * gha_map.num_poses + component[members], return_counts=True)
-            keys = np.stack([combined // gha_map.num_poses, combined % gha_map.num_poses], axis=1)
-            # Per subspace, the component with most poses (ties: the lower component label).
-            order = np.lexsort((keys[:, 1], -counts, keys[:, 0]))
-            keys = keys[order]
-            first = np.ones(len(keys), dtype=bool)
-            first[1:] = keys[1:, 0] != keys[:-1, 0]
-            keep_component = np.full(subspace.max() + 1, -1, dtype=np.int64)
-            keep_component[keys[first, 0]] = keys[first, 1]
-            cut_off = members[component[members] != keep_component[subspace[members]]]
-            subspace[cut_off] = -1
-        subspace = keep_guarantee_after_update(gha_map, subspace, kept_edges)
-        in_subspace = subspace >= 0
-        kept_index = kept_index[in_subspace[kept_edges[:, 0]] & in_subspace[kept_edges[:, 1]]]
-        kept_edges = edges[kept_index]
-        was_rechecked = np.zeros(len(edges), dtype=bool)
-        was_rechecked[np.fromiter(new_pieces, dtype=np.int64, count=len(new_pieces))] = True
-        rechecked = kept_index[was_rechecked[kept_index]]
-        kept = kept_pieces(
-            gha_map.edge_pieces, kept_index, rechecked, _certificates_of([new_pieces[int(e)] for e in rechecked])
-        )
-        sizes = np.bincount(subspace[in_subspace], minlength=max(int(gha_map.subspace.max()) + 1, 1))
-        region_id = gha_map._region_id()
-        if len(sizes) and (region_id < 0 or sizes[region_id] < sizes.max()):
-            region_id = int(np.argmax(sizes))
-        region = (subspace == region_id) & in_subspace if region_id >= 0 else np.zeros_like(gha_map.region)
-
-        stage("components")
-        # 4. Classes.
-        pose_class = gha_map.pose_class.copy()
-        left_subspace = (gha_map.subspace >= 0) & ~in_subspace
-        pose_class[(left_subspace | (gha_map.region & ~region)) & ~region] = PoseClass.LARGE_CONFIGURATION_CHANGE
-        if len(colliding):
-            object_ids = [gid for update in gha_map._objects for gid in update.geometry_ids] + new_ids
-            undecided = colliding[~tool_overlap[colliding]]
-            pose_class[colliding[tool_overlap[colliding]]] = PoseClass.COLLISION
-            pose_class[undecided[_all_candidates_collide(gha_map, undecided, object_ids, exact)]] = PoseClass.COLLISION
-        pose_class[region] = PoseClass.REPRODUCIBLE
-        configs = gha_map.configs.copy()
-        configs[~in_subspace] = np.nan
-
-        stage("classes")
-        removed = np.flatnonzero(gha_map.region & ~region)
-        changed = np.flatnonzero(pose_class != gha_map.pose_class)
-        gha_map._restore(
-            dict(
-                configs=configs,
-                subspace=subspace,
-                region=region,
-                pose_class=pose_class,
-                edges=kept_edges,
-                edge_pieces=kept,
-            )
-        )
-        _derive_cache(gha_map, motion, cache, kept_index, rechecked)
-        update = ObjectUpdate(
-            name=name,
-            shape_description=repr(shape),
-            X_WO=X.GetAsMatrix4(),
-            removed=removed,
-            removed_colliding=colliding,
-            removed_edges=removed_edges,
-            reclassified={int(i): int(pose_class[i]) for i in changed},
-            num_near_configs=int(len(near_poses)),
-            num_near_edges=int(len(uncertain)),
-            num_bridging_edges=int(len(bridging)),
-            num_unverified_edges=int(len(unverified)),
-            num_config_checks=int(_drake_queries(motion) - queries_before),
-            num_edge_checks=int(edge_checks[0]),
-            seconds=time.perf_counter() - start,
-            stage_seconds=stages,
-            shape=shape,
-            _previous=previous,
-            edge_policy=edge_policy,
-            exact=exact,
-            geometry_ids=new_ids,
-        )
-        gha_map._objects.append(update)
+            gha_map._objects.append(update)
     except BaseException:
         # Leave the checker and the map as they were: no half-applied object.
         checker.RemoveAllAddedCollisionShapes(name)
@@ -501,8 +506,18 @@ def _check_bridging_edges(gha_map, edges, keep, drop, uncertain, failing_pieces,
 
 
 def _components(num_poses, edges) -> np.ndarray:
-    """(N,) connected-component label of every pose under the undirected edges (E,2)."""
-    graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(num_poses, num_poses))
+    """(N,) connected-component label of every pose under the undirected edges (E,2).
+
+    The labels number the components in the order of their smallest pose (`connected_components`), so
+    they depend on the partition only; edges sorted by their first pose (a map's are) make the sparse
+    graph's rows directly, without a conversion."""
+    shape = (num_poses, num_poses)
+    if len(edges) and np.all(edges[1:, 0] >= edges[:-1, 0]):
+        rows = np.zeros(num_poses + 1, dtype=np.int64)
+        np.cumsum(np.bincount(edges[:, 0], minlength=num_poses), out=rows[1:])
+        graph = scipy.sparse.csr_matrix((np.ones(len(edges)), edges[:, 1], rows), shape=shape)
+    else:
+        graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=shape)
     return connected_components(graph, directed=False)[1]
 
 
@@ -684,6 +699,27 @@ class _EdgeBoxes:
         self.lo = np.ascontiguousarray(np.transpose(lo, (1, 2, 0)))  # (G,3,E): one contiguous row per coordinate
         self.hi = np.ascontiguousarray(np.transpose(hi, (1, 2, 0)))
         self._parts = None
+        self._union = None
+
+    @property
+    def union_lo(self) -> np.ndarray:
+        """(G,3) per geometry, the box around all its edge boxes (lower corner): an object outside it is
+        near none of them."""
+        return self._unions()[0]
+
+    @property
+    def union_hi(self) -> np.ndarray:
+        """(G,3) the upper corner of `union_lo`'s boxes."""
+        return self._unions()[1]
+
+    def _unions(self):
+        if self._union is None:
+            empty = self.num_edges == 0
+            self._union = (
+                np.full(self.lo.shape[:2], np.inf, np.float32) if empty else self.lo.min(axis=2),
+                np.full(self.hi.shape[:2], -np.inf, np.float32) if empty else self.hi.max(axis=2),
+            )
+        return self._union
 
     def boxes_of(self, edge_indices):
         """(lo, hi) (K,G,3) of some edges."""
@@ -816,6 +852,8 @@ class _ObjectClearance:
             reach = self.padding[column] + CERTIFICATE_MARGIN
             lo_o = (self.lo_o[column] - reach).astype(np.float32)
             hi_o = (self.hi_o[column] + reach).astype(np.float32)
+            if np.any(boxes.union_lo[g] > hi_o) or np.any(boxes.union_hi[g] < lo_o):
+                continue  # not even the box around all of g's edge boxes comes near the object
             lo, hi = boxes.lo[g], boxes.hi[g]
             overlap = (lo[0] <= hi_o[0]) & (hi[0] >= lo_o[0])
             for axis in (1, 2):
@@ -823,6 +861,8 @@ class _ObjectClearance:
             near = np.flatnonzero(overlap)
             found_edges.append(near)
             found_columns.append(np.full(len(near), column, dtype=np.int64))
+        if not found_edges:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         return np.concatenate(found_edges), np.concatenate(found_columns)
 
     def _exact(self, rows, columns) -> None:
