@@ -505,7 +505,7 @@ class CertifiedMotionChecker:
         if len(Q) == 0:
             return np.zeros((0, self.num_pairs), dtype=bool)
         pairs_mask = np.asarray(pairs_mask, dtype=bool)
-        nodes = _Nodes(self.num_pairs, len(Q))
+        nodes = self._batch_nodes(len(Q))  # (the motion checks' storage: none runs meanwhile)
         index = self._add_nodes(nodes, Q, _UNKNOWN, pairs_mask)
         self.statistics["num_configurations"] += len(Q)
         self._use_drake = use_drake

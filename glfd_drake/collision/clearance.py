@@ -116,6 +116,12 @@ def _transpose(R) -> np.ndarray:
     return np.swapaxes(R, -1, -2)
 
 
+def _row_norms(x) -> np.ndarray:
+    """(K,) Euclidean norms of the rows of x (K,3): np.linalg.norm(x, axis=1)'s own sum, without its wrapper
+    (the bounds' hot path calls it on small arrays)."""
+    return np.sqrt(np.add.reduce(x * x, axis=1))
+
+
 class ClearanceBounds:
     """The clearance bounds of a `CollisionGeometryModel`, on (M,6) arm configurations.
 
@@ -259,15 +265,15 @@ class ClearanceBounds:
             # Ball, then bounding boxes in the environment box's frame and in the geometry's frame.
             local = np.einsum("kj,kji->ki", center - p_env, R_env)
             excess = np.maximum(np.abs(local) - half, 0.0)
-            ball = np.linalg.norm(excess, axis=1) - self._sphere_radius[g]
+            ball = _row_norms(excess) - self._sphere_radius[g]
             axes_G = _transpose(R) @ R_env  # column i: environment axis i in G
             extent = self._extent(g[:, None], _transpose(axes_G))  # (Ke,3) along the environment axes
             gap = np.maximum(np.abs(local) - extent - half, 0.0)
-            best = np.maximum(ball, np.linalg.norm(gap, axis=1))
+            best = np.maximum(ball, _row_norms(gap))
             box_extent = (np.abs(axes_G) @ half[:, :, None])[..., 0]  # the box's half widths along G's axes
             own_offset = np.einsum("kji,kj->ki", R, p_env - center)
             gap = np.maximum(np.abs(own_offset) - box_extent - self._own_extent[g], 0.0)
-            best = np.maximum(best, np.linalg.norm(gap, axis=1))
+            best = np.maximum(best, _row_norms(gap))
             # Half-spaces (z <= 0 of their frame): the support's exact signed distance.
             halfspace = self._env_halfspace[e]
             best = np.where(halfspace, local[:, 2] - extent[:, 2], best)
@@ -287,14 +293,14 @@ class ClearanceBounds:
             c1 = np.einsum("kij,kj->ki", R1, self._center_G[low]) + X1[:, :3, 3]
             c2 = np.einsum("kij,kj->ki", R2, self._center_G[high]) + X2[:, :3, 3]
             between = c2 - c1
-            best = np.linalg.norm(between, axis=1) - self._sphere_radius[low] - self._sphere_radius[high]
+            best = _row_norms(between) - self._sphere_radius[low] - self._sphere_radius[high]
             for first, R_first, second, R_second, sign in ((low, R1, high, R2, 1.0), (high, R2, low, R1, -1.0)):
                 axes_second = _transpose(_transpose(R_second) @ R_first)  # row i: first's axis i in second's frame
                 offset = np.einsum("kji,kj->ki", R_first, sign * between)
                 gap = np.maximum(
                     np.abs(offset) - self._own_extent[first] - self._extent(second[:, None], axes_second), 0.0
                 )
-                best = np.maximum(best, np.linalg.norm(gap, axis=1))
+                best = np.maximum(best, _row_norms(gap))
             distance[~environment] = best
             n = poses.frames[k, self.slab_frame[pairs[~environment]], :3, 2]
             extent_1 = self._extent(low, np.einsum("kji,kj->ki", R1, n))

@@ -77,15 +77,16 @@ def segment_box_distance_by_coordinate(start_B, end_B, half_extents) -> np.ndarr
     a = np.asarray(start_B, dtype=float)
     d = end_B - a
     h = np.ascontiguousarray(half_extents, dtype=float)
+    minus_h = -h
     M = a.shape[1]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.empty((8, M))  # the breakpoints: 0, 1 and the face crossings inside [0, 1] (else 0)
         t[0], t[1] = 0.0, 1.0
-        np.divide(-h - a, d, out=t[2:5])
+        np.divide(minus_h - a, d, out=t[2:5])
         np.divide(h - a, d, out=t[5:8])
         crossings = t[2:]
         outside = ~np.isfinite(crossings)
-        np.clip(crossings, 0.0, 1.0, out=crossings)
+        np.minimum(np.maximum(crossings, 0.0, out=crossings), 1.0, out=crossings)
         crossings[outside] = 0.0
 
         def slope(at):
@@ -94,7 +95,7 @@ def segment_box_distance_by_coordinate(start_B, end_B, half_extents) -> np.ndarr
             for i in range(3):
                 p = at * d[i]
                 p += a[i]
-                p -= np.clip(p, -h[i], h[i])
+                p -= np.minimum(np.maximum(p, minus_h[i]), h[i])  # clip, without np.clip's wrapper
                 p *= d[i]
                 total = p if total is None else np.add(total, p, out=total)
             return total
@@ -106,7 +107,8 @@ def segment_box_distance_by_coordinate(start_B, end_B, half_extents) -> np.ndarr
         root = t_left - slope_left * (t_right - t_left) / (slope_right - slope_left)
     # g'(0) >= 0: minimum at 0; g'(1) <= 0: at 1; a flat bracket: anywhere in it.
     root = np.where(np.isfinite(t_left), np.where(np.isfinite(t_right), root, 1.0), 0.0)
-    root = np.where(np.isfinite(root), np.clip(root, 0.0, 1.0), np.where(np.isfinite(t_left), t_left, 0.0))
+    clipped = np.minimum(np.maximum(root, 0.0), 1.0)
+    root = np.where(np.isfinite(root), clipped, np.where(np.isfinite(t_left), t_left, 0.0))
     squared = None
     for i in range(3):
         excess = root * d[i]

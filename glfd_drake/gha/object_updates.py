@@ -830,6 +830,7 @@ class _ObjectClearance:
             self.pose_clearance[near] = boxes
         else:
             self.pose_clearance = np.where(is_near[:, None], boxes, whole[:, None] - self.padding)
+        self.pose_clearance = np.ascontiguousarray(self.pose_clearance)  # (pieces_passing reads it flat)
         self._is_exact = np.zeros(self.pose_clearance.shape, dtype=bool)  # entries `_exact` raised already
         self.gha_map, self.motion, self.cache = gha_map, motion, cache
 
@@ -919,10 +920,13 @@ class _ObjectClearance:
         # The longest piece of each entry's edge: L(t) >= (d_a + d_b - Dc) / 2 everywhere, so an entry
         # passes on every piece when that and twice that minus its longest piece's D do.
         longest = per_edge.longest[entry_edges]
+        # The entries' bounds at the edge's ends, as positions in the (flat) pose_clearance, which _exact raises.
+        clearance = self.pose_clearance.reshape(-1)
+        flat_a = rows_a * len(self.columns) + entry_columns
+        flat_b = rows_b * len(self.columns) + entry_columns
 
         def entries_pass(entries):
-            d_a = self.pose_clearance[rows_a[entries], entry_columns[entries]]
-            d_b = self.pose_clearance[rows_b[entries], entry_columns[entries]]
+            d_a, d_b = clearance.take(flat_a[entries]), clearance.take(flat_b[entries])
             low = 0.5 * (d_a + d_b - Dc[entries]) - 2.0 * rounding[entries]
             return (low > 0.0) & (
                 2.0 * low - longest[entries] * D[entries] - CERTIFICATE_MARGIN - rounding[entries] > 0.0
@@ -936,8 +940,8 @@ class _ObjectClearance:
             )
             t0, t1 = breaks[first_break], breaks[first_break + 1]
             # Per entry first, then spread over its pieces (the same values as gathering per piece).
-            d_a = np.repeat(self.pose_clearance[rows_a[entries], entry_columns[entries]], counts)
-            d_b = np.repeat(self.pose_clearance[rows_b[entries], entry_columns[entries]], counts)
+            d_a = np.repeat(clearance.take(flat_a[entries]), counts)
+            d_b = np.repeat(clearance.take(flat_b[entries]), counts)
             Dc_k, rounding_k = np.repeat(Dc[entries], counts), np.repeat(rounding[entries], counts)
 
             def lower_bound(t):  # max(d_a - t Dc, d_b - (1 - t) Dc) - rounding, the same operations in place
