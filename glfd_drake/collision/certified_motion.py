@@ -563,7 +563,7 @@ class CertifiedMotionChecker:
         free = np.zeros(M, dtype=bool)
         unresolved = np.zeros(M, dtype=bool)
         fraction = np.full(M, np.nan)
-        leaf_lists = [None] * M if keep_leaves else None
+        leaf_parts = [] if keep_leaves else None  # per batch: (offsets, breaks) of its motions' leaves
         for first in range(0, M, _BATCH):
             chunk = slice(first, min(first + _BATCH, M))
             breaks = passing = None
@@ -581,15 +581,15 @@ class CertifiedMotionChecker:
             )
             free[chunk], unresolved[chunk], fraction[chunk] = result[0], result[1], result[2]
             if keep_leaves:
-                leaf_lists[chunk] = result[3]
+                leaf_parts.append(result[3])
         self.statistics["num_motions"] += M
         self.statistics["seconds"] += time.perf_counter() - start
         certificates = SegmentCertificates(free, unresolved, fraction)
         if keep_leaves:
-            counts = np.array([len(breaks) if breaks is not None else 0 for breaks in leaf_lists], dtype=np.int64)
-            certificates.leaf_offsets = np.concatenate([[0], np.cumsum(counts)])
+            counts = np.concatenate([np.diff(offsets) for offsets, _ in leaf_parts]) if leaf_parts else np.zeros(0)
+            certificates.leaf_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
             certificates.leaf_breaks = (
-                np.concatenate([breaks for breaks in leaf_lists if breaks is not None]) if counts.sum() else np.zeros(0)
+                np.concatenate([breaks for _, breaks in leaf_parts]) if leaf_parts else np.zeros(0)
             )
         return certificates
 
@@ -684,7 +684,7 @@ class CertifiedMotionChecker:
             seg_motion = np.concatenate([seg_motion, seg_motion])
             seg_t0, seg_t1 = np.concatenate([seg_t0, t_mid]), np.concatenate([t_mid, seg_t1])
         free = ~colliding
-        leaf_lists = None
+        leaf_breaks = None
         if keep_leaves:
             motion = np.concatenate([x[0] for x in leaves]) if leaves else np.zeros(0, dtype=np.int64)
             t0 = np.concatenate([x[1] for x in leaves]) if leaves else np.zeros(0)
@@ -693,12 +693,18 @@ class CertifiedMotionChecker:
             motion, t0, t1 = motion[keep], t0[keep], t1[keep]
             order = np.lexsort((t0, motion))
             motion, t0, t1 = motion[order], t0[order], t1[order]
-            leaf_lists = [None] * M
+            # Per free motion the starts of its pieces, then the end of its last one: (offsets (M+1,), breaks).
             starts = np.searchsorted(motion, np.arange(M))
             stops = np.searchsorted(motion, np.arange(M), side="right")
-            for m in np.flatnonzero(free):
-                leaf_lists[m] = np.concatenate([t0[starts[m] : stops[m]], t1[stops[m] - 1 : stops[m]]])
-        return free, unresolved, fraction, leaf_lists
+            counts = np.where(free, stops - starts + 1, 0)
+            offsets = np.zeros(M + 1, dtype=np.int64)
+            np.cumsum(counts, out=offsets[1:])
+            breaks = np.empty(offsets[-1])
+            breaks[offsets[motion] + (np.arange(len(motion)) - starts[motion])] = t0
+            last = np.flatnonzero(free)
+            breaks[offsets[last + 1] - 1] = t1[stops[last] - 1]
+            leaf_breaks = (offsets, breaks)
+        return free, unresolved, fraction, leaf_breaks
 
     def _complete(self, nodes: _Nodes, index, screened) -> None:
         """Screens partially screened nodes `index` on the pairs they lack (those outside `screened`)."""

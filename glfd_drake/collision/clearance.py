@@ -237,7 +237,11 @@ class ClearanceBounds:
             bounds[Pe + columns] = (
                 np.sqrt(np.einsum("kim,kim->km", between, between)) - self._self_sphere_radii[columns][:, None]
             )
-        bounds -= self.padding[:, None]
+        if wanted.all():
+            bounds -= self.padding[:, None]
+        else:  # (the other rows stay +inf)
+            rows = np.flatnonzero(wanted)
+            bounds[rows] -= self.padding[rows, None]
         return bounds
 
     def boxes(self, poses: ConfigurationPoses, rows, pairs):
