@@ -51,26 +51,23 @@ def build_cell(root: Path) -> Path:
 
 
 @pytest.mark.slow
-def test_the_readme_cell_walkthrough_runs_as_written(tmp_path, capsys):
+def test_the_readme_cell_walkthrough_runs_as_written(tmp_path):
     scene = build_cell(tmp_path / "here")
     scenario = load_scenario(scene)
     assert scenario.robot == "ur10e" and scenario.workbench == "bench" and scenario.package_paths == ["../my_parts"]
     map_path = scene.parent / "maps" / "cell.npz"
-    run(capsys, ["map", scene, "-o", map_path, "--quiet"], allowed=(0,))
-    run(capsys, ["inspect", map_path], allowed=(0,))
+    run(["map", scene, "-o", map_path, "--quiet"], allowed=(0,))
+    run(["inspect", map_path], allowed=(0,))
     gha_map = GhaMap.load(map_path)
     assert 0 < gha_map.region.sum() < gha_map.num_poses
     demo = a_demonstration(gha_map, tmp_path / "demo.csv")
     run(
-        capsys,
         ["guide", map_path, "--source", f"replay:{demo}", "--realtime", "0", "--record", tmp_path / "g.csv"],
         (0,),
     )
-    run(capsys, ["reproduce", map_path, tmp_path / "g.csv", "--fit", "-o", tmp_path / "joints.csv"])
+    run(["reproduce", map_path, tmp_path / "g.csv", "--fit", "-o", tmp_path / "joints.csv"])
     out = tmp_path / "validation"
-    _, captured = run(
-        capsys, ["validate", "--scenario", scene, "--cache-dir", tmp_path / "cache", "--out", out, "--quiet"]
-    )
+    _, captured = run(["validate", "--scenario", scene, "--cache-dir", tmp_path / "cache", "--out", out, "--quiet"])
     assert "The validation adds to the scene's task space: tilt azimuth 200 deg" in captured.out
     assert (out / "validation_b_sawyer.csv").read_text().startswith("# sawyer_base x,y,z,qw,qx,qy,qz: 0.5,0.55,0.76,")
     # The cell moves; the map finds its scene (and package) where they are now.

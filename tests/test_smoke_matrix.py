@@ -198,7 +198,7 @@ def exercised(request, tmp_path_factory):
     selected = {
         item.callspec.params["name"]
         for item in request.session.items
-        if item.module is request.module and hasattr(item, "callspec")
+        if getattr(item, "module", None) is request.module and hasattr(item, "callspec")  # notebooks have none
     }
     context = multiprocessing.get_context("spawn")  # fresh interpreters: no forked Drake or Meshcat threads
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=2, mp_context=context)
