@@ -128,6 +128,8 @@ def a_demonstration(gha_map, path):
 
 @dataclasses.dataclass
 class Captured:
+    """What a command printed (its stdout and stderr), as pytest's capsys would give it to the caller."""
+
     out: str
     err: str
 
