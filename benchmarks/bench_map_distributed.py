@@ -118,7 +118,7 @@ def _measure(mode: str, scenario_path: str, pose_chunk_size: int, edge_chunk_siz
         seconds=seconds,
         num_poses=gha_map.num_poses,
         num_edges=len(gha_map.edges),
-        digest=_map_digest(gha_map),
+        digest=map_digest(gha_map),
         driver_peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         rss_before_build_mb=rss_before_mb,
         load_average=os.getloadavg()[0],
@@ -180,7 +180,9 @@ def _scaled_scenario(scenario_path, step, directory) -> Path:
     return path
 
 
-def _map_digest(gha_map) -> str:
+def map_digest(gha_map) -> str:
+    """A digest of the exact bytes of a map's arrays and certified pieces: equal digests, bitwise equal maps
+    (bench_region_guarantee.py compares its builds with it too)."""
     digest = hashlib.sha256()
     for name in ("poses", "configs", "subspace", "region", "pose_class", "edges"):
         digest.update(name.encode() + getattr(gha_map, name).tobytes())
@@ -450,7 +452,7 @@ def _interleaved_speed(scenario_path, args) -> int:
                     gha_map = GhaMap.build(scenario_path, progress=False, executor=executor, chunk_options=options)
                 seconds = time.perf_counter() - start
                 row.append(seconds)
-                digests.setdefault(mode, set()).add(_map_digest(gha_map))
+                digests.setdefault(mode, set()).add(map_digest(gha_map))
                 if round_index >= 0:
                     stats = gha_map.metadata["statistics"]
                     last_stats[mode] = (seconds, stats)

@@ -13,8 +13,8 @@ the neighbour pairs inside subspaces, the seams and the poses the guarantee remo
 
 With `--workers 0,2` every variant is also built on a local pool of that many worker processes (0: the
 serial build in this process), the pool's start-up included in its time; each map is compared with the
-first one of its variant, array by array (bitwise), and the build's own statistics are left out of the
-comparison.
+first one of its variant by a digest of its arrays' exact bytes (`bench_map_distributed.map_digest`; the
+build's own statistics are left out of the comparison).
 
 Run: python benchmarks/bench_region_guarantee.py [--variants 5tree,5,25,25r06] [--workers 0,2]
 """
@@ -28,7 +28,7 @@ import resource
 import time
 from pathlib import Path
 
-import numpy as np
+from bench_map_distributed import map_digest  # (this directory: the benchmarks import each other as scripts)
 
 from glfd_drake.gha.executors import ProcessPoolMapExecutor
 from glfd_drake.gha.region import GhaMap
@@ -56,17 +56,6 @@ def variant(base, name):
 def cpu_seconds() -> float:
     usage = resource.getrusage(resource.RUSAGE_SELF)
     return usage.ru_utime + usage.ru_stime
-
-
-def same_arrays(a: GhaMap, b: GhaMap) -> bool:
-    """Whether two maps hold bitwise the same arrays (configurations, subspaces, R*, classes, edges and
-    their certified pieces)."""
-    names = ("configs", "subspace", "region", "pose_class", "edges")
-    if not all(np.array_equal(getattr(a, n), getattr(b, n), equal_nan=n == "configs") for n in names):
-        return False
-    if (a.edge_pieces is None) != (b.edge_pieces is None):
-        return False
-    return a.edge_pieces is None or all(np.array_equal(x, y) for x, y in zip(a.edge_pieces, b.edge_pieces))
 
 
 def build(scenario, workers: int):
@@ -103,7 +92,7 @@ def main():
             same = (
                 ""
                 if first is gha_map
-                else f"; bitwise the {worker_counts[0] or 'serial'} map: {same_arrays(first, gha_map)}"
+                else f"; bitwise the {worker_counts[0] or 'serial'} map: {map_digest(first) == map_digest(gha_map)}"
             )
             print(
                 f"{name} ({where}): {gha_map.num_poses:,} poses, build {seconds:.1f} s wall / {cpu:.1f} s CPU of this "
